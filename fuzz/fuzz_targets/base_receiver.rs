@@ -3,7 +3,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use preyswarm_lab::uplink::{Outcome, Receiver};
+use preyswarm_robot::uplink::{Outcome, Receiver};
 
 fuzz_target!(|data: &[u8]| {
     let mut r = Receiver::new();

@@ -2,8 +2,10 @@
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
-use preyswarm_lab::config::Loaded;
-use preyswarm_lab::{bench, output, presets, run};
+use preyswarm_report::Report;
+use preyswarm_sim::config::Loaded;
+use preyswarm_sim::{bench, output, presets, run};
+use preyswarm_study::{model, reproduce};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -198,7 +200,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
     let loaded = a.source.load()?;
     let seed = a.seed.unwrap_or(loaded.config.run.seed);
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/{}-s{seed}", loaded.name())));
-    let options = preyswarm_lab::RunOptions { trajectory_every: if a.record { 5 } else { 0 }, ..Default::default() };
+    let options = preyswarm_sim::RunOptions { trajectory_every: if a.record { 5 } else { 0 }, ..Default::default() };
     let result = run(&loaded.config, seed, options)?;
     output::write_run(&out, &loaded, &result).with_context(|| format!("writing {}", out.display()))?;
     if !a.quiet {
@@ -212,8 +214,8 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
             "prey appeared {}, retrieved {}; {} exits, {} timeouts; duty time {:.0} robot-s; nu {}",
             result.prey_appeared,
             result.prey_retrieved,
-            result.events.iter().filter(|e| e.kind == preyswarm_robot::EventKind::Exit).count(),
-            result.events.iter().filter(|e| e.kind == preyswarm_robot::EventKind::Timeout).count(),
+            result.count(preyswarm_robot::EventKind::Exit),
+            result.count(preyswarm_robot::EventKind::Timeout),
             result.duty_time_s,
             result
                 .nu()
@@ -297,7 +299,7 @@ fn uplink_cmd(a: &UplinkArgs) -> Result<()> {
         }
     }
     let u = loaded.config.uplink;
-    let rows = preyswarm_lab::uplink::link_table(&u, &a.loss, a.trials, a.records, a.seed);
+    let rows = preyswarm_sim::uplink::link_table(&u, &a.loss, a.trials, a.records, a.seed);
     out!(
         "{} uploads of {} records per loss rate; corruption {} (data) and {} (acks); {} s timeout, {} tries",
         a.trials,
@@ -324,15 +326,17 @@ fn uplink_cmd(a: &UplinkArgs) -> Result<()> {
     Ok(())
 }
 
-fn write_report(out: &std::path::Path, report: &preyswarm_lab::report::Report) -> Result<()> {
-    preyswarm_lab::report::write(out, report).with_context(|| format!("writing {}", out.display()))?;
+fn write_report(out: &std::path::Path, report: &Report) -> Result<()> {
+    let files = report.files();
+    output::write_files(out, files.iter().map(|f| (f.path.as_str(), f.bytes.as_slice())))
+        .with_context(|| format!("writing {}", out.display()))?;
     out!("report in {}/ (index.html, report.md, figures/, tables/, manifest.json)", out.display());
     Ok(())
 }
 
 fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
     let start = std::time::Instant::now();
-    let o = preyswarm_lab::reproduce::ReproduceOptions {
+    let o = reproduce::ReproduceOptions {
         pairs: a.pairs,
         seed: a.seed,
         threads: a.threads,
@@ -340,7 +344,7 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
         sets: a.sets.clone(),
         ..Default::default()
     };
-    let report = preyswarm_lab::reproduce::reproduce(&o)?;
+    let report = reproduce::reproduce(&o)?;
     let table = |name: &str| report.sections.iter().flat_map(|s| &s.tables).find(|t| t.name == name);
     if let Some(fit) = table("e0_fit")
         && let (Some(mean), Some(t_l)) = (fit.cell(0, "mean_s"), fit.cell(0, "t_l_s"))
@@ -361,12 +365,12 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
 }
 
 fn analyse_cmd(a: &AnalyseArgs) -> Result<()> {
-    let report = preyswarm_lab::reproduce::analyse_dirs(&a.base, &a.control, a.seed)?;
+    let report = reproduce::analyse_dirs(&a.base, &a.control, a.seed)?;
     write_report(&a.out, &report)
 }
 
 fn model_cmd(a: &ModelArgs) -> Result<()> {
-    let m = preyswarm_lab::model::ModelParams::from_sets(&a.sets)?;
+    let m = model::ModelParams::from_sets(&a.sets)?;
     let (x, whole) = m.optimum();
     out!("optimal number of foragers X̂ = {x:.4} of N = {} (best whole number {whole})", m.n);
     out!(
@@ -379,8 +383,11 @@ fn model_cmd(a: &ModelArgs) -> Result<()> {
     let s = m.section();
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let (f, t) = (&s.figures[0], &s.tables[0]);
-    preyswarm_lab::report::write_figure(&a.out, f)?;
-    output::write_atomic(&a.out, &format!("{}.csv", t.name), t.csv().as_bytes())?;
+    let figure = f.files();
+    let csv = (format!("{}.csv", t.name), t.csv());
+    let files =
+        figure.iter().map(|f| (f.path.as_str(), f.bytes.as_slice())).chain([(csv.0.as_str(), csv.1.as_bytes())]);
+    output::write_files(&a.out, files).with_context(|| format!("writing {}", a.out.display()))?;
     out!("figure in {0}/{1}.svg and {1}.png, numbers in {2}.csv", a.out.display(), f.name, t.name);
     Ok(())
 }

@@ -7,10 +7,10 @@
 //! `events.csv` and `summary.json`, under fixed names.
 
 use anyhow::{Context, Result};
-use preyswarm_lab::config::{Config, Loaded};
-use preyswarm_lab::logs::Trips;
-use preyswarm_lab::run::{Sim, robot_name};
 use preyswarm_robot::{CYCLES_PER_S, RuleKind, State};
+use preyswarm_sim::config::{Config, Loaded};
+use preyswarm_sim::tally::Trips;
+use preyswarm_sim::{Sim, robot_name};
 use serde_json::{Value, json};
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -400,7 +400,7 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     let tpath = dir.join("trajectory.bin");
     let trajectory = std::fs::read(&tpath)
         .with_context(|| format!("{}: no recording here (make one with `preyswarm run --record`)", tpath.display()))?;
-    preyswarm_lab::record::decode(&trajectory).map_err(|e| anyhow::anyhow!("{}: {e}", tpath.display()))?;
+    preyswarm_sim::record::decode(&trajectory).map_err(|e| anyhow::anyhow!("{}: {e}", tpath.display()))?;
     let events = std::fs::read_to_string(dir.join("events.csv")).unwrap_or_else(|_| "time_s,robot,event\n".into());
     let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_else(|_| "{}".into());
     Ok(Mode::Replay {

@@ -9,6 +9,7 @@
 use crate::calibration::CalibrationParams;
 use crate::leaving::{LeavingRule, Rule};
 use crate::log::{Event, EventKind};
+use crate::uplink::UploadHeader;
 use crate::{CYCLE_S, Command, GripperMotor, Predicates, Readings, Thresholds, cycles};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -346,6 +347,13 @@ impl<R: LeavingRule> Controller<R> {
     /// The event log so far.
     pub fn log(&self) -> &[Event] {
         &self.log
+    }
+
+    /// The header of this robot's log upload, written from its own constants: its rule
+    /// and the rule's constants, its T_L, and its clock now as the run's length. `robot`
+    /// is the robot's own number (its pool number, Mind`robot`).
+    pub fn upload_header(&self, robot: u32) -> UploadHeader {
+        UploadHeader::new(robot, &self.rule.params(), self.timing.t_l, self.cycle)
     }
 
     /// Whether the robot's record says the gripper is closed.

@@ -6,6 +6,8 @@
 //! [`crate::Controller`] with it.
 
 use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
 
 /// A rule for the probability of leaving the nest.
 pub trait LeavingRule {
@@ -15,6 +17,9 @@ pub trait LeavingRule {
     fn on_success(&mut self);
     /// Called when the robot gives up a search after T_L.
     fn on_failure(&mut self);
+    /// The rule and constants the robot reports in its log upload's header
+    /// (see [`crate::uplink::UploadHeader`]), from which the analysis replays P_l.
+    fn params(&self) -> LeavingParams;
 }
 
 /// Which rule a robot uses.
@@ -38,13 +43,53 @@ impl RuleKind {
         RuleKind::ALL.into_iter().find(|k| k.name() == name)
     }
 
-    /// The name used in configuration files.
+    /// The name used in configuration files (the same as serde's and [`fmt::Display`]'s).
     pub fn name(self) -> &'static str {
         match self {
             RuleKind::Vdr => "vdr",
             RuleKind::Fdr => "fdr",
             RuleKind::Constant => "constant",
         }
+    }
+
+    /// The rule's code in the log upload's header (constant 2). Codes are fixed once
+    /// given: a new rule takes a new code, and no code is ever reused.
+    pub fn code(self) -> u32 {
+        match self {
+            RuleKind::Vdr => 0,
+            RuleKind::Fdr => 1,
+            RuleKind::Constant => 2,
+        }
+    }
+
+    /// The rule of a header code, if it names one.
+    pub fn from_code(code: u32) -> Option<RuleKind> {
+        RuleKind::ALL.into_iter().find(|k| k.code() == code)
+    }
+}
+
+impl fmt::Display for RuleKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A rule name that is none of [`RuleKind::ALL`]'s.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownRule(pub String);
+
+impl fmt::Display for UnknownRule {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "unknown leaving rule `{}`: expected vdr, fdr or constant", self.0)
+    }
+}
+
+impl std::error::Error for UnknownRule {}
+
+impl FromStr for RuleKind {
+    type Err = UnknownRule;
+    fn from_str(s: &str) -> Result<RuleKind, UnknownRule> {
+        RuleKind::from_name(s).ok_or_else(|| UnknownRule(s.to_string()))
     }
 }
 
@@ -78,7 +123,7 @@ impl LeavingParams {
         match self.rule {
             RuleKind::Vdr => Rule::Vdr(Vdr::new(self)),
             RuleKind::Fdr => Rule::Fdr(Fdr::new(self)),
-            RuleKind::Constant => Rule::Constant(Constant { p: self.constant_p }),
+            RuleKind::Constant => Rule::Constant(Constant { p: self.constant_p, params: *self }),
         }
     }
 }
@@ -87,9 +132,7 @@ impl LeavingParams {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Vdr {
     p: f64,
-    p_min: f64,
-    p_max: f64,
-    delta: f64,
+    params: LeavingParams,
     successes: u32,
     failures: u32,
 }
@@ -97,14 +140,7 @@ pub struct Vdr {
 impl Vdr {
     /// Starts at P_init with no successes or failures.
     pub fn new(params: &LeavingParams) -> Vdr {
-        Vdr {
-            p: params.p_init,
-            p_min: params.p_min,
-            p_max: params.p_max,
-            delta: params.delta,
-            successes: 0,
-            failures: 0,
-        }
+        Vdr { p: params.p_init, params: *params, successes: 0, failures: 0 }
     }
     /// The current run of consecutive successes.
     pub fn successes(&self) -> u32 {
@@ -123,12 +159,15 @@ impl LeavingRule for Vdr {
     fn on_success(&mut self) {
         self.successes += 1;
         self.failures = 0;
-        self.p = (self.p + self.successes as f64 * self.delta).min(self.p_max);
+        self.p = (self.p + self.successes as f64 * self.params.delta).min(self.params.p_max);
     }
     fn on_failure(&mut self) {
         self.failures += 1;
         self.successes = 0;
-        self.p = (self.p - self.failures as f64 * self.delta).max(self.p_min);
+        self.p = (self.p - self.failures as f64 * self.params.delta).max(self.params.p_min);
+    }
+    fn params(&self) -> LeavingParams {
+        self.params
     }
 }
 
@@ -136,15 +175,13 @@ impl LeavingRule for Vdr {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Fdr {
     p: f64,
-    p_min: f64,
-    p_max: f64,
-    delta: f64,
+    params: LeavingParams,
 }
 
 impl Fdr {
     /// Starts at P_init.
     pub fn new(params: &LeavingParams) -> Fdr {
-        Fdr { p: params.p_init, p_min: params.p_min, p_max: params.p_max, delta: params.delta }
+        Fdr { p: params.p_init, params: *params }
     }
 }
 
@@ -153,10 +190,13 @@ impl LeavingRule for Fdr {
         self.p
     }
     fn on_success(&mut self) {
-        self.p = (self.p + self.delta).min(self.p_max);
+        self.p = (self.p + self.params.delta).min(self.params.p_max);
     }
     fn on_failure(&mut self) {
-        self.p = (self.p - self.delta).max(self.p_min);
+        self.p = (self.p - self.params.delta).max(self.params.p_min);
+    }
+    fn params(&self) -> LeavingParams {
+        self.params
     }
 }
 
@@ -165,6 +205,8 @@ impl LeavingRule for Fdr {
 pub struct Constant {
     /// The probability.
     pub p: f64,
+    /// The constants it reports (`constant_p` is `p`; the others are carried unused).
+    pub params: LeavingParams,
 }
 
 impl LeavingRule for Constant {
@@ -173,6 +215,9 @@ impl LeavingRule for Constant {
     }
     fn on_success(&mut self) {}
     fn on_failure(&mut self) {}
+    fn params(&self) -> LeavingParams {
+        LeavingParams { constant_p: self.p, ..self.params }
+    }
 }
 
 /// The rules of the thesis, statically dispatched.
@@ -206,6 +251,13 @@ impl LeavingRule for Rule {
             Rule::Vdr(r) => r.on_failure(),
             Rule::Fdr(r) => r.on_failure(),
             Rule::Constant(r) => r.on_failure(),
+        }
+    }
+    fn params(&self) -> LeavingParams {
+        match self {
+            Rule::Vdr(r) => r.params(),
+            Rule::Fdr(r) => r.params(),
+            Rule::Constant(r) => r.params(),
         }
     }
 }

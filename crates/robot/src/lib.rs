@@ -35,11 +35,16 @@ pub use leaving::{LeavingParams, LeavingRule, Rule, RuleKind};
 pub use log::{Event, EventKind};
 pub use predicates::Predicates;
 
-/// Length of one control cycle, in seconds (100 ms, as on the MindS-bots).
-pub const CYCLE_S: f64 = 0.1;
-
-/// Control cycles per second.
+/// Control cycles per second: the robot's clock, and every time of a log, counts them.
 pub const CYCLES_PER_S: u32 = 10;
+
+/// Length of one control cycle, in seconds (100 ms, as on the MindS-bots).
+pub const CYCLE_S: f64 = 1.0 / CYCLES_PER_S as f64;
+
+/// A number of control cycles in seconds: the one conversion from the robot's clock.
+pub fn seconds(cycles: u64) -> f64 {
+    cycles as f64 / CYCLES_PER_S as f64
+}
 
 /// Converts a duration in seconds to a whole number of control cycles (at least one),
 /// rounding to the nearest cycle: a behaviour "for 8.75 s" lasts 88 cycles.

@@ -34,8 +34,15 @@
 //! next packet, so a record is never taken twice or shifted; the trailer's CRC-32 checks
 //! the whole log end to end, so a corruption that slips past a packet's CRC-16 makes the
 //! log lost, never altered.
+//!
+//! The [`Receiver`] is the base's side: a sans-I/O state machine that, fed the packets
+//! that arrive, answers with the acknowledgements to send and rebuilds the robot's log. It
+//! accepts a log only when every packet arrived in order, the record count matches, every
+//! record is valid and the trailer's CRC-32 of the whole upload agrees; anything else is
+//! reported lost with its [`LostReason`]. Both sides live here so that one module owns the
+//! wire format.
 
-use crate::leaving::RuleKind;
+use crate::leaving::{LeavingParams, RuleKind};
 use crate::log::{Event, EventKind};
 
 /// The most bytes a packet may carry: longer ones arrived corrupted on the real robots.
@@ -211,13 +218,40 @@ pub struct UploadHeader {
 }
 
 impl UploadHeader {
+    /// The header of robot `robot` under the leaving rule `leaving` (its constants sent
+    /// as f32), with T_L and the run's length in control cycles.
+    pub fn new(robot: u32, leaving: &LeavingParams, t_l_cycles: u32, duration_cycles: u32) -> UploadHeader {
+        UploadHeader {
+            robot,
+            rule: leaving.rule,
+            p_init: leaving.p_init as f32,
+            p_min: leaving.p_min as f32,
+            p_max: leaving.p_max as f32,
+            delta: leaving.delta as f32,
+            constant_p: leaving.constant_p as f32,
+            t_l_cycles,
+            duration_cycles,
+        }
+    }
+
+    /// The leaving rule and constants as they arrived (f32 widened to f64), from which the
+    /// analysis replays the robot's P_l.
+    pub fn leaving(&self) -> LeavingParams {
+        LeavingParams {
+            rule: self.rule,
+            p_init: self.p_init as f64,
+            p_min: self.p_min as f64,
+            p_max: self.p_max as f64,
+            delta: self.delta as f64,
+            constant_p: self.constant_p as f64,
+        }
+    }
+
     /// The constants as (key, value) pairs in the order they are sent.
     pub fn constants(&self) -> [(u8, u32); CONSTANTS as usize] {
-        // The rule's code is its place in `RuleKind::ALL`: 0 VDR, 1 FDR, 2 constant.
-        let rule = RuleKind::ALL.iter().position(|&k| k == self.rule).unwrap_or(0) as u32;
         [
             (1, self.robot),
-            (2, rule),
+            (2, self.rule.code()),
             (3, self.p_init.to_bits()),
             (4, self.p_min.to_bits()),
             (5, self.p_max.to_bits()),
@@ -230,7 +264,7 @@ impl UploadHeader {
 
     /// Rebuilds a header from its constants in key order, if they are valid.
     pub fn from_constants(values: &[u32; CONSTANTS as usize]) -> Option<UploadHeader> {
-        let rule = *RuleKind::ALL.get(values[1] as usize)?;
+        let rule = RuleKind::from_code(values[1])?;
         Some(UploadHeader {
             robot: values[0],
             rule,
@@ -384,6 +418,210 @@ pub fn parse_record(payload: &[u8]) -> Option<Event> {
     let kind = EventKind::from_code(payload[0])?;
     let cycle = u32::from_le_bytes([payload[1], payload[2], payload[3], payload[4]]);
     Some(Event { cycle, kind })
+}
+
+/// Why the base could not rebuild a log.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum LostReason {
+    /// The upload stopped before its last packet (the robot gave up on a packet).
+    Incomplete {
+        /// Packets the base had processed.
+        packets: u32,
+        /// Records it had of those announced (if the count had arrived).
+        records: u32,
+        /// Records announced, if the count packet arrived.
+        announced: Option<u32>,
+    },
+    /// A packet that passed its check did not fit the format.
+    Malformed(String),
+    /// The trailer's CRC-32 did not match what arrived.
+    ChecksumMismatch,
+}
+
+impl std::fmt::Display for LostReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LostReason::Incomplete { packets, records, announced } => match announced {
+                Some(n) => write!(f, "upload incomplete after {packets} packets ({records} of {n} records)"),
+                None => write!(f, "upload incomplete after {packets} packets (before the record count)"),
+            },
+            LostReason::Malformed(m) => write!(f, "malformed upload: {m}"),
+            LostReason::ChecksumMismatch => write!(f, "the log's checksum does not match what arrived"),
+        }
+    }
+}
+
+/// What the base made of an upload.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Outcome {
+    /// The log arrived whole.
+    Whole {
+        /// The constants the robot reported.
+        header: UploadHeader,
+        /// Its records, exactly as it logged them.
+        records: Vec<Event>,
+    },
+    /// The log did not arrive whole.
+    Lost(LostReason),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum Stage {
+    Format,
+    Constants(u8),
+    Count,
+    Records,
+    Trailer,
+    Complete,
+    Failed(LostReason),
+}
+
+/// The base's side of one upload.
+#[derive(Clone, Debug)]
+pub struct Receiver {
+    processed: u32,
+    stage: Stage,
+    crc: Crc32,
+    constants: [u32; CONSTANTS as usize],
+    announced: Option<u32>,
+    records: Vec<Event>,
+    header: Option<UploadHeader>,
+}
+
+impl Default for Receiver {
+    fn default() -> Self {
+        Receiver::new()
+    }
+}
+
+fn u32_at(p: &[u8]) -> u32 {
+    u32::from_le_bytes([p[1], p[2], p[3], p[4]])
+}
+
+impl Receiver {
+    /// A base waiting for the first packet of an upload.
+    pub fn new() -> Receiver {
+        Receiver {
+            processed: 0,
+            stage: Stage::Format,
+            crc: Crc32::default(),
+            constants: [0; CONSTANTS as usize],
+            announced: None,
+            records: Vec::new(),
+            header: None,
+        }
+    }
+
+    /// A packet arrived: returns the acknowledgement to send, if any. A packet that fails
+    /// its check is dropped unanswered; a repeat of the last packet is acknowledged again
+    /// but not processed twice.
+    pub fn receive(&mut self, bytes: &[u8]) -> Option<Packet> {
+        let (seq, payload) = parse_data(bytes)?;
+        let expected = self.processed as u8;
+        if self.processed > 0 && seq == expected.wrapping_sub(1) {
+            let status = if matches!(self.stage, Stage::Failed(_)) { AckStatus::Refused } else { AckStatus::Processed };
+            return Some(ack_packet(seq, status));
+        }
+        if seq != expected {
+            return None;
+        }
+        match self.stage {
+            Stage::Complete => return None,
+            Stage::Failed(_) => return Some(ack_packet(seq, AckStatus::Refused)),
+            _ => {}
+        }
+        match self.process(payload) {
+            Ok(()) => {
+                self.processed += 1;
+                Some(ack_packet(seq, AckStatus::Processed))
+            }
+            Err(reason) => {
+                self.processed += 1;
+                self.stage = Stage::Failed(reason);
+                Some(ack_packet(seq, AckStatus::Refused))
+            }
+        }
+    }
+
+    fn process(&mut self, p: &[u8]) -> Result<(), LostReason> {
+        let bad = |m: String| Err(LostReason::Malformed(m));
+        match self.stage {
+            Stage::Format => {
+                if p != [FORMAT] {
+                    return bad(format!("unknown format packet {p:02x?}"));
+                }
+                self.stage = Stage::Constants(1);
+            }
+            Stage::Constants(k) => {
+                if p.len() != 5 || p[0] != k {
+                    return bad(format!("expected constant {k}, got {p:02x?}"));
+                }
+                self.constants[k as usize - 1] = u32_at(p);
+                if k == CONSTANTS {
+                    self.header = Some(
+                        UploadHeader::from_constants(&self.constants)
+                            .ok_or_else(|| LostReason::Malformed("invalid constants".into()))?,
+                    );
+                    self.stage = Stage::Count;
+                } else {
+                    self.stage = Stage::Constants(k + 1);
+                }
+            }
+            Stage::Count => {
+                if p.len() != 5 || p[0] != COUNT_TAG {
+                    return bad(format!("expected the record count, got {p:02x?}"));
+                }
+                let n = u32_at(p);
+                self.announced = Some(n);
+                self.records = Vec::with_capacity(n.min(1 << 16) as usize);
+                self.stage = if n == 0 { Stage::Trailer } else { Stage::Records };
+            }
+            Stage::Records => {
+                let Some(e) = parse_record(p) else { return bad(format!("invalid record {p:02x?}")) };
+                if self.records.last().is_some_and(|l| l.cycle > e.cycle) {
+                    return bad("records out of time order".into());
+                }
+                self.records.push(e);
+                if Some(self.records.len() as u32) == self.announced {
+                    self.stage = Stage::Trailer;
+                }
+            }
+            Stage::Trailer => {
+                if p.len() != 5 || p[0] != TRAILER_TAG {
+                    return bad(format!("expected the trailer, got {p:02x?}"));
+                }
+                if u32_at(p) != self.crc.value() {
+                    return Err(LostReason::ChecksumMismatch);
+                }
+                self.stage = Stage::Complete;
+                return Ok(());
+            }
+            Stage::Complete | Stage::Failed(_) => unreachable!("handled by receive"),
+        }
+        self.crc.update(p);
+        Ok(())
+    }
+
+    /// Whether the whole log has arrived and checked out.
+    pub fn is_complete(&self) -> bool {
+        self.stage == Stage::Complete
+    }
+
+    /// What the base has, now that the upload is over.
+    pub fn outcome(&self) -> Outcome {
+        match &self.stage {
+            Stage::Complete => Outcome::Whole {
+                header: self.header.expect("complete uploads have a header"),
+                records: self.records.clone(),
+            },
+            Stage::Failed(r) => Outcome::Lost(r.clone()),
+            _ => Outcome::Lost(LostReason::Incomplete {
+                packets: self.processed,
+                records: self.records.len() as u32,
+                announced: self.announced,
+            }),
+        }
+    }
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 //! Configurations: presets, overrides, round trips, and clear errors for bad input.
 
-use preyswarm_lab::config::{ConfigError, Loaded, Source};
-use preyswarm_lab::presets;
+use preyswarm_sim::config::{ConfigError, Loaded, Source};
+use preyswarm_sim::presets;
 
 fn err(text: &str, sets: &[&str]) -> String {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
@@ -130,12 +130,12 @@ fn malformed_text_and_set_arguments_are_reported() {
 fn a_configuration_built_in_code_is_validated_before_it_runs() {
     let mut c = Loaded::preset("thesis-efficiency", &[]).unwrap().config;
     c.arena.radius = 0.0;
-    let e = preyswarm_lab::run::run(&c, 1, Default::default()).unwrap_err();
+    let e = preyswarm_sim::run::run(&c, 1, Default::default()).unwrap_err();
     assert!(
-        matches!(e, preyswarm_lab::RunError::Invalid(ConfigError::Range { ref key, .. }) if key == "arena.radius"),
+        matches!(e, preyswarm_sim::RunError::Invalid(ConfigError::Range { ref key, .. }) if key == "arena.radius"),
         "{e}"
     );
     c.arena.radius = 1.2;
     c.run.duration = f64::NAN;
-    assert!(preyswarm_lab::run::Sim::new(&c, 1).is_err());
+    assert!(preyswarm_sim::Sim::new(&c, 1).is_err());
 }

@@ -1,7 +1,7 @@
 //! Same configuration and seed, same bytes.
 
-use preyswarm_lab::config::Loaded;
-use preyswarm_lab::{RunOptions, output, run};
+use preyswarm_sim::config::Loaded;
+use preyswarm_sim::{RunOptions, output, run};
 
 fn files(preset: &str, seed: u64, dir: &std::path::Path) -> Vec<Vec<u8>> {
     let loaded = Loaded::preset(preset, &[]).unwrap();

@@ -15,7 +15,7 @@
 //! (u8: 0 rest, 1 search, 2 retrieve, 3 deposit, 4 give up), flags (u8: bit 0 holding a
 //! prey), P_l (u16, 0 to 65535 for 0 to 1); then P prey, each x, y (f32).
 
-use crate::run::Sim;
+use crate::step::{Sim, robot_name};
 
 /// The magic bytes that open a recording.
 pub const MAGIC: &[u8; 8] = b"PSWTRJ02";
@@ -46,7 +46,7 @@ impl Recorder {
             header.extend_from_slice(&(v as f32).to_le_bytes());
         }
         for &id in &sim.members {
-            let name = crate::run::robot_name(id);
+            let name = robot_name(id);
             header.push(name.len() as u8);
             header.extend_from_slice(name.as_bytes());
         }

@@ -6,9 +6,8 @@
 //! the cost of each forager, and interference growing with the square of their number).
 //! The optimal number of foragers is X̂ = argmax over X in [0, N] of i(X) − c(X).
 
-use crate::analysis::{Figure, Section, Table};
-use crate::config::{Check, ConfigError, apply_set, from_table};
-use crate::figures::{Item, PALETTE, Plot, dashed, line};
+use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, dashed, line};
+use preyswarm_sim::config::{Check, ConfigError, apply_set, from_table};
 use serde::{Deserialize, Serialize};
 
 /// The model's parameters (`[model]` keys for `--set model.KEY=VALUE`).

@@ -5,12 +5,12 @@
 //! from the robots' uploaded logs into a [`Report`]. [`analyse_dirs`] makes the E2 part of
 //! the same report from run directories that anything may have produced.
 
-use crate::analysis::{self, Pair, Section};
-use crate::campaign::{Experiment, Progress, draw_team, run_all, run_seed};
-use crate::config::{Config, ConfigError, Loaded};
+use crate::analysis::{self, Pair};
 use crate::logs::{LogError, RunLogs};
-use crate::report::Report;
-use crate::run::{RunError, RunOptions};
+use preyswarm_report::{Report, Section};
+use preyswarm_sim::campaign::{Experiment, Progress, draw_team, run_all, run_seed};
+use preyswarm_sim::config::{Config, ConfigError, Loaded};
+use preyswarm_sim::{RunError, RunOptions};
 use serde_json::json;
 use std::fmt;
 use std::path::PathBuf;
@@ -135,8 +135,8 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
         teams.push(team);
     }
     let progress = Progress::new(jobs.len(), o.quiet);
-    let logs = run_all(&jobs, RunOptions::default(), o.threads, &progress, |i, c, r| {
-        RunLogs::from_result(&r, c, &format!("run {}", i + 1))
+    let logs = run_all(&jobs, RunOptions::default(), o.threads, &progress, |i, _, r| {
+        RunLogs::from_result(&r, &format!("run {}", i + 1))
     })?;
     let (e0_logs, rest) = logs.split_at(o.e0_trials as usize);
     let (e1_logs, e2_logs) = rest.split_at(2);

@@ -33,7 +33,7 @@ pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<Pat
 /// `events.csv`: one row per logged event.
 pub fn events_csv(result: &RunResult) -> String {
     let mut s = String::from("time_s,robot,event\n");
-    for e in &result.events {
+    for e in result.events() {
         // Times are whole control cycles: tenths of a second, written exactly.
         let _ = writeln!(s, "{}.{},{},{}", e.cycle / 10, e.cycle % 10, result.robots[e.robot].name, e.kind.name());
     }
@@ -111,6 +111,19 @@ fn pretty(v: &serde_json::Value) -> Vec<u8> {
     let mut s = serde_json::to_string_pretty(v).expect("JSON values always serialise");
     s.push('\n');
     s.into_bytes()
+}
+
+/// Writes files given by their paths relative to `dir` (with `/` separators), each
+/// atomically and in the order given, creating the directories they need.
+pub fn write_files<'a>(dir: &Path, files: impl IntoIterator<Item = (&'a str, &'a [u8])>) -> std::io::Result<()> {
+    for (path, bytes) in files {
+        let full = dir.join(path);
+        let parent = full.parent().unwrap_or(dir);
+        std::fs::create_dir_all(parent)?;
+        let name = full.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        write_atomic(parent, &name, bytes)?;
+    }
+    Ok(())
 }
 
 /// Writes a whole run directory, creating it if needed (with `trajectory.bin` when the

@@ -1,19 +1,19 @@
 //! Whole robots in the world: the control program and the mechanics together.
 
-use preyswarm_lab::config::Loaded;
-use preyswarm_lab::run::Sim;
-use preyswarm_lab::{RunOptions, run};
 use preyswarm_robot::{EventKind, State};
+use preyswarm_sim::Sim;
+use preyswarm_sim::config::Loaded;
+use preyswarm_sim::{RunOptions, run};
 use preyswarm_world::{PreyArrival, PreySchedule, TraitDists, Vec2};
 
-fn config(sets: &[&str]) -> preyswarm_lab::Config {
+fn config(sets: &[&str]) -> preyswarm_sim::Config {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     Loaded::preset("thesis-efficiency", &sets).unwrap().config
 }
 
 /// A staged run: robots of the default trait distributions at given poses, prey at given
 /// places at time 0, robots starting as the configuration says.
-fn staged(cfg: &preyswarm_lab::Config, robots: &[(Vec2, f64)], prey: &[Vec2]) -> Sim {
+fn staged(cfg: &preyswarm_sim::Config, robots: &[(Vec2, f64)], prey: &[Vec2]) -> Sim {
     let traits = TraitDists::default();
     let bodies: Vec<_> = robots.iter().enumerate().map(|(i, &(p, h))| (traits.draw(1, i as u32 + 1), p, h)).collect();
     let schedule = PreySchedule { arrivals: prey.iter().map(|&pos| PreyArrival { second: 0, pos }).collect() };
@@ -115,7 +115,7 @@ fn two_robots_reaching_the_same_prey_both_grip_it_and_only_one_brings_it_home() 
 fn a_full_run_forages_adapts_and_splits() {
     let cfg = config(&[]);
     let r = run(&cfg, 4, RunOptions::default()).unwrap();
-    let kinds = |k: EventKind| r.events.iter().filter(|e| e.kind == k).count();
+    let kinds = |k: EventKind| r.events().iter().filter(|e| e.kind == k).count();
     assert!(kinds(EventKind::Exit) > 4 && kinds(EventKind::Retrieval) > 0 && kinds(EventKind::Timeout) > 0);
     assert!(r.prey_appeared > 0);
     let pl: Vec<f64> = r.robots.iter().map(|x| x.final_p_leave).collect();
@@ -139,7 +139,7 @@ fn duty_time_counts_trips_from_exit_to_retrieval_or_timeout() {
     // Recompute from the event list alone.
     let mut open = vec![None; 4];
     let mut total = 0.0;
-    for e in &r.events {
+    for e in &r.events() {
         match e.kind {
             EventKind::Exit => open[e.robot] = Some(e.time_s()),
             _ => {
@@ -164,8 +164,8 @@ fn the_time_to_find_preset_stops_when_the_prey_is_gripped() {
     assert_eq!(r.stopped_because.name(), "prey-found");
     let t = r.first_grasp_s.unwrap();
     assert!((r.duration_s - t).abs() < 1e-9);
-    assert_eq!(r.events[0].kind, EventKind::Exit);
-    assert_eq!(r.events[0].time_s(), 0.0);
+    assert_eq!(r.events()[0].kind, EventKind::Exit);
+    assert_eq!(r.events()[0].time_s(), 0.0);
 }
 
 #[test]

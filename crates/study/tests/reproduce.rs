@@ -1,12 +1,12 @@
 //! The campaign and its report: determinism, common random numbers, and logs from anywhere.
 
-use preyswarm_lab::analysis::{self, Pair, Section};
-use preyswarm_lab::campaign::{Experiment, draw_team, run_seed};
-use preyswarm_lab::config::Loaded;
-use preyswarm_lab::logs::RunLogs;
-use preyswarm_lab::reproduce::{ReproduceOptions, analyse_dirs, reproduce};
-use preyswarm_lab::run::Sim;
-use preyswarm_lab::{RunOptions, output, report, run};
+use preyswarm_report::Section;
+use preyswarm_sim::campaign::{Experiment, draw_team, run_seed};
+use preyswarm_sim::config::Loaded;
+use preyswarm_sim::{RunOptions, Sim, output, run};
+use preyswarm_study::analysis::{self, Pair};
+use preyswarm_study::logs::RunLogs;
+use preyswarm_study::reproduce::{ReproduceOptions, analyse_dirs, reproduce};
 
 fn tables(sections: &[Section]) -> Vec<(String, String)> {
     sections.iter().flat_map(|s| s.tables.iter().map(|t| (t.name.clone(), t.csv()))).collect()
@@ -90,7 +90,7 @@ fn analysing_written_run_directories_gives_the_same_tables_as_the_runs_themselve
             let r = run(&l.config, 100 + p, RunOptions::default()).unwrap();
             let d = dir.join(format!("{kind}{p}"));
             output::write_run(&d, &l, &r).unwrap();
-            in_process.push(RunLogs::from_result(&r, &l.config, "x"));
+            in_process.push(RunLogs::from_result(&r, "x"));
             if kind == "base" { bases.push(d) } else { controls.push(d) }
         }
     }
@@ -102,7 +102,8 @@ fn analysing_written_run_directories_gives_the_same_tables_as_the_runs_themselve
     assert_eq!(t_read, t_direct);
     // And the report is written whole.
     let out = dir.join("report");
-    report::write(&out, &read).unwrap();
+    let files = read.files();
+    output::write_files(&out, files.iter().map(|f| (f.path.as_str(), f.bytes.as_slice()))).unwrap();
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     for s in &read.sections {
         for f in &s.figures {

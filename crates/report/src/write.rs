@@ -1,24 +1,24 @@
-//! Writing a report directory: `index.html` (a self-contained page: figures beside it, no
-//! network needed), `report.md`, `figures/` (SVG and PNG), `tables/` (CSV) and
-//! `manifest.json`. Every file is written whole or not at all.
+//! The files of a report directory: `index.html` (a self-contained page: figures beside
+//! it, no network needed), `report.md`, `figures/` (SVG and PNG), `tables/` (CSV) and
+//! `manifest.json`, in the order they should be written (the manifest last).
 
-use crate::analysis::{Figure, Section, Table};
 use crate::figures::render_grid;
-use crate::output::write_atomic;
+use crate::{Figure, Report, Table};
 use std::fmt::Write as _;
-use std::path::Path;
 
-/// A whole report.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Report {
-    /// Title.
-    pub title: String,
-    /// Opening paragraphs.
-    pub intro: Vec<String>,
-    /// The sections, in order.
-    pub sections: Vec<Section>,
-    /// The manifest (version, seed, configurations).
-    pub manifest: serde_json::Value,
+/// One file of a report directory.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct OutFile {
+    /// Its path relative to the report directory, with `/` separators (`figures/e2_nu.svg`).
+    pub path: String,
+    /// Its contents.
+    pub bytes: Vec<u8>,
+}
+
+impl OutFile {
+    fn new(path: String, bytes: impl Into<Vec<u8>>) -> OutFile {
+        OutFile { path, bytes: bytes.into() }
+    }
 }
 
 fn html_escape(s: &str) -> String {
@@ -78,20 +78,24 @@ figcaption,.caption{color:#444;font-size:.92em;margin:.4em 0}table{border-collap
 td,th{border:1px solid #ccc;padding:.25em .6em;text-align:right}th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}\
 code{background:#f4f4f4;padding:0 .2em}nav a{margin-right:1em}";
 
-/// Renders a figure and writes it as `dir/NAME.svg` and `dir/NAME.png`.
-pub fn write_figure(dir: &Path, f: &Figure) -> std::io::Result<()> {
-    let r = render_grid(&f.panels, f.columns);
-    write_atomic(dir, &format!("{}.svg", f.name), r.svg.as_bytes())?;
-    write_atomic(dir, &format!("{}.png", f.name), &r.png)?;
-    Ok(())
+impl Figure {
+    /// Renders the figure: `NAME.svg` and `NAME.png`, paths relative to where they go.
+    pub fn files(&self) -> [OutFile; 2] {
+        let r = render_grid(&self.panels, self.columns);
+        [OutFile::new(format!("{}.svg", self.name), r.svg), OutFile::new(format!("{}.png", self.name), r.png)]
+    }
 }
 
-/// Writes the report into `dir`, creating it as needed.
-pub fn write(dir: &Path, report: &Report) -> std::io::Result<()> {
-    let figures = dir.join("figures");
-    let tables = dir.join("tables");
-    std::fs::create_dir_all(&figures)?;
-    std::fs::create_dir_all(&tables)?;
+impl Report {
+    /// Every file of the report directory, in writing order: figures and tables as they
+    /// come, then `report.md`, `index.html` and, last, `manifest.json`.
+    pub fn files(&self) -> Vec<OutFile> {
+        write_report(self)
+    }
+}
+
+fn write_report(report: &Report) -> Vec<OutFile> {
+    let mut files = Vec::new();
     let mut md = format!("# {}\n\n", report.title);
     let mut html = format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title><style>{STYLE}</style></head><body>\n<h1>{}</h1>\n",
@@ -115,7 +119,10 @@ pub fn write(dir: &Path, report: &Report) -> std::io::Result<()> {
             let _ = writeln!(html, "<p>{}</p>", inline_html(p));
         }
         for f in &s.figures {
-            write_figure(&figures, f)?;
+            for mut file in f.files() {
+                file.path = format!("figures/{}", file.path);
+                files.push(file);
+            }
             let _ = writeln!(
                 md,
                 "![{}](figures/{}.png)\n\n*Figure {}:* {} ([SVG](figures/{}.svg))\n",
@@ -129,7 +136,7 @@ pub fn write(dir: &Path, report: &Report) -> std::io::Result<()> {
             );
         }
         for t in &s.tables {
-            write_atomic(&tables, &format!("{}.csv", t.name), t.csv().as_bytes())?;
+            files.push(OutFile::new(format!("tables/{}.csv", t.name), t.csv()));
             let _ = writeln!(md, "*Table {}* ([CSV](tables/{}.csv)): {}\n", t.name, t.name, t.caption);
             let _ = writeln!(
                 html,
@@ -152,10 +159,10 @@ pub fn write(dir: &Path, report: &Report) -> std::io::Result<()> {
         }
     }
     html.push_str("</body></html>\n");
-    write_atomic(dir, "report.md", md.as_bytes())?;
-    write_atomic(dir, "index.html", html.as_bytes())?;
+    files.push(OutFile::new("report.md".into(), md));
+    files.push(OutFile::new("index.html".into(), html));
     let mut m = serde_json::to_string_pretty(&report.manifest).expect("JSON values serialise");
     m.push('\n');
-    write_atomic(dir, "manifest.json", m.as_bytes())?;
-    Ok(())
+    files.push(OutFile::new("manifest.json".into(), m));
+    files
 }

@@ -315,12 +315,14 @@ impl Loaded {
 
 /// Range checks that name the source and the key, for the configuration and for any
 /// other parameters set the same way (the model's).
-pub(crate) struct Check<'a> {
-    pub(crate) file: &'a str,
+pub struct Check<'a> {
+    /// The source named in errors.
+    pub file: &'a str,
 }
 
 impl Check<'_> {
-    pub(crate) fn fail(&self, key: &str, value: impl fmt::Display, allowed: &str) -> ConfigError {
+    /// The error for `key` = `value`, which is not `allowed`.
+    pub fn fail(&self, key: &str, value: impl fmt::Display, allowed: &str) -> ConfigError {
         ConfigError::Range {
             file: self.file.to_string(),
             key: key.to_string(),
@@ -335,7 +337,8 @@ impl Check<'_> {
         self.finite(key, v)?;
         if v > 0.0 { Ok(()) } else { Err(self.fail(key, v, "must be greater than 0")) }
     }
-    pub(crate) fn non_negative(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+    /// `v` is finite and at least 0.
+    pub fn non_negative(&self, key: &str, v: f64) -> Result<(), ConfigError> {
         self.finite(key, v)?;
         if v >= 0.0 { Ok(()) } else { Err(self.fail(key, v, "must be 0 or more")) }
     }

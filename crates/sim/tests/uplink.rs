@@ -1,12 +1,13 @@
 //! The log uplink: a log arrives exactly as the robot recorded it, or is reported lost.
 
-use preyswarm_lab::config::Loaded;
-use preyswarm_lab::uplink::{Channel, LostReason, Outcome, Receiver, UplinkParams, upload};
-use preyswarm_lab::{RunOptions, output, run};
 use preyswarm_robot::uplink::{
     AckStatus, MAX_PACKET, Packet, Sender, SenderState, UploadHeader, ack_packet, data_packet, parse_data, payloads,
 };
+use preyswarm_robot::uplink::{LostReason, Outcome, Receiver};
 use preyswarm_robot::{Event, EventKind, RuleKind};
+use preyswarm_sim::config::Loaded;
+use preyswarm_sim::uplink::{Channel, UplinkParams, upload};
+use preyswarm_sim::{RunOptions, output, run};
 use preyswarm_world::rng::{Stream, stream};
 use proptest::prelude::*;
 
@@ -50,7 +51,7 @@ fn an_empty_log_is_format_constants_count_and_trailer() {
 #[test]
 fn every_event_code_and_the_longest_run_round_trip() {
     // The longest run the configuration allows: 1e8 s = 1e9 control cycles.
-    let longest = (preyswarm_lab::config::MAX_DURATION_S * 10.0) as u32;
+    let longest = (preyswarm_sim::config::MAX_DURATION_S * 10.0) as u32;
     let log: Vec<Event> = EventKind::ALL
         .iter()
         .enumerate()
@@ -250,11 +251,11 @@ proptest! {
     /// an error, never a panic.
     #[test]
     fn the_configuration_loader_survives_arbitrary_text(text in "(\\PC|\n){0,400}", key in "[a-z_.]{1,30}", value in "\\PC{0,20}") {
-        if let Ok(l) = Loaded::from_text(&text, preyswarm_lab::config::Source::File("fuzz.toml".into()), &[]) {
-            let again = Loaded::from_text(&l.config.to_toml(), preyswarm_lab::config::Source::File("again.toml".into()), &[]).unwrap();
+        if let Ok(l) = Loaded::from_text(&text, preyswarm_sim::config::Source::File("fuzz.toml".into()), &[]) {
+            let again = Loaded::from_text(&l.config.to_toml(), preyswarm_sim::config::Source::File("again.toml".into()), &[]).unwrap();
             prop_assert_eq!(again.config, l.config);
         }
-        let _ = Loaded::from_text("", preyswarm_lab::config::Source::File("fuzz.toml".into()), &[format!("{key}={value}")]);
+        let _ = Loaded::from_text("", preyswarm_sim::config::Source::File("fuzz.toml".into()), &[format!("{key}={value}")]);
     }
 }
 
@@ -304,7 +305,7 @@ fn a_lost_log_is_named_and_left_out_of_the_analysis() {
         assert_eq!(robot.exits.is_some(), u.whole);
         if !u.whole {
             assert!(u.lost_reason.is_some());
-            assert!(r.events.iter().all(|e| r.robots[e.robot].name != robot.name), "no event of a lost log");
+            assert!(r.events().iter().all(|e| r.robots[e.robot].name != robot.name), "no event of a lost log");
         }
     }
     // The colony's duty time counts only the logs that arrived.

@@ -8,9 +8,11 @@
 //! leaving rule differs.
 
 use crate::config::Config;
-use crate::run::{RunError, RunOptions, RunResult, run};
+use crate::run::{RunOptions, RunResult, run};
+use crate::step::RunError;
 use preyswarm_world::rng::{Stream, stream, stream_seed};
 use rand::RngExt;
+#[cfg(feature = "parallel")]
 use rayon::prelude::*;
 use std::io::{IsTerminal, Write};
 use std::sync::Mutex;
@@ -98,6 +100,8 @@ impl Progress {
 /// Runs every (configuration, seed) on `threads` threads (all cores when `None`), turns
 /// each result into what the caller keeps with `keep(index, configuration, result)` on the
 /// worker (so large results need not pile up), and returns them in the order given.
+/// Without the `parallel` feature the runs go one after another, with the same results.
+#[cfg(feature = "parallel")]
 pub fn run_all<T: Send>(
     jobs: &[(Config, u64)],
     options: RunOptions,
@@ -119,6 +123,25 @@ pub fn run_all<T: Send>(
         Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build().expect("a thread pool").install(work),
         None => work(),
     }
+}
+
+/// See the `parallel` version: the same results, one run after another.
+#[cfg(not(feature = "parallel"))]
+pub fn run_all<T: Send>(
+    jobs: &[(Config, u64)],
+    options: RunOptions,
+    _threads: Option<usize>,
+    progress: &Progress,
+    keep: impl Fn(usize, &Config, RunResult) -> T + Sync,
+) -> Result<Vec<T>, RunError> {
+    jobs.iter()
+        .enumerate()
+        .map(|(i, (c, s))| {
+            let r = run(c, *s, options).map(|r| keep(i, c, r));
+            progress.tick();
+            r
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -5,94 +5,12 @@
 //! it shows and how it was computed. The inputs are [`RunLogs`], so the same analyses serve
 //! runs simulated here and logs from real robots or another simulator.
 
-use crate::figures::{Item, PALETTE, Plot, dashed, line, steps};
-use crate::logs::{RunLogs, Trips, natural, p_at};
+use crate::logs::{RunLogs, natural, p_at};
 use crate::stats::{self, Geometric};
+use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, dashed, line, steps};
 use preyswarm_robot::{CYCLES_PER_S, EventKind};
+use preyswarm_sim::tally::Trips;
 use std::collections::BTreeMap;
-
-/// A table: a CSV file and, when small, a table in the report.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Table {
-    /// File stem (`e2_performance` → `tables/e2_performance.csv`).
-    pub name: String,
-    /// What the table shows and how it was computed.
-    pub caption: String,
-    /// Column names.
-    pub header: Vec<String>,
-    /// Rows of cells.
-    pub rows: Vec<Vec<String>>,
-    /// Whether the report shows it in full (otherwise it links to the CSV).
-    pub inline: bool,
-}
-
-impl Table {
-    /// An empty table with these columns; `inline`: shown in full in the report.
-    pub fn new(name: &str, caption: &str, header: &[&str], inline: bool) -> Table {
-        Table {
-            name: name.into(),
-            caption: caption.into(),
-            header: header.iter().map(|s| s.to_string()).collect(),
-            rows: Vec::new(),
-            inline,
-        }
-    }
-
-    /// Appends a row.
-    pub fn push(&mut self, row: Vec<String>) {
-        self.rows.push(row);
-    }
-
-    /// The cell of row `row` in the column named `column`, if both exist.
-    pub fn cell(&self, row: usize, column: &str) -> Option<&str> {
-        let k = self.header.iter().position(|h| h == column)?;
-        self.rows.get(row)?.get(k).map(String::as_str)
-    }
-
-    /// The table as CSV.
-    pub fn csv(&self) -> String {
-        let mut s = self.header.join(",");
-        s.push('\n');
-        for r in &self.rows {
-            s.push_str(
-                &r.iter()
-                    .map(|c| if c.contains(',') { format!("\"{c}\"") } else { c.clone() })
-                    .collect::<Vec<_>>()
-                    .join(","),
-            );
-            s.push('\n');
-        }
-        s
-    }
-}
-
-/// A figure of one or more panels.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Figure {
-    /// File stem.
-    pub name: String,
-    /// What it shows and how it was computed.
-    pub caption: String,
-    /// Its panels.
-    pub panels: Vec<Plot>,
-    /// Panels per row.
-    pub columns: usize,
-}
-
-/// One part of the report.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Section {
-    /// Anchor.
-    pub id: String,
-    /// Heading.
-    pub title: String,
-    /// Paragraphs of text (plain, may contain `*emphasis*`).
-    pub paragraphs: Vec<String>,
-    /// Tables.
-    pub tables: Vec<Table>,
-    /// Figures.
-    pub figures: Vec<Figure>,
-}
 
 fn f(v: f64, digits: usize) -> String {
     if v.is_finite() { format!("{v:.digits$}") } else { String::new() }

@@ -1,7 +1,7 @@
 //! Prints a second-by-second trace of one run: each robot's state, behaviour, pose and
 //! readings. `cargo run -p preyswarm-lab --example trace -- PRESET SEED SECONDS [key=value...]`
-use preyswarm_lab::config::Loaded;
-use preyswarm_lab::run::Sim;
+use preyswarm_sim::Sim;
+use preyswarm_sim::config::Loaded;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

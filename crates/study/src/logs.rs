@@ -7,62 +7,12 @@
 //! the time series the prey in the arena. Runs simulated in this process are turned into
 //! the same form with [`RunLogs::from_result`].
 
-use crate::config::Config;
-use crate::run::RunResult;
 use preyswarm_robot::leaving::{LeavingParams, LeavingRule};
 use preyswarm_robot::{CYCLES_PER_S, Event, EventKind};
+use preyswarm_sim::RunResult;
+use preyswarm_sim::config::MAX_DURATION_S;
 use std::fmt;
 use std::path::Path;
-
-/// The colony's bookkeeping from its event logs (SPEC §7), fed events in time order: a
-/// trip runs from an *exit* to the next *retrieval* or *timeout*; duty time is the time
-/// spent in trips, a trip under way counted up to now. Times are in control cycles.
-#[derive(Clone, Debug)]
-pub struct Trips {
-    done: Vec<u64>,
-    open_since: Vec<Option<u32>>,
-    retrievals: u32,
-}
-
-impl Trips {
-    /// No trips yet, for `robots` robots.
-    pub fn new(robots: usize) -> Trips {
-        Trips { done: vec![0; robots], open_since: vec![None; robots], retrievals: 0 }
-    }
-
-    /// Robot `robot` logged `kind` at `cycle` (no earlier than any event before it).
-    pub fn on(&mut self, robot: usize, kind: EventKind, cycle: u32) {
-        match kind {
-            EventKind::Exit => self.open_since[robot] = Some(cycle),
-            EventKind::Retrieval | EventKind::Timeout => {
-                if let Some(s) = self.open_since[robot].take() {
-                    self.done[robot] += (cycle - s) as u64;
-                }
-                self.retrievals += (kind == EventKind::Retrieval) as u32;
-            }
-        }
-    }
-
-    /// Robot `robot`'s duty time by `cycle`, in cycles.
-    pub fn duty(&self, robot: usize, cycle: u32) -> u64 {
-        self.done[robot] + self.open_since[robot].map_or(0, |s| cycle.saturating_sub(s) as u64)
-    }
-
-    /// The colony's duty time by `cycle`, in cycles.
-    pub fn colony_duty(&self, cycle: u32) -> u64 {
-        (0..self.done.len()).map(|i| self.duty(i, cycle)).sum()
-    }
-
-    /// Retrievals so far.
-    pub fn retrievals(&self) -> u32 {
-        self.retrievals
-    }
-
-    /// Robots in a trip now.
-    pub fn under_way(&self) -> u32 {
-        self.open_since.iter().filter(|o| o.is_some()).count() as u32
-    }
-}
 
 /// One robot's log.
 #[derive(Clone, Debug, PartialEq)]
@@ -117,26 +67,20 @@ impl fmt::Display for LogError {
 impl std::error::Error for LogError {}
 
 impl RunLogs {
-    /// The logs of a run simulated here (those that reached the base).
-    pub fn from_result(result: &RunResult, config: &Config, label: &str) -> RunLogs {
-        let mut robots: Vec<RobotLog> = result
+    /// The logs of a run simulated here (those that reached the base), as
+    /// [`RunLogs::read_dir`] reads them from its run directory.
+    pub fn from_result(result: &RunResult, label: &str) -> RunLogs {
+        let robots = result
             .robots
             .iter()
-            .filter(|r| r.exits.is_some())
-            .map(|r| RobotLog { name: r.name.clone(), events: Vec::new() })
+            .filter_map(|r| r.log.as_ref().map(|log| RobotLog { name: r.name.clone(), events: log.clone() }))
             .collect();
-        for e in &result.events {
-            let name = &result.robots[e.robot].name;
-            if let Some(r) = robots.iter_mut().find(|r| &r.name == name) {
-                r.events.push(Event { cycle: e.cycle, kind: e.kind });
-            }
-        }
         RunLogs {
             label: label.to_string(),
             duration_s: result.duration_s,
             robots,
             lost: result.logs_lost().iter().map(|s| s.to_string()).collect(),
-            leaving: config.leaving,
+            leaving: result.config.leaving,
             prey_in_arena: (!result.timeseries.is_empty())
                 .then(|| result.timeseries.iter().map(|r| r.prey_in_arena).collect()),
             prey_appeared: Some(result.prey_appeared),
@@ -273,8 +217,8 @@ pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
             return Err(err(n, format!("expected 3 fields (time_s,robot,event), found {}", f.len())));
         }
         let t: f64 = f[0].parse().map_err(|_| err(n, format!("time `{}` is not a number", f[0])))?;
-        if !t.is_finite() || !(0.0..=crate::config::MAX_DURATION_S).contains(&t) {
-            return Err(err(n, format!("time {t} is outside [0, {}] s", crate::config::MAX_DURATION_S)));
+        if !t.is_finite() || !(0.0..=MAX_DURATION_S).contains(&t) {
+            return Err(err(n, format!("time {t} is outside [0, {}] s", MAX_DURATION_S)));
         }
         if f[1].is_empty() {
             return Err(err(n, "empty robot name".into()));

@@ -1,0 +1,357 @@
+//! One run to its stop condition: step the colony, upload every robot's log, and gather
+//! what arrived into a [`RunResult`], the in-memory form of a run directory.
+//!
+//! At each whole second the run records a row of the time series (docs/model.md,
+//! "Observation"). A run is a pure function of its configuration and seed.
+
+use crate::config::{Config, Stop};
+use crate::record::Recorder;
+use crate::step::{RunError, Sim, robot_name};
+use crate::tally::Trips;
+use crate::uplink::{Channel, upload};
+use preyswarm_robot::uplink::{Outcome, UploadHeader};
+use preyswarm_robot::{CYCLES_PER_S, Event, EventKind, State, Thresholds, seconds};
+use preyswarm_world::Traits;
+use preyswarm_world::rng::{Stream, stream};
+use serde::Serialize;
+
+/// What to record besides the event logs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RunOptions {
+    /// Record a time-series row every simulated second.
+    pub timeseries: bool,
+    /// Record a trajectory frame every this many control cycles (0: none).
+    pub trajectory_every: u32,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions { timeseries: true, trajectory_every: 0 }
+    }
+}
+
+/// One logged event of one robot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoggedEvent {
+    /// Control cycles since the start of the experiment (the robot's clock).
+    pub cycle: u32,
+    /// Index of the robot in the run.
+    pub robot: usize,
+    /// The event.
+    pub kind: EventKind,
+}
+
+impl LoggedEvent {
+    /// Seconds since the start of the experiment.
+    pub fn time_s(&self) -> f64 {
+        seconds(self.cycle as u64)
+    }
+}
+
+/// One row of the time series, at a whole second.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// Seconds since the start.
+    pub time_s: u32,
+    /// Robots in each state, in the order of [`State::ALL`].
+    pub states: [u32; 5],
+    /// Prey lying in the arena (free or held).
+    pub prey_in_arena: u32,
+    /// Prey put down so far.
+    pub prey_appeared: u32,
+    /// Prey released inside the nest so far (ground truth).
+    pub prey_retrieved: u32,
+    /// Retrieval events so far, in the logs that reached the base.
+    pub retrievals: u32,
+    /// Colony duty time so far, in robot-seconds (SPEC §7), from the logs that reached the
+    /// base.
+    pub duty_time_s: f64,
+    /// Each robot's leaving probability.
+    pub p_leave: Vec<f64>,
+}
+
+impl Row {
+    /// ν: retrievals logged per second of colony duty time; `None` before any duty time.
+    pub fn nu(&self) -> Option<f64> {
+        (self.duty_time_s > 0.0).then(|| self.retrievals as f64 / self.duty_time_s)
+    }
+}
+
+/// How a robot's log upload went, for the summary.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct UploadSummary {
+    /// The base rebuilt the log exactly.
+    pub whole: bool,
+    /// Why not, if not.
+    pub lost_reason: Option<String>,
+    /// Packets in the upload.
+    pub packets: u32,
+    /// Packets the robot put on the air, repeats included.
+    pub packets_sent: u32,
+    /// Simulated time the upload took, in seconds.
+    pub time_s: f64,
+    /// The robot saw every packet acknowledged (it may not, though the base has the log,
+    /// when the last acknowledgements were all lost).
+    pub robot_delivered: bool,
+}
+
+/// What is known about one robot at the end of a run: its entry of `summary.json`, and
+/// its log as the base received it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RobotRecord {
+    /// Its name (Mind1 for pool robot 1).
+    pub name: String,
+    /// Its pool number.
+    pub pool_id: u32,
+    /// P_l at the end.
+    pub final_p_leave: f64,
+    /// When P_l first reached P_min, in seconds, if it did.
+    pub reached_p_min_s: Option<f64>,
+    /// Exits in its uploaded log (`None` if the log was lost).
+    pub exits: Option<u32>,
+    /// Retrievals in its uploaded log.
+    pub retrievals: Option<u32>,
+    /// Timeouts in its uploaded log.
+    pub timeouts: Option<u32>,
+    /// Its duty time from its uploaded log, in seconds.
+    pub duty_time_s: Option<f64>,
+    /// How its upload went (`None` with the link switched off).
+    pub upload: Option<UploadSummary>,
+    /// Distance its tracks drove, in metres.
+    pub distance_m: f64,
+    /// State at the end.
+    pub final_state: &'static str,
+    /// Its individual traits.
+    pub traits: Traits,
+    /// Its calibrated thresholds.
+    pub thresholds: Thresholds,
+    /// Its event log as the base rebuilt it (`None` if lost), in time order: its rows of
+    /// `events.csv`.
+    #[serde(skip)]
+    pub log: Option<Vec<Event>>,
+    /// The constants its upload's header carried (`None` if the log was lost).
+    #[serde(skip)]
+    pub header: Option<UploadHeader>,
+}
+
+/// The outcome of a run: the same content as its run directory (the configuration and
+/// seed of `manifest.json`, the robots' logs of `events.csv`, `timeseries.csv`,
+/// `summary.json`), so that an analysis takes it from memory or from disk alike.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunResult {
+    /// The resolved configuration.
+    pub config: Config,
+    /// The seed.
+    pub seed: u64,
+    /// Simulated time, in seconds.
+    pub duration_s: f64,
+    /// Why the run stopped.
+    pub stopped_because: Stop,
+    /// One row per simulated second (empty if not recorded).
+    pub timeseries: Vec<Row>,
+    /// Per robot, with its log.
+    pub robots: Vec<RobotRecord>,
+    /// Prey put down.
+    pub prey_appeared: u32,
+    /// Prey retrieved (ground truth).
+    pub prey_retrieved: u32,
+    /// Colony duty time at the end, from the logs that reached the base.
+    pub duty_time_s: f64,
+    /// When a gripper first closed on a prey.
+    pub first_grasp_s: Option<f64>,
+    /// Robot control cycles simulated (robots × cycles).
+    pub robot_cycles: u64,
+    /// The trajectory recording, if asked for (see [`crate::record`]).
+    pub trajectory: Option<Vec<u8>>,
+}
+
+impl RunResult {
+    /// Retrieval events in the logs that reached the base.
+    pub fn retrievals(&self) -> u32 {
+        self.count(EventKind::Retrieval)
+    }
+    /// Events of `kind` in the logs that reached the base.
+    pub fn count(&self, kind: EventKind) -> u32 {
+        self.robots.iter().flat_map(|r| r.log.iter().flatten()).filter(|e| e.kind == kind).count() as u32
+    }
+    /// ν at the end.
+    pub fn nu(&self) -> Option<f64> {
+        (self.duty_time_s > 0.0).then(|| self.retrievals() as f64 / self.duty_time_s)
+    }
+    /// The robots whose logs did not reach the base whole.
+    pub fn logs_lost(&self) -> Vec<&str> {
+        self.robots.iter().filter(|r| r.log.is_none()).map(|r| r.name.as_str()).collect()
+    }
+    /// Every event of the logs that reached the base, in time order (ties by robot): the
+    /// rows of `events.csv`.
+    pub fn events(&self) -> Vec<LoggedEvent> {
+        let mut events: Vec<LoggedEvent> = self
+            .robots
+            .iter()
+            .enumerate()
+            .filter_map(|(i, r)| r.log.as_ref().map(|l| (i, l)))
+            .flat_map(|(i, l)| l.iter().map(move |e| LoggedEvent { cycle: e.cycle, robot: i, kind: e.kind }))
+            .collect();
+        events.sort_by(|a, b| a.cycle.cmp(&b.cycle).then(a.robot.cmp(&b.robot)));
+        events
+    }
+}
+
+/// Runs an experiment to its stop condition, then uploads every robot's log (or takes it
+/// directly, with the link switched off) and computes the outputs from what arrived.
+pub fn run(config: &Config, seed: u64, options: RunOptions) -> Result<RunResult, RunError> {
+    let mut sim = Sim::new(config, seed)?;
+    let n = sim.controllers.len();
+    let total_cycles = (config.run.duration * CYCLES_PER_S as f64).round() as u64;
+    let p_min = config.leaving.p_min;
+    let mut seen = vec![0usize; n];
+    let mut reached_p_min: Vec<Option<f64>> =
+        sim.controllers.iter().map(|c| (c.leaving_probability() <= p_min).then_some(0.0)).collect();
+    // Reserve for ordinary runs; a very long one grows as it goes.
+    let mut timeseries =
+        Vec::with_capacity(if options.timeseries { (config.run.duration as usize + 1).min(100_000) } else { 0 });
+    let mut stopped = Stop::Duration;
+    let scheduled = {
+        let p = &config.prey;
+        (p.rate == 0.0).then_some(p.initial)
+    };
+    if options.timeseries {
+        timeseries.push(row(&sim, 0));
+    }
+    let mut recorder = (options.trajectory_every > 0).then(|| Recorder::new(&sim, options.trajectory_every));
+    if let Some(r) = recorder.as_mut() {
+        r.frame(&sim, 0);
+    }
+    let mut cycle = 0u64;
+    while cycle < total_cycles {
+        sim.step();
+        cycle += 1;
+        if let Some(r) = recorder.as_mut()
+            && cycle.is_multiple_of(r.cycles_per_frame() as u64)
+        {
+            r.frame(&sim, cycle as u32);
+        }
+        for (i, c) in sim.controllers.iter().enumerate() {
+            if c.log().len() != seen[i] {
+                seen[i] = c.log().len();
+                if reached_p_min[i].is_none() && c.leaving_probability() <= p_min {
+                    reached_p_min[i] = Some(c.time_s());
+                }
+            }
+        }
+        if cycle.is_multiple_of(CYCLES_PER_S as u64) && options.timeseries {
+            timeseries.push(row(&sim, (cycle / CYCLES_PER_S as u64) as u32));
+        }
+        let done = match config.run.stop {
+            Stop::Duration => false,
+            Stop::PreyFound => sim.world.first_grasp_s().is_some(),
+            Stop::AllRetrieved => scheduled.is_some_and(|k| sim.world.prey_retrieved() >= k),
+        };
+        if done {
+            stopped = config.run.stop;
+            break;
+        }
+    }
+    let end = cycle as u32;
+
+    // The logs reach the base.
+    let mut robots = Vec::with_capacity(n);
+    for (i, c) in sim.controllers.iter().enumerate() {
+        let (log, header, upload_summary) = if config.uplink.enabled {
+            let header = c.upload_header(sim.members[i]);
+            let mut channel = Channel::new(config.uplink, stream(seed, Stream::Uplink, i as u64));
+            let report = upload(&header, c.log(), &config.uplink, &mut channel);
+            let (arrived, reason) = match report.outcome {
+                Outcome::Whole { header, records } => (Some((records, header)), None),
+                Outcome::Lost(r) => (None, Some(r.to_string())),
+            };
+            let summary = UploadSummary {
+                whole: arrived.is_some(),
+                lost_reason: reason,
+                packets: report.packets,
+                packets_sent: report.packets_sent,
+                time_s: report.time_s,
+                robot_delivered: report.robot_delivered,
+            };
+            let (log, header) = arrived.unzip();
+            (log, header, Some(summary))
+        } else {
+            (Some(c.log().to_vec()), Some(c.upload_header(sim.members[i])), None)
+        };
+        let count = |k: EventKind| log.as_ref().map(|l| l.iter().filter(|e| e.kind == k).count() as u32);
+        robots.push(RobotRecord {
+            name: robot_name(sim.members[i]),
+            pool_id: sim.members[i],
+            final_p_leave: c.leaving_probability(),
+            reached_p_min_s: reached_p_min[i],
+            exits: count(EventKind::Exit),
+            retrievals: count(EventKind::Retrieval),
+            timeouts: count(EventKind::Timeout),
+            duty_time_s: None,
+            upload: upload_summary,
+            distance_m: sim.world.robot(i).distance,
+            final_state: c.state().name(),
+            traits: *sim.world.traits(i),
+            thresholds: *c.thresholds(),
+            log,
+            header,
+        });
+    }
+    let mut result = RunResult {
+        config: config.clone(),
+        seed,
+        duration_s: seconds(cycle),
+        stopped_because: stopped,
+        timeseries,
+        duty_time_s: 0.0,
+        robots,
+        prey_appeared: sim.world.prey_appeared(),
+        prey_retrieved: sim.world.prey_retrieved(),
+        first_grasp_s: sim.world.first_grasp_s(),
+        robot_cycles: cycle * n as u64,
+        trajectory: recorder.map(|r| r.finish()),
+    };
+    tally_logs(&mut result, end);
+    Ok(result)
+}
+
+/// Fills the time series' retrievals and duty time, each robot's duty time and the
+/// colony's, from the logs that reached the base, in one pass of one tally.
+fn tally_logs(result: &mut RunResult, end: u32) {
+    let events: Vec<(u32, usize, EventKind)> = result.events().iter().map(|e| (e.cycle, e.robot, e.kind)).collect();
+    let mut trips = Trips::new(result.robots.len());
+    let mut next = 0;
+    for row in &mut result.timeseries {
+        let now = row.time_s * CYCLES_PER_S;
+        trips.feed_until(&events, &mut next, now);
+        row.retrievals = trips.retrievals();
+        row.duty_time_s = trips.colony_duty_s(now);
+    }
+    trips.feed_until(&events, &mut next, u32::MAX);
+    for (i, r) in result.robots.iter_mut().enumerate() {
+        r.duty_time_s = r.log.as_ref().map(|_| seconds(trips.duty(i, end)));
+    }
+    result.duty_time_s = trips.colony_duty_s(end);
+}
+
+fn row(sim: &Sim, second: u32) -> Row {
+    let mut states = [0u32; 5];
+    for c in &sim.controllers {
+        states[c.state().index()] += 1;
+    }
+    Row {
+        time_s: second,
+        states,
+        prey_in_arena: sim.world.prey_in_arena() as u32,
+        prey_appeared: sim.world.prey_appeared(),
+        prey_retrieved: sim.world.prey_retrieved(),
+        retrievals: 0,
+        duty_time_s: 0.0,
+        p_leave: sim.controllers.iter().map(|c| c.leaving_probability()).collect(),
+    }
+}
+
+/// The names of the states in time-series column order.
+pub fn state_names() -> [&'static str; 5] {
+    State::ALL.map(|s| s.name())
+}

@@ -1,0 +1,158 @@
+//! A run set up and ready to step: the world, the robots' controllers, and the one
+//! control cycle that moves them all (docs/model.md, "Process overview and scheduling").
+//!
+//! Each 100 ms cycle follows ARGoS's tick order: every controller turns the readings of
+//! the last sense into commands (control), the world applies them and moves (actuate,
+//! physics), then senses again.
+
+use crate::config::{Config, ConfigError, Start};
+use preyswarm_robot::{CalibrationError, Controller, Readings, Thresholds};
+use preyswarm_world::rng::{Stream, stream_seed};
+use preyswarm_world::world::{calibration_samples, nest_poses};
+use preyswarm_world::{PreySchedule, Traits, World};
+use std::fmt;
+
+/// Why a run could not start.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunError {
+    /// The configuration has a value out of its allowed range (a configuration built in
+    /// code rather than loaded, which validates on loading).
+    Invalid(ConfigError),
+    /// The robots do not fit in the arena at the start.
+    NoRoom {
+        /// How many robots were asked for.
+        robots: usize,
+    },
+    /// A robot's thresholds could not be calibrated.
+    Calibration {
+        /// The robot's name.
+        robot: String,
+        /// Why.
+        cause: CalibrationError,
+    },
+}
+
+impl fmt::Display for RunError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RunError::Invalid(e) => write!(f, "{e}"),
+            RunError::NoRoom { robots } => {
+                write!(f, "{robots} robots do not fit in the arena (raise arena.radius or lower colony.robots)")
+            }
+            RunError::Calibration { robot, cause } => write!(f, "{robot}: {cause}"),
+        }
+    }
+}
+
+impl std::error::Error for RunError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            RunError::Invalid(e) => Some(e),
+            RunError::NoRoom { .. } => None,
+            RunError::Calibration { cause, .. } => Some(cause),
+        }
+    }
+}
+
+/// The robot's name for a pool number.
+pub fn robot_name(pool_id: u32) -> String {
+    format!("Mind{pool_id}")
+}
+
+/// A run set up and ready to step: the world and the robots. Used by [`run`], and by
+/// anyone who wants to watch a run step by step.
+pub struct Sim {
+    /// The world.
+    pub world: World,
+    /// One controller per robot.
+    pub controllers: Vec<Controller>,
+    /// The robots' pool numbers.
+    pub members: Vec<u32>,
+    readings: Vec<Readings>,
+    commands: Vec<preyswarm_robot::Command>,
+}
+
+impl Sim {
+    /// Builds the world and calibrates every robot.
+    pub fn new(config: &Config, seed: u64) -> Result<Sim, RunError> {
+        config.validate("configuration").map_err(RunError::Invalid)?;
+        let wp = config.world_params();
+        let members = config.members();
+        let n = members.len();
+        let poses = nest_poses(&wp, n, config.colony.start_inner, config.colony.start_outer)
+            .ok_or(RunError::NoRoom { robots: n })?;
+        let pool_seed = config.colony.pool_seed.unwrap_or(seed);
+        let traits: Vec<Traits> = members.iter().map(|&id| config.traits.draw(pool_seed, id)).collect();
+        let bodies: Vec<_> = traits.iter().zip(&poses).map(|(&t, &(pos, heading))| (t, pos, heading)).collect();
+        let seconds = config.run.duration.ceil() as u32;
+        let schedule = PreySchedule::generate(&wp.prey, seconds, seed);
+        Sim::build(config, seed, &bodies, schedule, &members)
+    }
+
+    /// Builds a run with explicit bodies (traits, position, heading), prey schedule and pool
+    /// numbers instead of those the configuration would draw: for staged situations in
+    /// tests, and for designs that share a schedule between runs.
+    pub fn with_setup(
+        config: &Config,
+        seed: u64,
+        bodies: &[(Traits, preyswarm_world::Vec2, f64)],
+        schedule: PreySchedule,
+        members: &[u32],
+    ) -> Result<Sim, RunError> {
+        config.validate("configuration").map_err(RunError::Invalid)?;
+        Sim::build(config, seed, bodies, schedule, members)
+    }
+
+    /// [`Sim::with_setup`] of a configuration already validated.
+    fn build(
+        config: &Config,
+        seed: u64,
+        bodies: &[(Traits, preyswarm_world::Vec2, f64)],
+        schedule: PreySchedule,
+        members: &[u32],
+    ) -> Result<Sim, RunError> {
+        let wp = config.world_params();
+        let mut controllers = Vec::with_capacity(bodies.len());
+        for (i, (traits, _, _)) in bodies.iter().enumerate() {
+            let [grip, ahead, nest] = calibration_samples(&wp, traits, seed, i as u64);
+            let samples =
+                preyswarm_robot::CalibrationSamples { prey_in_gripper: &grip, prey_ahead: &ahead, in_nest: &nest };
+            let thresholds = Thresholds::calibrate(&samples, &config.controller.calibration)
+                .map_err(|cause| RunError::Calibration { robot: robot_name(members[i]), cause })?;
+            let mut c = Controller::new(
+                config.controller,
+                thresholds,
+                config.leaving.build(),
+                stream_seed(seed, Stream::Controller, i as u64),
+            );
+            if config.colony.start == Start::Search {
+                c.start_searching();
+            }
+            controllers.push(c);
+        }
+        let mut world = World::new(wp, bodies, schedule, seed);
+        let mut readings = vec![Readings::default(); bodies.len()];
+        world.sense(&mut readings);
+        Ok(Sim {
+            world,
+            controllers,
+            members: members.to_vec(),
+            readings,
+            commands: vec![preyswarm_robot::Command::STOP; bodies.len()],
+        })
+    }
+
+    /// The readings each robot will act on in its next control cycle.
+    pub fn readings(&self) -> &[Readings] {
+        &self.readings
+    }
+
+    /// One control cycle of every robot, then one world step and a new sense.
+    pub fn step(&mut self) {
+        for ((c, r), m) in self.controllers.iter_mut().zip(&self.readings).zip(&mut self.commands) {
+            *m = c.step(r);
+        }
+        self.world.step(&self.commands);
+        self.world.sense(&mut self.readings);
+    }
+}
