@@ -1,0 +1,111 @@
+//! E0: the time a lone robot takes to find a prey, against a geometric distribution
+//! (docs/model.md, "Experiments").
+
+use super::f;
+use crate::logs::RunLogs;
+use crate::stats::{self, Geometric};
+use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, line, steps};
+/// E0: the time a lone robot takes to find a prey, against a geometric distribution.
+pub fn e0(trials: &[RunLogs], cap_s: f64) -> (Section, Option<f64>) {
+    let mut found: Vec<(usize, f64)> = Vec::new();
+    for (i, t) in trials.iter().enumerate() {
+        if let Some(g) = t.first_grasp_s
+            && g < cap_s
+        {
+            found.push((i, g));
+        }
+    }
+    let times: Vec<f64> = found.iter().map(|x| x.1).collect();
+    let mut table = Table::new(
+        "e0_time_to_find",
+        "Time from the start of the search to the gripper closing on the prey, per trial (the experimenter's stopwatch; trials that hit the cap are censored and left out).",
+        &["trial", "robot", "time_to_find_s"],
+        true,
+    );
+    for (i, t) in trials.iter().enumerate() {
+        let robot = t.robots.first().map(|r| r.name.clone()).unwrap_or_default();
+        let v = found.iter().find(|x| x.0 == i).map(|x| f(x.1, 1)).unwrap_or_else(|| "censored".into());
+        table.push(vec![(i + 1).to_string(), robot, v]);
+    }
+    let mut paragraphs = vec![format!(
+        "{} trials, one robot and one prey placed uniformly over the annulus each, no search timeout (preset `thesis-time-to-find`); {} found the prey before the {} s cap.",
+        trials.len(),
+        times.len(),
+        cap_s
+    )];
+    if times.is_empty() {
+        paragraphs.push("No trial found its prey: nothing to fit.".into());
+        return (
+            Section {
+                id: "e0".into(),
+                title: "E0 — Time to find a prey".into(),
+                paragraphs,
+                tables: vec![table],
+                figures: vec![],
+            },
+            None,
+        );
+    }
+    let m = stats::mean(&times);
+    let g = Geometric::with_mean(m);
+    let ks = stats::ks_one_sample(&times, |v| g.cdf(v));
+    let t_l = g.median();
+    paragraphs.push(format!(
+        "Mean time to find {:.1} s (sd {:.1} s). Geometric distribution on whole seconds with the same mean: p = {:.5} per second. Kolmogorov–Smirnov D = {:.3}, p = {:.3} (exact distribution of D for n = {}; the parameter was estimated from the same data, which makes the test conservative). The geometric median, the T_L this arena implies (a lone robot finds a prey before giving up with probability 1/2), is **{:.0} s** (the thesis used 228 s).",
+        m,
+        stats::sd(&times),
+        g.p,
+        ks.statistic,
+        ks.p,
+        times.len(),
+        t_l
+    ));
+    let mut fit = Table::new(
+        "e0_fit",
+        "The geometric fit and the T_L it implies.",
+        &["n", "mean_s", "sd_s", "geometric_p_per_s", "ks_d", "ks_p", "t_l_s"],
+        true,
+    );
+    fit.push(vec![
+        times.len().to_string(),
+        f(m, 1),
+        f(stats::sd(&times), 1),
+        f(g.p, 6),
+        f(ks.statistic, 4),
+        f(ks.p, 4),
+        f(t_l, 0),
+    ]);
+    let mut sorted = times.clone();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len() as f64;
+    let mut ecdf = vec![(0.0, 0.0)];
+    for (i, &v) in sorted.iter().enumerate() {
+        ecdf.push((v, (i + 1) as f64 / n));
+    }
+    let xmax = (sorted.last().copied().unwrap_or(1.0) * 1.15).max(t_l * 1.2);
+    ecdf.push((xmax, 1.0));
+    let geo: Vec<(f64, f64)> = (0..=200).map(|k| k as f64 * xmax / 200.0).map(|x| (x, g.cdf(x))).collect();
+    let plot = Plot::new("Time to find a prey", "time to find (s)", "cumulative probability", (0.0, xmax), (0.0, 1.0))
+        .with(steps("empirical CDF", ecdf, PALETTE[0]))
+        .with(line(&format!("geometric, mean {m:.0} s"), geo, PALETTE[1]))
+        .with(Item::VLine { label: Some(format!("T_L = median = {t_l:.0} s")), x: t_l, color: PALETTE[7].into() });
+    let figure = Figure {
+        name: "e0_time_to_find".into(),
+        caption: format!(
+            "Empirical CDF of the time to find a prey over {} trials (steps) against the geometric distribution with the same mean; the dashed line is its median, the implied T_L.",
+            times.len()
+        ),
+        panels: vec![plot],
+        columns: 1,
+    };
+    (
+        Section {
+            id: "e0".into(),
+            title: "E0 — Time to find a prey".into(),
+            paragraphs,
+            tables: vec![fit, table],
+            figures: vec![figure],
+        },
+        Some(t_l),
+    )
+}

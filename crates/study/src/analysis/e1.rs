@@ -1,0 +1,93 @@
+//! E1: the Fixed against the Variable Delta Rule, each robot's P_l over time with the prey
+//! left (docs/model.md, "Experiments").
+
+use super::{curves, f, lost_note, opt};
+use crate::logs::RunLogs;
+use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, steps};
+use preyswarm_robot::{CYCLES_PER_S, EventKind};
+
+/// E1: each robot's P_l over time under VDR and FDR, with the prey left.
+pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
+    let mut table = Table::new(
+        "e1_p_min",
+        "When each robot's P_l first reached P_min (replayed from its log with the run's rule), and its outcomes.",
+        &["rule", "robot", "reached_p_min_s", "retrievals", "timeouts", "final_p_l"],
+        true,
+    );
+    let mut panels = Vec::new();
+    let mut prey_panels = Vec::new();
+    let mut paragraphs = vec![format!(
+        "Four robots, {initial_prey} prey placed at the start and none added (presets `thesis-vdr` and `thesis-fdr`, same seed, so the same robots and the same prey). P_l is replayed from each robot's log with the rule and constants the robot reported."
+    )];
+    for (name, run) in [("VDR", vdr), ("FDR", fdr)] {
+        let end = run.duration_s;
+        let p_min = run.leaving.p_min;
+        let mut plot = Plot::new(
+            &format!("{name}: P_l of each robot"),
+            "time (s)",
+            "leaving probability P_l",
+            (0.0, end),
+            (0.0, run.leaving.p_max * 1.1),
+        );
+        let mut reached = Vec::new();
+        for (k, r) in run.robots.iter().enumerate() {
+            let replay = run.replay_p_leave(r);
+            let mut pts: Vec<(f64, f64)> = replay.iter().map(|&(c, p)| (c as f64 / CYCLES_PER_S as f64, p)).collect();
+            pts.push((end, replay.last().map_or(0.0, |x| x.1)));
+            let t_min = replay.iter().find(|x| x.1 <= p_min).map(|x| x.0 as f64 / CYCLES_PER_S as f64);
+            reached.push(t_min);
+            let count = |kind| r.events.iter().filter(|e| e.kind == kind).count();
+            table.push(vec![
+                name.into(),
+                r.name.clone(),
+                opt(t_min, 1),
+                count(EventKind::Retrieval).to_string(),
+                count(EventKind::Timeout).to_string(),
+                f(replay.last().map_or(0.0, |x| x.1), 4),
+            ]);
+            plot = plot.with(steps(&r.name, pts, PALETTE[k % PALETTE.len()]));
+        }
+        plot = plot.with(Item::HLine { label: Some("P_min".into()), y: p_min, color: PALETTE[7].into() });
+        panels.push(plot);
+        let grid: Vec<u32> = (0..=end as u32).step_by(5).collect();
+        let c = curves(run, &grid);
+        let left: Vec<(f64, f64)> =
+            grid.iter().zip(&c.retrievals).map(|(&t, &r)| (t as f64, initial_prey.saturating_sub(r) as f64)).collect();
+        prey_panels.push(
+            Plot::new(
+                &format!("{name}: prey left"),
+                "time (s)",
+                "prey left in the arena",
+                (0.0, end),
+                (0.0, initial_prey as f64 + 0.5),
+            )
+            .with(steps("prey left", left, PALETTE[2])),
+        );
+        let all = reached.iter().all(|r| r.is_some());
+        let last = reached.iter().flatten().cloned().fold(0.0, f64::max);
+        paragraphs.push(format!(
+            "{name}: {} of {} robots reached P_min{}; {} of {initial_prey} prey retrieved by {:.0} s.",
+            reached.iter().flatten().count(),
+            reached.len(),
+            if all { format!(", the last at {last:.0} s") } else { String::new() },
+            c.retrievals.last().copied().unwrap_or(0),
+            end
+        ));
+    }
+    if let Some(n) = lost_note(&[("VDR", vdr), ("FDR", fdr)]) {
+        paragraphs.push(n);
+    }
+    panels.extend(prey_panels);
+    Section {
+        id: "e1".into(),
+        title: "E1 — Fixed against Variable Delta Rule".into(),
+        paragraphs,
+        tables: vec![table],
+        figures: vec![Figure {
+            name: "e1_p_leave".into(),
+            caption: "Top: each robot's leaving probability over time under VDR (left) and FDR (right), replayed from its log; the dashed line is P_min. Bottom: prey left in the arena (initial prey minus retrievals logged).".into(),
+            panels,
+            columns: 2,
+        }],
+    }
+}
