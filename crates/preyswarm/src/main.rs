@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use preyswarm_report::Report;
-use preyswarm_sim::config::Loaded;
+use preyswarm_sim::config::{Checked, Loaded};
 use preyswarm_sim::{bench, output, presets, run};
 use preyswarm_study::{model, reproduce};
 use std::path::PathBuf;
@@ -42,7 +42,7 @@ enum Command {
     /// List the built-in presets.
     Presets,
     /// Print the fully resolved configuration of a preset or file as TOML.
-    Config(Source),
+    Config(ConfigArgs),
     /// Measure simulation throughput in robot-seconds per wall-second (one thread).
     Bench(BenchArgs),
     /// Measure the log uplink: logs delivered whole, upload time and altered logs against loss.
@@ -55,6 +55,19 @@ enum Command {
     Model(ModelArgs),
     /// Watch a colony in the browser, live or replayed from `run --record`.
     View(ViewArgs),
+}
+
+#[derive(Args)]
+struct ConfigArgs {
+    #[command(flatten)]
+    source: Source,
+    /// Print every key with its value, unit, provenance (thesis, calibrated or our choice)
+    /// and meaning, instead of the TOML.
+    #[arg(long)]
+    explain: bool,
+    /// With --explain: as a Markdown table.
+    #[arg(long, requires = "explain")]
+    markdown: bool,
 }
 
 #[derive(Args)]
@@ -247,10 +260,11 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
 
 fn bench_cmd(a: &BenchArgs) -> Result<()> {
     let preset = Loaded::preset("thesis-efficiency", &[])?;
+    let mut scaled = Vec::with_capacity(a.robots.len());
     for &n in &a.robots {
         let mut c = bench::at_thesis_density(&preset.config, n);
         c.run.duration = a.seconds;
-        c.validate(&format!("bench --robots {n} --seconds {}", a.seconds))?;
+        scaled.push(Checked::new(c, &format!("bench --robots {n} --seconds {}", a.seconds))?);
     }
     out!(
         "{:<28} {:>7} {:>5} {:>14} {:>14} {:>12}",
@@ -274,10 +288,8 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
         )
     };
     print(&all[0]);
-    for &n in &a.robots {
-        let mut c = bench::at_thesis_density(&preset.config, n);
-        c.run.duration = a.seconds;
-        let m = bench::measure(&format!("density-matched ({} s)", a.seconds), &c, a.min_wall)?;
+    for c in &scaled {
+        let m = bench::measure(&format!("density-matched ({} s)", a.seconds), c, a.min_wall)?;
         print(&m);
         all.push(m);
     }
@@ -417,7 +429,10 @@ fn main() -> ExitCode {
             }
             Ok(())
         }
-        Command::Config(s) => s.load().map(|l| out!("{}", l.config.to_toml().trim_end())),
+        Command::Config(a) => a.source.load().map(|l| match a.explain {
+            true => out!("{}", l.config.explain(a.markdown).trim_end()),
+            false => out!("{}", l.config.to_toml().trim_end()),
+        }),
         Command::Bench(a) => bench_cmd(a),
         Command::Uplink(a) => uplink_cmd(a),
         Command::Reproduce(a) => reproduce_cmd(a),

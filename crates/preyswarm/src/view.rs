@@ -7,10 +7,13 @@
 //! `events.csv` and `summary.json`, under fixed names.
 
 use anyhow::{Context, Result};
-use preyswarm_robot::{CYCLES_PER_S, RuleKind, State};
-use preyswarm_sim::config::{Config, Loaded};
+use preyswarm_robot::EventKind;
+use preyswarm_robot::{CYCLES_PER_S, RuleKind, State, seconds};
+use preyswarm_sim::config::{Checked, Config, Loaded};
+use preyswarm_sim::record::Recording;
 use preyswarm_sim::tally::Trips;
 use preyswarm_sim::{Sim, robot_name};
+use preyswarm_study::logs::{RobotLog, parse_events};
 use serde_json::{Value, json};
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -31,7 +34,7 @@ fn viewable(c: &Config) -> Result<(), String> {
 }
 
 struct Live {
-    config: Config,
+    config: Checked,
     seed: u64,
     sim: Sim,
     cycle: u64,
@@ -42,13 +45,20 @@ struct Live {
     version: u64,
     /// (second, robots searching, prey in the arena).
     history: Vec<[u32; 3]>,
+    /// The colony's bookkeeping from the robots' logs, fed each new event as it is logged.
+    trips: Trips,
+    /// Events of each robot's log already fed to `trips`.
+    tallied: Vec<usize>,
     error: Option<String>,
 }
 
 impl Live {
-    fn new(config: Config, seed: u64, version: u64) -> Result<Live> {
+    fn new(config: Checked, seed: u64, version: u64) -> Result<Live> {
         let sim = Sim::new(&config, seed).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let n = sim.controllers.len();
         let mut l = Live {
+            trips: Trips::new(n),
+            tallied: vec![0; n],
             config,
             seed,
             sim,
@@ -67,6 +77,12 @@ impl Live {
     fn step(&mut self) {
         self.sim.step();
         self.cycle += 1;
+        for (i, c) in self.sim.controllers.iter().enumerate() {
+            for e in &c.log()[self.tallied[i]..] {
+                self.trips.on(i, e.kind, e.cycle);
+            }
+            self.tallied[i] = c.log().len();
+        }
         if self.cycle.is_multiple_of(CYCLES_PER_S as u64) {
             self.record_history();
         }
@@ -88,14 +104,7 @@ impl Live {
 
     /// ν from the robots' logs so far: retrievals over duty time, prey per robot-hour.
     fn nu(&self) -> Option<f64> {
-        let mut trips = Trips::new(self.sim.controllers.len());
-        for (i, c) in self.sim.controllers.iter().enumerate() {
-            for e in c.log() {
-                trips.on(i, e.kind, e.cycle);
-            }
-        }
-        let duty = trips.colony_duty(self.cycle as u32);
-        (duty > 0).then(|| 3600.0 * trips.retrievals() as f64 / (duty as f64 / CYCLES_PER_S as f64))
+        self.trips.nu_per_hour(self.cycle as u32)
     }
 
     fn snapshot(&self) -> String {
@@ -124,7 +133,7 @@ impl Live {
         json!({
             "mode": "live",
             "version": self.version,
-            "time": self.cycle as f64 / CYCLES_PER_S as f64,
+            "time": seconds(self.cycle),
             "playing": self.playing,
             "speed": if self.speed.is_finite() { json!(self.speed) } else { json!("max") },
             "seed": self.seed,
@@ -265,7 +274,7 @@ fn control(shared: &Shared, body: &Value) -> Result<Value, String> {
             }
         }
         "restart" => {
-            let mut c = live.config.clone();
+            let mut c = Config::clone(&live.config);
             if let Some(r) = body["rule"].as_str() {
                 c.leaving.rule =
                     RuleKind::from_name(r).ok_or_else(|| format!("unknown rule `{r}`: vdr, fdr or constant"))?;
@@ -277,7 +286,7 @@ fn control(shared: &Shared, body: &Value) -> Result<Value, String> {
             if let Some(r) = body["rate"].as_f64() {
                 c.prey.rate = r;
             }
-            c.validate("restart").map_err(|e| e.to_string())?;
+            let c = Checked::new(c, "restart").map_err(|e| e.to_string())?;
             viewable(&c)?;
             let seed = body["seed"].as_u64().unwrap_or(live.seed.wrapping_add(1));
             let version = live.version + 1;
@@ -295,7 +304,14 @@ fn control(shared: &Shared, body: &Value) -> Result<Value, String> {
 
 enum Mode {
     Live(Arc<Shared>),
-    Replay { trajectory: Arc<Vec<u8>>, events: Arc<String>, summary: Arc<String>, name: String },
+    Replay {
+        trajectory: Arc<Vec<u8>>,
+        events: Arc<String>,
+        summary: Arc<String>,
+        name: String,
+        /// ν at each frame of the recording, prey per robot-hour, from the logs.
+        nu: Arc<Vec<Option<f64>>>,
+    },
 }
 
 fn handle(mode: &Mode, mut req: Request) {
@@ -306,10 +322,13 @@ fn handle(mode: &Mode, mut req: Request) {
         (Method::Get, "/" | "/index.html", _) => {
             Response::from_string(PAGE).with_header(header("Content-Type", "text/html; charset=utf-8"))
         }
-        (Method::Get, "/api/mode", Mode::Live(_)) => json_response(200, &json!({ "mode": "live" })),
-        (Method::Get, "/api/mode", Mode::Replay { name, .. }) => {
-            json_response(200, &json!({ "mode": "replay", "name": name }))
+        (Method::Get, "/api/mode", Mode::Live(_)) => {
+            json_response(200, &json!({ "mode": "live", "cycles_per_s": CYCLES_PER_S }))
         }
+        (Method::Get, "/api/mode", Mode::Replay { name, nu, .. }) => json_response(
+            200,
+            &json!({ "mode": "replay", "name": name, "cycles_per_s": CYCLES_PER_S, "nu": nu.as_slice() }),
+        ),
         (Method::Get, "/api/state", Mode::Live(s)) => {
             let snap = s.snapshot.read().expect("snapshot lock").clone();
             json_text(200, &snap)
@@ -400,13 +419,39 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     let tpath = dir.join("trajectory.bin");
     let trajectory = std::fs::read(&tpath)
         .with_context(|| format!("{}: no recording here (make one with `preyswarm run --record`)", tpath.display()))?;
-    preyswarm_sim::record::decode(&trajectory).map_err(|e| anyhow::anyhow!("{}: {e}", tpath.display()))?;
-    let events = std::fs::read_to_string(dir.join("events.csv")).unwrap_or_else(|_| "time_s,robot,event\n".into());
+    let recording =
+        preyswarm_sim::record::decode(&trajectory).map_err(|e| anyhow::anyhow!("{}: {e}", tpath.display()))?;
+    let epath = dir.join("events.csv");
+    let events = std::fs::read_to_string(&epath).unwrap_or_else(|_| "time_s,robot,event\n".into());
+    let logs = parse_events(&events, &epath.display().to_string())?;
     let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_else(|_| "{}".into());
     Ok(Mode::Replay {
         trajectory: Arc::new(trajectory),
         events: Arc::new(events),
         summary: Arc::new(summary),
         name: dir.display().to_string(),
+        nu: Arc::new(nu_at_frames(&recording, &logs)),
     })
+}
+
+/// ν at each frame of a recording, from the logs of its robots (a robot of the logs that
+/// the recording does not name is left out), through the one tally of the run itself.
+fn nu_at_frames(recording: &Recording, logs: &[RobotLog]) -> Vec<Option<f64>> {
+    let mut events: Vec<(u32, usize, EventKind)> = Vec::new();
+    for (i, name) in recording.names.iter().enumerate() {
+        for log in logs.iter().filter(|l| &l.name == name) {
+            events.extend(log.events.iter().map(|e| (e.cycle, i, e.kind)));
+        }
+    }
+    events.sort();
+    let mut trips = Trips::new(recording.names.len());
+    let mut next = 0;
+    recording
+        .frames
+        .iter()
+        .map(|f| {
+            trips.feed_until(&events, &mut next, f.cycle);
+            trips.nu_per_hour(f.cycle)
+        })
+        .collect()
 }

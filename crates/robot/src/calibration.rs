@@ -7,6 +7,7 @@
 //! deviations of the samples, with a floor, so a single noisy reading does not flip a
 //! predicate in the very pose that defines it.
 
+use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -29,6 +30,23 @@ pub struct CalibrationParams {
     pub margin_sd: f64,
     /// Smallest margin, in reading units.
     pub min_margin: f64,
+}
+
+impl Params for CalibrationParams {
+    const PARAMS: &'static [Param] = &[
+        Param::new(
+            "margin_sd",
+            "sd",
+            "each threshold's margin from its pose's mean, in standard deviations of the samples",
+            Provenance::Choice,
+        ),
+        Param::new("min_margin", "reading", "the smallest margin", Provenance::Choice),
+    ];
+
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        c.non_negative("margin_sd", self.margin_sd)?;
+        c.non_negative("min_margin", self.min_margin)
+    }
 }
 
 impl Default for CalibrationParams {

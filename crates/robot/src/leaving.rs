@@ -5,6 +5,7 @@
 //! [`LeavingRule`] trait; a study of another rule implements the trait and drives a
 //! [`crate::Controller`] with it.
 
+use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -114,6 +115,47 @@ pub struct LeavingParams {
 impl Default for LeavingParams {
     fn default() -> Self {
         LeavingParams { rule: RuleKind::Vdr, p_init: 0.033, p_min: 0.0015, p_max: 0.05, delta: 0.005, constant_p: 1.0 }
+    }
+}
+
+impl Params for LeavingParams {
+    const PARAMS: &'static [Param] = &[
+        Param::new("rule", "", "the leaving rule: vdr, fdr or constant", Provenance::Thesis),
+        Param::new(
+            "p_init",
+            "per s",
+            "P_init, the leaving probability at the start (a mean rest of 30 s)",
+            Provenance::Thesis,
+        ),
+        Param::new(
+            "p_min",
+            "per s",
+            "P_min, its lower bound (a mean rest of about 667 s; never 0)",
+            Provenance::Thesis,
+        ),
+        Param::new("p_max", "per s", "P_max, its upper bound (a mean rest of 20 s)", Provenance::Thesis),
+        Param::new("delta", "per s", "Δ, the step of VDR and FDR", Provenance::Thesis),
+        Param::new("constant_p", "per s", "P_l of the constant rule (1 in the control colony)", Provenance::Thesis),
+    ];
+
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        c.within("p_min", self.p_min, f64::MIN_POSITIVE, 1.0, "must be in (0, 1]: at 0 a colony could stop for good")?;
+        c.probability("p_max", self.p_max)?;
+        if self.p_min > self.p_max {
+            return Err(c.fail("p_min", self.p_min, &format!("must not exceed {} ({})", c.key("p_max"), self.p_max)));
+        }
+        c.within(
+            "p_init",
+            self.p_init,
+            self.p_min,
+            self.p_max,
+            &format!("must be within [{}, {}] = [{}, {}]", c.key("p_min"), c.key("p_max"), self.p_min, self.p_max),
+        )?;
+        c.within("delta", self.delta, 0.0, 1.0, "must be in [0, 1]")?;
+        if self.rule == RuleKind::Constant || self.constant_p != 1.0 {
+            c.within("constant_p", self.constant_p, f64::MIN_POSITIVE, 1.0, "must be in (0, 1]")?;
+        }
+        Ok(())
     }
 }
 

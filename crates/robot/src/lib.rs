@@ -41,6 +41,10 @@ pub const CYCLES_PER_S: u32 = 10;
 /// Length of one control cycle, in seconds (100 ms, as on the MindS-bots).
 pub const CYCLE_S: f64 = 1.0 / CYCLES_PER_S as f64;
 
+/// The longest run, in seconds, any configuration allows: the robot's clock counts 100 ms
+/// cycles in 32 bits, and this keeps every time of a run well inside that range.
+pub const MAX_DURATION_S: f64 = 100_000_000.0;
+
 /// A number of control cycles in seconds: the one conversion from the robot's clock.
 pub fn seconds(cycles: u64) -> f64 {
     cycles as f64 / CYCLES_PER_S as f64

@@ -4,7 +4,7 @@
 //! world steps). The figure is per thread: every run here is single-threaded, so it is
 //! also the figure per core.
 
-use crate::config::Config;
+use crate::config::{Checked, Config};
 use crate::run::{RunOptions, run};
 use std::time::Instant;
 
@@ -63,7 +63,7 @@ impl Measurement {
 
 /// Runs `config` with seeds 1, 2, … until at least `min_wall_s` wall seconds have passed,
 /// without recording time series, and measures the throughput.
-pub fn measure(label: &str, config: &Config, min_wall_s: f64) -> Result<Measurement, crate::RunError> {
+pub fn measure(label: &str, config: &Checked, min_wall_s: f64) -> Result<Measurement, crate::RunError> {
     let start = Instant::now();
     let mut robot_seconds = 0.0;
     let mut runs = 0u32;

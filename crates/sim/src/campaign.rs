@@ -7,7 +7,7 @@
 //! schedule (drawn from its own stream), the robots and every other stream; only the
 //! leaving rule differs.
 
-use crate::config::Config;
+use crate::config::Checked;
 use crate::run::{RunOptions, RunResult, run};
 use crate::step::RunError;
 use preyswarm_world::rng::{Stream, stream, stream_seed};
@@ -103,11 +103,11 @@ impl Progress {
 /// Without the `parallel` feature the runs go one after another, with the same results.
 #[cfg(feature = "parallel")]
 pub fn run_all<T: Send>(
-    jobs: &[(Config, u64)],
+    jobs: &[(Checked, u64)],
     options: RunOptions,
     threads: Option<usize>,
     progress: &Progress,
-    keep: impl Fn(usize, &Config, RunResult) -> T + Sync,
+    keep: impl Fn(usize, &Checked, RunResult) -> T + Sync,
 ) -> Result<Vec<T>, RunError> {
     let work = || {
         jobs.par_iter()
@@ -128,11 +128,11 @@ pub fn run_all<T: Send>(
 /// See the `parallel` version: the same results, one run after another.
 #[cfg(not(feature = "parallel"))]
 pub fn run_all<T: Send>(
-    jobs: &[(Config, u64)],
+    jobs: &[(Checked, u64)],
     options: RunOptions,
     _threads: Option<usize>,
     progress: &Progress,
-    keep: impl Fn(usize, &Config, RunResult) -> T + Sync,
+    keep: impl Fn(usize, &Checked, RunResult) -> T + Sync,
 ) -> Result<Vec<T>, RunError> {
     jobs.iter()
         .enumerate()

@@ -5,9 +5,12 @@
 //! applied on top, unknown keys and wrong types are rejected with the key's full path, and
 //! every value is checked against its allowed range.
 
-use preyswarm_robot::{ControllerParams, LeavingParams, RuleKind};
+use crate::uplink::UplinkParams;
+use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
+use preyswarm_robot::calibration::CalibrationParams;
+use preyswarm_robot::{ControllerParams, LeavingParams};
 use preyswarm_world::params::{ArenaParams, BodyParams, CalibrationPoses, FrontSensorParams, LightParams, PreyParams};
-use preyswarm_world::{Dist, TraitDists, WorldParams};
+use preyswarm_world::{TraitDists, WorldParams};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
@@ -39,7 +42,7 @@ pub struct Config {
     /// Distributions of the robots' individual traits.
     pub traits: TraitDists,
     /// The infrared link the logs are uploaded over.
-    pub uplink: crate::uplink::UplinkParams,
+    pub uplink: UplinkParams,
 }
 
 /// When a run stops.
@@ -80,6 +83,22 @@ pub struct RunParams {
 impl Default for RunParams {
     fn default() -> Self {
         RunParams { duration: 2400.0, stop: Stop::Duration, seed: 1 }
+    }
+}
+
+impl Params for RunParams {
+    const PARAMS: &'static [Param] = &[
+        Param::new("duration", "s", "length of the run (the longest, with another stop condition)", Provenance::Thesis),
+        Param::new("stop", "", "when the run stops: duration, prey-found (E0) or all-retrieved", Provenance::Choice),
+        Param::new("seed", "", "the seed when none is given on the command line", Provenance::Choice),
+    ];
+
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        c.positive("duration", self.duration)?;
+        if self.duration > MAX_DURATION_S {
+            return Err(c.fail("duration", self.duration, &format!("at most {MAX_DURATION_S} s")));
+        }
+        Ok(())
     }
 }
 
@@ -125,6 +144,52 @@ impl Default for ColonyParams {
             start_outer: 0.3,
             pool_seed: None,
         }
+    }
+}
+
+impl Params for ColonyParams {
+    const PARAMS: &'static [Param] = &[
+        Param::new("robots", "", "number of robots", Provenance::Thesis),
+        Param::new("members", "", "pool numbers of the robots taking part (empty: 1 to robots)", Provenance::Choice),
+        Param::new("start", "", "how robots start: rest (in the nest) or search (E0)", Provenance::Thesis),
+        Param::new("start_inner", "m", "inner radius of the annulus the robots start spread over", Provenance::Choice),
+        Param::new(
+            "start_outer",
+            "m",
+            "outer radius of that annulus (it grows if the robots do not fit)",
+            Provenance::Choice,
+        ),
+        Param::new("pool_seed", "", "seed of the pool's traits when it is not the run's seed", Provenance::Choice),
+    ];
+
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        if self.robots == 0 || self.robots > MAX_ROBOTS {
+            return Err(c.fail("robots", self.robots, &format!("from 1 to {MAX_ROBOTS}")));
+        }
+        if !self.members.is_empty() {
+            let members = format!("{:?}", self.members);
+            if self.members.len() != self.robots as usize {
+                return Err(c.fail(
+                    "members",
+                    members,
+                    &format!("must list exactly {} ({}) pool numbers, or be empty", c.key("robots"), self.robots),
+                ));
+            }
+            let mut seen = std::collections::BTreeSet::new();
+            if self.members.iter().any(|&m| m == 0 || !seen.insert(m)) {
+                return Err(c.fail("members", members, "pool numbers are distinct and start at 1"));
+            }
+        }
+        c.non_negative("start_inner", self.start_inner)?;
+        c.non_negative("start_outer", self.start_outer)?;
+        if self.start_inner > self.start_outer {
+            return Err(c.fail(
+                "start_inner",
+                self.start_inner,
+                &format!("must not exceed {} ({})", c.key("start_outer"), self.start_outer),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -217,11 +282,49 @@ impl fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
+impl ConfigError {
+    /// A range error of `file`.
+    pub fn range(file: &str, e: RangeError) -> ConfigError {
+        ConfigError::Range { file: file.to_string(), key: e.key, value: e.value, allowed: e.allowed }
+    }
+}
+
+/// How [`Config::validate`] checks one section.
+type SectionCheck = fn(&Config, &Check) -> Result<(), RangeError>;
+
+/// A configuration whose every value has been checked ([`Config::validate`]): the only
+/// kind a run accepts, so a configuration is validated once, where it is made, and never
+/// again. It reads as a [`Config`]; to change it, take the [`Config`] out and check the
+/// result again.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(transparent)]
+pub struct Checked(Config);
+
+impl Checked {
+    /// Checks `config`; `file` names its source in errors.
+    pub fn new(config: Config, file: &str) -> Result<Checked, ConfigError> {
+        config.validate(file)?;
+        Ok(Checked(config))
+    }
+
+    /// The configuration, to change and check again.
+    pub fn into_inner(self) -> Config {
+        self.0
+    }
+}
+
+impl std::ops::Deref for Checked {
+    type Target = Config;
+    fn deref(&self) -> &Config {
+        &self.0
+    }
+}
+
 /// A configuration with where it came from and the overrides applied to it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Loaded {
-    /// The resolved configuration.
-    pub config: Config,
+    /// The resolved configuration, checked.
+    pub config: Checked,
     /// Its source.
     pub source: Source,
     /// The `--set` overrides, as given.
@@ -282,8 +385,7 @@ impl Loaded {
         for s in overrides {
             apply_set(&mut table, s)?;
         }
-        let config: Config = from_table(table, &file)?;
-        config.validate(&file)?;
+        let config = Checked::new(from_table(table, &file)?, &file)?;
         Ok(Loaded { config, source, overrides: overrides.to_vec() })
     }
 
@@ -313,79 +415,7 @@ impl Loaded {
     }
 }
 
-/// Range checks that name the source and the key, for the configuration and for any
-/// other parameters set the same way (the model's).
-pub struct Check<'a> {
-    /// The source named in errors.
-    pub file: &'a str,
-}
-
-impl Check<'_> {
-    /// The error for `key` = `value`, which is not `allowed`.
-    pub fn fail(&self, key: &str, value: impl fmt::Display, allowed: &str) -> ConfigError {
-        ConfigError::Range {
-            file: self.file.to_string(),
-            key: key.to_string(),
-            value: value.to_string(),
-            allowed: allowed.to_string(),
-        }
-    }
-    fn finite(&self, key: &str, v: f64) -> Result<(), ConfigError> {
-        if v.is_finite() { Ok(()) } else { Err(self.fail(key, v, "must be a finite number")) }
-    }
-    fn positive(&self, key: &str, v: f64) -> Result<(), ConfigError> {
-        self.finite(key, v)?;
-        if v > 0.0 { Ok(()) } else { Err(self.fail(key, v, "must be greater than 0")) }
-    }
-    /// `v` is finite and at least 0.
-    pub fn non_negative(&self, key: &str, v: f64) -> Result<(), ConfigError> {
-        self.finite(key, v)?;
-        if v >= 0.0 { Ok(()) } else { Err(self.fail(key, v, "must be 0 or more")) }
-    }
-    fn within(&self, key: &str, v: f64, lo: f64, hi: f64, allowed: &str) -> Result<(), ConfigError> {
-        self.finite(key, v)?;
-        if v >= lo && v <= hi { Ok(()) } else { Err(self.fail(key, v, allowed)) }
-    }
-    fn probability(&self, key: &str, v: f64) -> Result<(), ConfigError> {
-        self.within(key, v, 0.0, 1.0, "a probability must be in [0, 1]")
-    }
-    fn dist(&self, key: &str, d: &Dist, lo: f64, what: &str) -> Result<(), ConfigError> {
-        match *d {
-            Dist::Constant { value } => {
-                self.finite(&format!("{key}.value"), value)?;
-                if value < lo {
-                    return Err(self.fail(&format!("{key}.value"), value, what));
-                }
-            }
-            Dist::Uniform { min, max } => {
-                self.finite(&format!("{key}.min"), min)?;
-                self.finite(&format!("{key}.max"), max)?;
-                if min > max {
-                    return Err(self.fail(&format!("{key}.min"), min, &format!("must not exceed {key}.max ({max})")));
-                }
-                if min < lo {
-                    return Err(self.fail(&format!("{key}.min"), min, what));
-                }
-            }
-            Dist::Normal { mean, sd } => {
-                self.finite(&format!("{key}.mean"), mean)?;
-                self.non_negative(&format!("{key}.sd"), sd)?;
-                if mean - 3.0 * sd < lo {
-                    return Err(self.fail(
-                        &format!("{key}.mean"),
-                        mean,
-                        &format!("{what} (the normal is truncated at mean − 3 sd)"),
-                    ));
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
-/// The longest run the configuration allows, in seconds (robot clocks count 100 ms
-/// cycles in 32 bits; this keeps every time well inside that range).
-pub const MAX_DURATION_S: f64 = 100_000_000.0;
+pub use preyswarm_robot::MAX_DURATION_S;
 
 /// The most robots in one run.
 pub const MAX_ROBOTS: u32 = 1_000_000;
@@ -409,231 +439,142 @@ impl Config {
     }
 
     /// Checks every value against its allowed range; `file` names the source in errors.
+    /// Each section checks its own keys ([`Params::check`]); what relates two sections is
+    /// checked here.
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
-        let c = Check { file };
-        c.positive("run.duration", self.run.duration)?;
-        if self.run.duration > MAX_DURATION_S {
-            return Err(c.fail("run.duration", self.run.duration, &format!("at most {MAX_DURATION_S} s")));
+        let in_file = |e: RangeError| ConfigError::range(file, e);
+        let top = Check::new("");
+        for (name, section) in self.sections() {
+            section(self, &top.sub(name)).map_err(in_file)?;
         }
-        let col = &self.colony;
-        if col.robots == 0 || col.robots > MAX_ROBOTS {
-            return Err(c.fail("colony.robots", col.robots, &format!("from 1 to {MAX_ROBOTS}")));
-        }
-        if !col.members.is_empty() {
-            if col.members.len() != col.robots as usize {
-                return Err(c.fail(
-                    "colony.members",
-                    format!("{:?}", col.members),
-                    &format!("must list exactly colony.robots ({}) pool numbers, or be empty", col.robots),
-                ));
-            }
-            let mut seen = std::collections::BTreeSet::new();
-            for &m in &col.members {
-                if m == 0 || !seen.insert(m) {
-                    return Err(c.fail(
-                        "colony.members",
-                        format!("{:?}", col.members),
-                        "pool numbers are distinct and start at 1",
-                    ));
-                }
-            }
-        }
-        c.non_negative("colony.start_inner", col.start_inner)?;
-        c.non_negative("colony.start_outer", col.start_outer)?;
-        if col.start_inner > col.start_outer {
-            return Err(c.fail(
-                "colony.start_inner",
-                col.start_inner,
-                &format!("must not exceed colony.start_outer ({})", col.start_outer),
-            ));
-        }
+        self.check_across(&top).map_err(in_file)
+    }
 
-        let l = &self.leaving;
-        c.within(
-            "leaving.p_min",
-            l.p_min,
-            f64::MIN_POSITIVE,
-            1.0,
-            "must be in (0, 1]: at 0 a colony could stop for good",
-        )?;
-        c.probability("leaving.p_max", l.p_max)?;
-        if l.p_min > l.p_max {
-            return Err(c.fail("leaving.p_min", l.p_min, &format!("must not exceed leaving.p_max ({})", l.p_max)));
-        }
-        c.within(
-            "leaving.p_init",
-            l.p_init,
-            l.p_min,
-            l.p_max,
-            &format!("must be within [leaving.p_min, leaving.p_max] = [{}, {}]", l.p_min, l.p_max),
-        )?;
-        c.within("leaving.delta", l.delta, 0.0, 1.0, "must be in [0, 1]")?;
-        if l.rule == RuleKind::Constant || l.constant_p != 1.0 {
-            c.within("leaving.constant_p", l.constant_p, f64::MIN_POSITIVE, 1.0, "must be in (0, 1]")?;
-        }
+    fn sections(&self) -> [(&'static str, SectionCheck); 12] {
+        [
+            ("run", |c, k| c.run.check(k)),
+            ("colony", |c, k| c.colony.check(k)),
+            ("leaving", |c, k| c.leaving.check(k)),
+            ("controller", |c, k| c.controller.check(k)),
+            ("arena", |c, k| c.arena.check(k)),
+            ("body", |c, k| c.body.check(k)),
+            ("prey", |c, k| c.prey.check(k)),
+            ("light", |c, k| c.light.check(k)),
+            ("front_sensor", |c, k| c.front_sensor.check(k)),
+            ("calibration", |c, k| c.calibration.check(k)),
+            ("traits", |c, k| c.traits.check(k)),
+            ("uplink", |c, k| c.uplink.check(k)),
+        ]
+    }
 
-        let k = &self.controller;
-        for (key, v) in [
-            ("controller.t_l", k.t_l),
-            ("controller.walk_turn_min", k.walk_turn_min),
-            ("controller.walk_turn_max", k.walk_turn_max),
-            ("controller.switch_distance", k.switch_distance),
-            ("controller.nominal_speed", k.nominal_speed),
-            ("controller.search_near_time", k.search_near_time),
-            ("controller.avoid_phase", k.avoid_phase),
-            ("controller.gripper_time", k.gripper_time),
-            ("controller.leave_turn_time", k.leave_turn_time),
-            ("controller.exit_period", k.exit_period),
-            ("controller.nest_scan_timeout", k.nest_scan_timeout),
-            ("controller.centre_time", k.centre_time),
-        ] {
-            c.positive(key, v)?;
-            if v > MAX_DURATION_S * 10.0 {
-                return Err(c.fail(key, v, "is too large"));
-            }
-        }
-        if k.walk_turn_min > k.walk_turn_max {
-            return Err(c.fail(
-                "controller.walk_turn_min",
-                k.walk_turn_min,
-                &format!("must not exceed controller.walk_turn_max ({})", k.walk_turn_max),
-            ));
-        }
-        if k.lost_cycles == 0 {
-            return Err(c.fail("controller.lost_cycles", 0, "must be at least 1"));
-        }
-        c.non_negative("controller.nest_hysteresis", k.nest_hysteresis)?;
-        c.within("controller.nest_rise", k.nest_rise, 0.0, 10.0, "must be in [0, 10]")?;
-        c.non_negative("controller.calibration.margin_sd", k.calibration.margin_sd)?;
-        c.non_negative("controller.calibration.min_margin", k.calibration.min_margin)?;
-
-        let a = &self.arena;
-        c.positive("arena.radius", a.radius)?;
-        if a.radius > 1_000.0 {
-            return Err(c.fail("arena.radius", a.radius, "at most 1000 m"));
-        }
-        c.within(
-            "arena.nest_radius",
-            a.nest_radius,
-            f64::MIN_POSITIVE,
-            a.radius,
-            &format!("must be in (0, arena.radius = {}]", a.radius),
-        )?;
-
-        let b = &self.body;
-        c.positive("body.radius", b.radius)?;
+    /// The checks that relate two sections.
+    fn check_across(&self, top: &Check) -> Result<(), RangeError> {
+        let (a, b, p, cal) = (&self.arena, &self.body, &self.prey, &self.calibration);
         if 2.0 * b.radius >= a.radius {
-            return Err(c.fail("body.radius", b.radius, "a robot must fit in the arena"));
-        }
-        c.positive("body.top_speed", b.top_speed)?;
-        c.positive("body.turn_rate", b.turn_rate)?;
-        c.within("body.drag_turn_factor", b.drag_turn_factor, f64::MIN_POSITIVE, 1.0, "must be in (0, 1]")?;
-        c.positive("body.gripper_time", b.gripper_time)?;
-        c.non_negative("body.grip_depth", b.grip_depth)?;
-        c.positive("body.grip_half_width", b.grip_half_width)?;
-        c.within("body.motion_noise", b.motion_noise, 0.0, 0.5, "must be in [0, 0.5]")?;
-
-        let p = &self.prey;
-        c.within("prey.rate", p.rate, 0.0, 10_000.0, "must be in [0, 10000] prey per second")?;
-        c.positive("prey.radius", p.radius)?;
-        c.non_negative("prey.inner_radius", p.inner_radius)?;
-        c.positive("prey.outer_radius", p.outer_radius)?;
-        if p.inner_radius >= p.outer_radius {
-            return Err(c.fail(
-                "prey.inner_radius",
-                p.inner_radius,
-                &format!("must be less than prey.outer_radius ({})", p.outer_radius),
-            ));
+            return Err(top.fail("body.radius", b.radius, "a robot must fit in the arena"));
         }
         let limit = a.radius - p.radius;
         if p.outer_radius > limit {
-            return Err(c.fail(
+            return Err(top.fail(
                 "prey.outer_radius",
                 p.outer_radius,
                 &format!("the prey annulus must lie inside the arena: at most arena.radius − prey.radius = {limit}"),
             ));
         }
-        if p.initial > 100_000 {
-            return Err(c.fail("prey.initial", p.initial, "at most 100000"));
-        }
-        c.non_negative("prey.contest_slip_rate", p.contest_slip_rate)?;
         if p.rate * self.run.duration > 10_000_000.0 {
-            return Err(c.fail("prey.rate", p.rate, "prey.rate × run.duration must stay below 10 million prey"));
+            return Err(top.fail("prey.rate", p.rate, "prey.rate × run.duration must stay below 10 million prey"));
         }
-
-        let li = &self.light;
-        c.non_negative("light.back_ambient", li.back_ambient)?;
-        c.non_negative("light.back_intensity", li.back_intensity)?;
-        c.positive("light.back_falloff", li.back_falloff)?;
-        c.probability("light.back_omni", li.back_omni)?;
-        c.non_negative("light.front_intensity", li.front_intensity)?;
-        c.positive("light.front_falloff", li.front_falloff)?;
-        c.positive("light.front_exponent", li.front_exponent)?;
-
-        let f = &self.front_sensor;
-        c.non_negative("front_sensor.black", f.black)?;
-        c.finite("front_sensor.white", f.white)?;
-        if f.white <= f.black {
-            return Err(c.fail(
-                "front_sensor.white",
-                f.white,
-                &format!("must exceed front_sensor.black ({})", f.black),
+        let reach = a.radius - b.radius;
+        if cal.front_distance > reach {
+            return Err(top.fail(
+                "calibration.front_distance",
+                cal.front_distance,
+                &format!("must be in [0, arena.radius − body.radius = {reach}]"),
             ));
         }
-        c.positive("front_sensor.half_distance", f.half_distance)?;
-        c.within("front_sensor.half_angle", f.half_angle, f64::MIN_POSITIVE, 90.0, "must be in (0, 90] degrees")?;
-        c.positive("front_sensor.range", f.range)?;
-        c.probability("front_sensor.robot_darkness", f.robot_darkness)?;
-
-        let cal = &self.calibration;
-        c.within(
-            "calibration.front_distance",
-            cal.front_distance,
-            0.0,
-            a.radius - b.radius,
-            &format!("must be in [0, arena.radius − body.radius = {}]", a.radius - b.radius),
-        )?;
-        c.positive("calibration.prey_ahead", cal.prey_ahead)?;
-        c.within(
-            "calibration.nest_distance",
-            cal.nest_distance,
-            0.0,
-            a.nest_radius,
-            &format!("the nest pose must be in the nest: [0, arena.nest_radius = {}]", a.nest_radius),
-        )?;
-        if cal.samples == 0 || cal.samples > 10_000 {
-            return Err(c.fail("calibration.samples", cal.samples, "from 1 to 10000"));
-        }
-
-        let t = &self.traits;
-        c.dist("traits.front_gain", &t.front_gain, f64::MIN_POSITIVE, "gains must stay above 0")?;
-        c.dist("traits.back_gain", &t.back_gain, f64::MIN_POSITIVE, "gains must stay above 0")?;
-        c.dist("traits.speed", &t.speed, f64::MIN_POSITIVE, "speed factors must stay above 0")?;
-        c.dist("traits.front_offset", &t.front_offset, f64::NEG_INFINITY, "")?;
-        c.dist("traits.front_noise", &t.front_noise, 0.0, "noise must stay at 0 or more")?;
-        c.dist("traits.back_noise", &t.back_noise, 0.0, "noise must stay at 0 or more")?;
-        c.dist("traits.grip_loss", &t.grip_loss, 0.0, "a hazard rate must stay at 0 or more")?;
-
-        let u = &self.uplink;
-        c.probability("uplink.loss", u.loss)?;
-        c.probability("uplink.corruption", u.corruption)?;
-        c.probability("uplink.ack_loss", u.ack_loss)?;
-        c.probability("uplink.ack_corruption", u.ack_corruption)?;
-        c.within("uplink.timeout", u.timeout, 0.001, 3600.0, "must be in [0.001, 3600] s")?;
-        c.within(
-            "uplink.airtime",
-            u.airtime,
-            0.0,
-            u.timeout / 2.0,
-            &format!(
-                "must be in [0, uplink.timeout / 2 = {}] s, or no acknowledgement arrives in time",
-                u.timeout / 2.0
-            ),
-        )?;
-        if u.tries == 0 || u.tries > 1000 {
-            return Err(c.fail("uplink.tries", u.tries, "from 1 to 1000"));
+        if cal.nest_distance > a.nest_radius {
+            return Err(top.fail(
+                "calibration.nest_distance",
+                cal.nest_distance,
+                &format!("the nest pose must be in the nest: [0, arena.nest_radius = {}]", a.nest_radius),
+            ));
         }
         Ok(())
+    }
+
+    /// Every key of the configuration with its unit, meaning and provenance, in file
+    /// order: (full dotted key, registry entry).
+    pub fn registry() -> Vec<(String, &'static Param)> {
+        let sections: [(&str, &'static [Param]); 13] = [
+            ("run", RunParams::PARAMS),
+            ("colony", ColonyParams::PARAMS),
+            ("leaving", LeavingParams::PARAMS),
+            ("controller", ControllerParams::PARAMS),
+            ("controller.calibration", CalibrationParams::PARAMS),
+            ("arena", ArenaParams::PARAMS),
+            ("light", LightParams::PARAMS),
+            ("prey", PreyParams::PARAMS),
+            ("body", BodyParams::PARAMS),
+            ("front_sensor", FrontSensorParams::PARAMS),
+            ("calibration", CalibrationPoses::PARAMS),
+            ("traits", TraitDists::PARAMS),
+            ("uplink", UplinkParams::PARAMS),
+        ];
+        sections.iter().flat_map(|(s, ps)| ps.iter().map(move |p| (format!("{s}.{}", p.key), p))).collect()
+    }
+
+    /// Each key's value as written in TOML (`2400.0`, `"vdr"`, `{ dist = "normal", ... }`),
+    /// by full dotted key; a key left out of the file (`colony.pool_seed` when unset) is
+    /// absent.
+    pub fn values(&self) -> std::collections::BTreeMap<String, String> {
+        let table = toml::Table::try_from(self).expect("a configuration always serialises");
+        let mut out = std::collections::BTreeMap::new();
+        for (key, _) in Config::registry() {
+            let mut v: Option<&toml::Value> = None;
+            for part in key.split('.') {
+                v = match v {
+                    None => table.get(part),
+                    Some(toml::Value::Table(t)) => t.get(part),
+                    Some(_) => None,
+                };
+            }
+            if let Some(v) = v {
+                out.insert(key, v.to_string());
+            }
+        }
+        out
+    }
+
+    /// Every key with its value, unit, provenance and meaning, one per line (for `preyswarm
+    /// config --explain`); `markdown` gives a Markdown table instead of aligned columns.
+    pub fn explain(&self, markdown: bool) -> String {
+        let values = self.values();
+        let rows: Vec<[String; 5]> = Config::registry()
+            .into_iter()
+            .map(|(key, p)| {
+                let value = values.get(&key).cloned().unwrap_or_else(|| "(unset)".into());
+                [key, value, p.unit.to_string(), p.provenance.to_string(), p.meaning.to_string()]
+            })
+            .collect();
+        let header = ["key", "value", "unit", "provenance", "meaning"].map(String::from);
+        let mut s = String::new();
+        if markdown {
+            for r in std::iter::once(&header).chain(&rows) {
+                let cells: Vec<String> = r.iter().map(|c| c.replace('|', "\\|")).collect();
+                s.push_str(&format!("| {} |\n", cells.join(" | ")));
+                if std::ptr::eq(r, &header) {
+                    s.push_str("|---|---|---|---|---|\n");
+                }
+            }
+        } else {
+            let width = |k: usize| rows.iter().chain([&header]).map(|r| r[k].chars().count()).max().unwrap_or(0);
+            let w: Vec<usize> = (0..4).map(width).collect();
+            for r in std::iter::once(&header).chain(&rows) {
+                let pad = |k: usize| format!("{}{}", r[k], " ".repeat(w[k] - r[k].chars().count()));
+                s.push_str(&format!("{}  {}  {}  {}  {}\n", pad(0), pad(1), pad(2), pad(3), r[4]));
+            }
+        }
+        s
     }
 
     /// The fully resolved configuration as TOML, ready to edit and load again.

@@ -108,20 +108,69 @@ pub fn state_code(s: preyswarm_robot::State) -> u8 {
     s.index() as u8
 }
 
-/// A decoded frame (for tests and tools; the viewer decodes in the page).
+/// One robot in a decoded frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameRobot {
+    /// Position, in metres from the arena's centre.
+    pub x: f32,
+    /// See `x`.
+    pub y: f32,
+    /// Heading, in radians in [0, 2π] (to 1/65535 of a turn).
+    pub heading: f64,
+    /// State code: 0 rest, 1 search, 2 retrieve, 3 deposit, 4 give up.
+    pub state: u8,
+    /// Whether it holds a prey.
+    pub holding: bool,
+    /// P_l (to 1/65535).
+    pub p_leave: f64,
+}
+
+/// One prey in a decoded frame, in metres from the arena's centre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FramePrey {
+    /// Position.
+    pub x: f32,
+    /// See `x`.
+    pub y: f32,
+}
+
+/// A decoded frame (for tools and the viewer's server; the page decodes its own copy).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
-    /// Control cycle.
+    /// Control cycle of the frame.
     pub cycle: u32,
     /// Prey appeared so far.
     pub appeared: u32,
     /// Prey retrieved so far.
     pub retrieved: u32,
-    /// Robots: x, y, heading (radians), state code, holding, P_l.
-    pub robots: Vec<(f32, f32, f64, u8, bool, f64)>,
-    /// Prey positions.
-    pub prey: Vec<(f32, f32)>,
+    /// Each robot, in recording order.
+    pub robots: Vec<FrameRobot>,
+    /// The prey lying in the arena.
+    pub prey: Vec<FramePrey>,
 }
+
+/// Why bytes are not a recording.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DecodeError {
+    /// The file does not open with [`MAGIC`].
+    BadMagic,
+    /// The file ends inside a field that starts at this byte.
+    Truncated {
+        /// Offset of the field.
+        at: usize,
+    },
+}
+
+impl std::fmt::Display for DecodeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DecodeError::BadMagic => write!(f, "not a preyswarm trajectory (bad magic)"),
+            DecodeError::Truncated { at } => write!(f, "truncated at byte {at}"),
+        }
+    }
+}
+
+impl std::error::Error for DecodeError {}
 
 /// A decoded recording.
 #[derive(Clone, Debug, PartialEq)]
@@ -138,15 +187,15 @@ pub struct Recording {
 }
 
 /// Decodes a recording, or says what is wrong with it.
-pub fn decode(b: &[u8]) -> Result<Recording, String> {
+pub fn decode(b: &[u8]) -> Result<Recording, DecodeError> {
     let mut at = 0usize;
-    let mut take = |n: usize| -> Result<&[u8], String> {
-        let s = b.get(at..at + n).ok_or_else(|| format!("truncated at byte {at}"))?;
+    let mut take = |n: usize| -> Result<&[u8], DecodeError> {
+        let s = b.get(at..at + n).ok_or(DecodeError::Truncated { at })?;
         at += n;
         Ok(s)
     };
     if take(8)? != MAGIC {
-        return Err("not a preyswarm trajectory (bad magic)".into());
+        return Err(DecodeError::BadMagic);
     }
     let u32_ = |s: &[u8]| u32::from_le_bytes([s[0], s[1], s[2], s[3]]);
     let n = u32_(take(4)?);
@@ -173,19 +222,19 @@ pub fn decode(b: &[u8]) -> Result<Recording, String> {
         let mut robots = Vec::new();
         for _ in 0..n {
             let r = take(14)?;
-            robots.push((
-                f32_(&r[0..4]),
-                f32_(&r[4..8]),
-                u16::from_le_bytes([r[8], r[9]]) as f64 / 65535.0 * std::f64::consts::TAU,
-                r[10],
-                r[11] & 1 == 1,
-                u16::from_le_bytes([r[12], r[13]]) as f64 / 65535.0,
-            ));
+            robots.push(FrameRobot {
+                x: f32_(&r[0..4]),
+                y: f32_(&r[4..8]),
+                heading: u16::from_le_bytes([r[8], r[9]]) as f64 / 65535.0 * std::f64::consts::TAU,
+                state: r[10],
+                holding: r[11] & 1 == 1,
+                p_leave: u16::from_le_bytes([r[12], r[13]]) as f64 / 65535.0,
+            });
         }
         let mut prey = Vec::new();
         for _ in 0..p {
             let q = take(8)?;
-            prey.push((f32_(&q[0..4]), f32_(&q[4..8])));
+            prey.push(FramePrey { x: f32_(&q[0..4]), y: f32_(&q[4..8]) });
         }
         out.push(Frame { cycle, appeared, retrieved, robots, prey });
     }
@@ -222,14 +271,16 @@ mod tests {
         assert_eq!(last.appeared, r.prey_appeared);
         assert_eq!(last.retrieved, r.prey_retrieved);
         for (k, rb) in last.robots.iter().enumerate() {
-            assert!(((rb.5) - r.robots[k].final_p_leave).abs() < 1e-4);
+            assert!((rb.p_leave - r.robots[k].final_p_leave).abs() < 1e-4);
             assert_eq!(
-                rb.3,
+                rb.state,
                 preyswarm_robot::State::ALL.iter().position(|s| s.name() == r.robots[k].final_state).unwrap() as u8
             );
         }
-        assert!(frames.iter().all(|f| f.robots.iter().all(|p| ((p.0 as f64).hypot(p.1 as f64)) <= 1.2)));
-        assert!(decode(&r.trajectory.as_ref().unwrap()[..100]).is_err());
-        assert!(decode(b"not a recording").is_err());
+        assert!(frames.iter().all(|f| f.robots.iter().all(|p| ((p.x as f64).hypot(p.y as f64)) <= 1.2)));
+        assert!(
+            matches!(decode(&r.trajectory.as_ref().unwrap()[..100]), Err(DecodeError::Truncated { at }) if at < 100)
+        );
+        assert_eq!(decode(b"not a recording"), Err(DecodeError::BadMagic));
     }
 }

@@ -4,7 +4,7 @@
 //! At each whole second the run records a row of the time series (docs/model.md,
 //! "Observation"). A run is a pure function of its configuration and seed.
 
-use crate::config::{Config, Stop};
+use crate::config::{Checked, Config, Stop};
 use crate::record::Recorder;
 use crate::step::{RunError, Sim, robot_name};
 use crate::tally::Trips;
@@ -199,7 +199,7 @@ impl RunResult {
 
 /// Runs an experiment to its stop condition, then uploads every robot's log (or takes it
 /// directly, with the link switched off) and computes the outputs from what arrived.
-pub fn run(config: &Config, seed: u64, options: RunOptions) -> Result<RunResult, RunError> {
+pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult, RunError> {
     let mut sim = Sim::new(config, seed)?;
     let n = sim.controllers.len();
     let total_cycles = (config.run.duration * CYCLES_PER_S as f64).round() as u64;
@@ -298,7 +298,7 @@ pub fn run(config: &Config, seed: u64, options: RunOptions) -> Result<RunResult,
         });
     }
     let mut result = RunResult {
-        config: config.clone(),
+        config: Config::clone(config),
         seed,
         duration_s: seconds(cycle),
         stopped_because: stopped,

@@ -5,7 +5,7 @@
 //! the last sense into commands (control), the world applies them and moves (actuate,
 //! physics), then senses again.
 
-use crate::config::{Config, ConfigError, Start};
+use crate::config::{Checked, Start};
 use preyswarm_robot::{CalibrationError, Controller, Readings, Thresholds};
 use preyswarm_world::rng::{Stream, stream_seed};
 use preyswarm_world::world::{calibration_samples, nest_poses};
@@ -15,9 +15,6 @@ use std::fmt;
 /// Why a run could not start.
 #[derive(Clone, Debug, PartialEq)]
 pub enum RunError {
-    /// The configuration has a value out of its allowed range (a configuration built in
-    /// code rather than loaded, which validates on loading).
-    Invalid(ConfigError),
     /// The robots do not fit in the arena at the start.
     NoRoom {
         /// How many robots were asked for.
@@ -35,7 +32,6 @@ pub enum RunError {
 impl fmt::Display for RunError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            RunError::Invalid(e) => write!(f, "{e}"),
             RunError::NoRoom { robots } => {
                 write!(f, "{robots} robots do not fit in the arena (raise arena.radius or lower colony.robots)")
             }
@@ -47,7 +43,6 @@ impl fmt::Display for RunError {
 impl std::error::Error for RunError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
-            RunError::Invalid(e) => Some(e),
             RunError::NoRoom { .. } => None,
             RunError::Calibration { cause, .. } => Some(cause),
         }
@@ -74,8 +69,7 @@ pub struct Sim {
 
 impl Sim {
     /// Builds the world and calibrates every robot.
-    pub fn new(config: &Config, seed: u64) -> Result<Sim, RunError> {
-        config.validate("configuration").map_err(RunError::Invalid)?;
+    pub fn new(config: &Checked, seed: u64) -> Result<Sim, RunError> {
         let wp = config.world_params();
         let members = config.members();
         let n = members.len();
@@ -86,26 +80,14 @@ impl Sim {
         let bodies: Vec<_> = traits.iter().zip(&poses).map(|(&t, &(pos, heading))| (t, pos, heading)).collect();
         let seconds = config.run.duration.ceil() as u32;
         let schedule = PreySchedule::generate(&wp.prey, seconds, seed);
-        Sim::build(config, seed, &bodies, schedule, &members)
+        Sim::with_setup(config, seed, &bodies, schedule, &members)
     }
 
     /// Builds a run with explicit bodies (traits, position, heading), prey schedule and pool
     /// numbers instead of those the configuration would draw: for staged situations in
     /// tests, and for designs that share a schedule between runs.
     pub fn with_setup(
-        config: &Config,
-        seed: u64,
-        bodies: &[(Traits, preyswarm_world::Vec2, f64)],
-        schedule: PreySchedule,
-        members: &[u32],
-    ) -> Result<Sim, RunError> {
-        config.validate("configuration").map_err(RunError::Invalid)?;
-        Sim::build(config, seed, bodies, schedule, members)
-    }
-
-    /// [`Sim::with_setup`] of a configuration already validated.
-    fn build(
-        config: &Config,
+        config: &Checked,
         seed: u64,
         bodies: &[(Traits, preyswarm_world::Vec2, f64)],
         schedule: PreySchedule,

@@ -5,6 +5,7 @@
 //! [`Sender`] against the base's [`Receiver`] across it. Both ends and the packet format
 //! are [`preyswarm_robot::uplink`]'s.
 
+use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use preyswarm_robot::Event;
 use preyswarm_robot::uplink::{Outcome, Packet, Receiver, Sender, SenderState, UploadHeader};
 use rand::RngExt;
@@ -44,6 +45,46 @@ impl Default for UplinkParams {
             tries: 10,
             airtime: 0.02,
         }
+    }
+}
+
+impl Params for UplinkParams {
+    const PARAMS: &'static [Param] = &[
+        Param::new(
+            "enabled",
+            "",
+            "upload the logs over the simulated link (false: take them directly)",
+            Provenance::Choice,
+        ),
+        Param::new("loss", "", "chance that a data packet is lost", Provenance::Choice),
+        Param::new("corruption", "", "chance that a data packet that arrives is corrupted", Provenance::Choice),
+        Param::new("ack_loss", "", "chance that an acknowledgement is lost", Provenance::Choice),
+        Param::new(
+            "ack_corruption",
+            "",
+            "chance that an acknowledgement that arrives is corrupted",
+            Provenance::Choice,
+        ),
+        Param::new("timeout", "s", "how long the robot waits for an acknowledgement", Provenance::Thesis),
+        Param::new("tries", "", "how many times the robot sends a packet at most", Provenance::Thesis),
+        Param::new("airtime", "s", "time to carry one packet across the link", Provenance::Choice),
+    ];
+
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        c.probability("loss", self.loss)?;
+        c.probability("corruption", self.corruption)?;
+        c.probability("ack_loss", self.ack_loss)?;
+        c.probability("ack_corruption", self.ack_corruption)?;
+        c.within("timeout", self.timeout, 0.001, 3600.0, "must be in [0.001, 3600] s")?;
+        let half = self.timeout / 2.0;
+        c.within(
+            "airtime",
+            self.airtime,
+            0.0,
+            half,
+            &format!("must be in [0, {} / 2 = {half}] s, or no acknowledgement arrives in time", c.key("timeout")),
+        )?;
+        c.count("tries", self.tries as u64, 1, 1000)
     }
 }
 

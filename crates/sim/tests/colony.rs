@@ -2,18 +2,18 @@
 
 use preyswarm_robot::{EventKind, State};
 use preyswarm_sim::Sim;
-use preyswarm_sim::config::Loaded;
+use preyswarm_sim::config::{Checked, Loaded};
 use preyswarm_sim::{RunOptions, run};
 use preyswarm_world::{PreyArrival, PreySchedule, TraitDists, Vec2};
 
-fn config(sets: &[&str]) -> preyswarm_sim::Config {
+fn config(sets: &[&str]) -> Checked {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     Loaded::preset("thesis-efficiency", &sets).unwrap().config
 }
 
 /// A staged run: robots of the default trait distributions at given poses, prey at given
 /// places at time 0, robots starting as the configuration says.
-fn staged(cfg: &preyswarm_sim::Config, robots: &[(Vec2, f64)], prey: &[Vec2]) -> Sim {
+fn staged(cfg: &Checked, robots: &[(Vec2, f64)], prey: &[Vec2]) -> Sim {
     let traits = TraitDists::default();
     let bodies: Vec<_> = robots.iter().enumerate().map(|(i, &(p, h))| (traits.draw(1, i as u32 + 1), p, h)).collect();
     let schedule = PreySchedule { arrivals: prey.iter().map(|&pos| PreyArrival { second: 0, pos }).collect() };

@@ -1,6 +1,6 @@
 //! Configurations: presets, overrides, round trips, and clear errors for bad input.
 
-use preyswarm_sim::config::{ConfigError, Loaded, Source};
+use preyswarm_sim::config::{Checked, ConfigError, Loaded, Source};
 use preyswarm_sim::presets;
 
 fn err(text: &str, sets: &[&str]) -> String {
@@ -127,15 +127,59 @@ fn malformed_text_and_set_arguments_are_reported() {
 }
 
 #[test]
-fn a_configuration_built_in_code_is_validated_before_it_runs() {
-    let mut c = Loaded::preset("thesis-efficiency", &[]).unwrap().config;
+fn a_configuration_built_in_code_is_checked_before_it_can_run() {
+    let mut c = Loaded::preset("thesis-efficiency", &[]).unwrap().config.into_inner();
     c.arena.radius = 0.0;
-    let e = preyswarm_sim::run::run(&c, 1, Default::default()).unwrap_err();
+    let e = Checked::new(c.clone(), "code").unwrap_err();
     assert!(
-        matches!(e, preyswarm_sim::RunError::Invalid(ConfigError::Range { ref key, .. }) if key == "arena.radius"),
+        matches!(e, ConfigError::Range { ref key, ref file, .. } if key == "arena.radius" && file == "code"),
         "{e}"
     );
     c.arena.radius = 1.2;
     c.run.duration = f64::NAN;
-    assert!(preyswarm_sim::Sim::new(&c, 1).is_err());
+    assert!(Checked::new(c.clone(), "code").is_err());
+    c.run.duration = 60.0;
+    // Checked, it runs: `run` and `Sim` take nothing else.
+    let checked = Checked::new(c, "code").unwrap();
+    assert_eq!(preyswarm_sim::run(&checked, 1, Default::default()).unwrap().duration_s, 60.0);
+}
+
+/// The keys of `table` under `prefix` that hold values, descending into tables the
+/// registry does not name as keys.
+fn leaves(table: &toml::Table, prefix: &str, registry: &[String], out: &mut Vec<String>) {
+    for (k, v) in table {
+        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        match v {
+            toml::Value::Table(t) if !registry.contains(&key) => leaves(t, &key, registry, out),
+            _ => out.push(key),
+        }
+    }
+}
+
+#[test]
+fn the_registry_names_every_key_of_the_configuration_once_with_a_unit_meaning_and_provenance() {
+    let registry: Vec<String> = preyswarm_sim::Config::registry().into_iter().map(|(k, _)| k).collect();
+    let mut c = Loaded::preset("thesis-efficiency", &["colony.pool_seed=3".into()]).unwrap().config.into_inner();
+    c.colony.members = vec![1, 2, 3, 4];
+    let table = toml::Table::try_from(&c).unwrap();
+    let mut found = Vec::new();
+    leaves(&table, "", &registry, &mut found);
+    let (mut a, mut b) = (found.clone(), registry.clone());
+    a.sort();
+    b.sort();
+    assert_eq!(a, b, "the file's keys and the registry's");
+    b.dedup();
+    assert_eq!(b.len(), registry.len(), "no key twice");
+    for (key, p) in preyswarm_sim::Config::registry() {
+        assert!(!p.meaning.is_empty(), "{key} has a meaning");
+    }
+    // Every key has a value in `values`, and `explain` shows it.
+    let values = c.values();
+    assert_eq!(values.len(), registry.len());
+    assert_eq!(values["leaving.rule"], "\"vdr\"");
+    assert_eq!(values["traits.speed"], "{ dist = \"normal\", mean = 1.0, sd = 0.05 }");
+    let explain = c.explain(false);
+    assert_eq!(explain.lines().count(), registry.len() + 1);
+    let line = explain.lines().find(|l| l.starts_with("controller.t_l ")).unwrap();
+    assert!(line.contains("228.0") && line.contains(" s ") && line.contains("thesis"), "{line}");
 }

@@ -6,8 +6,9 @@
 //! the cost of each forager, and interference growing with the square of their number).
 //! The optimal number of foragers is X̂ = argmax over X in [0, N] of i(X) − c(X).
 
+use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, dashed, line};
-use preyswarm_sim::config::{Check, ConfigError, apply_set, from_table};
+use preyswarm_sim::config::{ConfigError, apply_set, from_table};
 use serde::{Deserialize, Serialize};
 
 /// The model's parameters (`[model]` keys for `--set model.KEY=VALUE`).
@@ -54,6 +55,41 @@ struct ModelFile {
     model: ModelParams,
 }
 
+impl Params for ModelParams {
+    const PARAMS: &'static [Param] = &[
+        Param::new("n", "robots", "N, robots in the colony", Provenance::Thesis),
+        Param::new("phi", "1/s", "φ, prey appearing per second", Provenance::Thesis),
+        Param::new("alpha", "1/s", "α, rate at which one forager finds a given prey", Provenance::Choice),
+        Param::new("beta", "1/s", "β, rate at which a prey disappears by itself", Provenance::Choice),
+        Param::new("gain", "cost", "g, the value of a retrieved prey", Provenance::Choice),
+        Param::new("delta", "cost/s", "δ, the upkeep of each robot", Provenance::Choice),
+        Param::new("epsilon", "cost/s", "ε, the cost of each forager", Provenance::Choice),
+        Param::new("gamma", "cost/s", "γ, the interference cost per forager squared", Provenance::Choice),
+    ];
+
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        for (k, v) in [
+            ("n", self.n),
+            ("phi", self.phi),
+            ("alpha", self.alpha),
+            ("beta", self.beta),
+            ("gain", self.gain),
+            ("delta", self.delta),
+            ("epsilon", self.epsilon),
+            ("gamma", self.gamma),
+        ] {
+            c.non_negative(k, v)?;
+        }
+        if self.n > 1e6 {
+            return Err(c.fail("n", self.n, "at most 1000000"));
+        }
+        if self.alpha == 0.0 && self.beta == 0.0 {
+            return Err(c.fail("beta", 0, "α and β cannot both be 0 (P* would be infinite)"));
+        }
+        Ok(())
+    }
+}
+
 impl ModelParams {
     /// Parameters from `model.KEY=VALUE` overrides, validated.
     pub fn from_sets(sets: &[String]) -> Result<ModelParams, ConfigError> {
@@ -62,27 +98,8 @@ impl ModelParams {
             apply_set(&mut t, s)?;
         }
         let m: ModelFile = from_table(t, "--set")?;
-        let p = m.model;
-        let c = Check { file: "--set" };
-        for (k, v) in [
-            ("model.n", p.n),
-            ("model.phi", p.phi),
-            ("model.alpha", p.alpha),
-            ("model.beta", p.beta),
-            ("model.gain", p.gain),
-            ("model.delta", p.delta),
-            ("model.epsilon", p.epsilon),
-            ("model.gamma", p.gamma),
-        ] {
-            c.non_negative(k, v)?;
-        }
-        if p.n > 1e6 {
-            return Err(c.fail("model.n", p.n, "at most 1000000"));
-        }
-        if p.alpha == 0.0 && p.beta == 0.0 {
-            return Err(c.fail("model.beta", 0, "α and β cannot both be 0 (P* would be infinite)"));
-        }
-        Ok(p)
+        m.model.check(&Check::new("model")).map_err(|e| ConfigError::range("--set", e))?;
+        Ok(m.model)
     }
 
     /// P*, the equilibrium number of prey with X foragers.

@@ -9,7 +9,7 @@ use crate::analysis::{self, Pair};
 use crate::logs::{LogError, RunLogs};
 use preyswarm_report::{Report, Section};
 use preyswarm_sim::campaign::{Experiment, Progress, draw_team, run_all, run_seed};
-use preyswarm_sim::config::{Config, ConfigError, Loaded};
+use preyswarm_sim::config::{Checked, ConfigError, Loaded};
 use preyswarm_sim::{RunError, RunOptions};
 use serde_json::json;
 use std::fmt;
@@ -93,12 +93,12 @@ impl From<LogError> for ReproduceError {
     }
 }
 
-fn preset(name: &str, o: &ReproduceOptions, extra: &[String]) -> Result<Config, ConfigError> {
+fn preset(name: &str, o: &ReproduceOptions, extra: &[String]) -> Result<Checked, ConfigError> {
     let mut sets = o.sets.clone();
     sets.extend_from_slice(extra);
-    let mut c = Loaded::preset(name, &sets)?.config;
-    c.colony.pool_seed = Some(o.seed);
-    Ok(c)
+    // The campaign's pool: MindK is the same robot in every run.
+    sets.push(format!("colony.pool_seed={}", o.seed));
+    Ok(Loaded::preset(name, &sets)?.config)
 }
 
 fn members(ids: &[u32]) -> String {
@@ -114,7 +114,7 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
         return Err(ReproduceError::Invalid(format!("a team of {} cannot be drawn from a pool of {}", o.team, o.pool)));
     }
     let team_size = format!("colony.robots={}", o.team);
-    let mut jobs: Vec<(Config, u64)> = Vec::new();
+    let mut jobs: Vec<(Checked, u64)> = Vec::new();
     for t in 0..o.e0_trials {
         let id = t % o.pool + 1;
         jobs.push((

@@ -56,11 +56,12 @@ fn the_same_seed_gives_the_same_report_on_one_thread_or_two() {
 fn a_pair_shares_its_prey_schedule_and_its_robots_and_differs_only_in_the_rule() {
     let seed = run_seed(3, Experiment::Efficiency, 2);
     let team = draw_team(3, 2, 6, 4);
-    let sets = vec![format!("colony.members=[{}]", team.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(","))];
-    let mut base = Loaded::preset("thesis-efficiency", &sets).unwrap().config;
-    let mut control = Loaded::preset("thesis-control", &sets).unwrap().config;
-    base.colony.pool_seed = Some(3);
-    control.colony.pool_seed = Some(3);
+    let sets = vec![
+        format!("colony.members=[{}]", team.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(",")),
+        "colony.pool_seed=3".to_string(),
+    ];
+    let base = Loaded::preset("thesis-efficiency", &sets).unwrap().config;
+    let control = Loaded::preset("thesis-control", &sets).unwrap().config;
     let (a, b) = (Sim::new(&base, seed).unwrap(), Sim::new(&control, seed).unwrap());
     assert!(!a.world.schedule().arrivals.is_empty());
     assert_eq!(a.world.schedule(), b.world.schedule());
@@ -70,9 +71,9 @@ fn a_pair_shares_its_prey_schedule_and_its_robots_and_differs_only_in_the_rule()
         assert_eq!(a.controllers[i].thresholds(), b.controllers[i].thresholds());
     }
     // The configurations differ only in the leaving rule.
-    let mut c = control.clone();
+    let mut c = control.clone().into_inner();
     c.leaving = base.leaving;
-    assert_eq!(c, base);
+    assert_eq!(&c, &*base);
     // The pool is the campaign's: the same robot has the same traits in another pair.
     let other = Sim::new(&base, run_seed(3, Experiment::Efficiency, 7)).unwrap();
     assert_eq!(other.world.traits(0), a.world.traits(0));

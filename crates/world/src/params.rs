@@ -4,6 +4,7 @@
 //! plausible value for LEGO MindS-bots, and every such value is a named key so a study can
 //! change it.
 
+use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use serde::{Deserialize, Serialize};
 
 /// Everything physical, grouped as in the configuration file.
@@ -210,5 +211,170 @@ pub struct CalibrationPoses {
 impl Default for CalibrationPoses {
     fn default() -> Self {
         CalibrationPoses { front_distance: 0.8, prey_ahead: 0.2, nest_distance: 0.33, samples: 20 }
+    }
+}
+
+use Provenance::{Choice, Thesis};
+
+impl Params for ArenaParams {
+    const PARAMS: &'static [Param] = &[
+        Param::new("radius", "m", "radius of the circular arena (2.40 m across)", Thesis),
+        Param::new("nest_radius", "m", "a prey released with its centre this close to the centre is retrieved", Choice),
+    ];
+
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        c.positive("radius", self.radius)?;
+        if self.radius > 1_000.0 {
+            return Err(c.fail("radius", self.radius, "at most 1000 m"));
+        }
+        c.within(
+            "nest_radius",
+            self.nest_radius,
+            f64::MIN_POSITIVE,
+            self.radius,
+            &format!("must be in (0, {} = {}]", c.key("radius"), self.radius),
+        )
+    }
+}
+
+impl Params for LightParams {
+    const PARAMS: &'static [Param] = &[
+        Param::new("back_ambient", "reading", "back sensor reading with no light at all", Choice),
+        Param::new("back_intensity", "reading", "back reading added by the bulb at the centre, facing it", Choice),
+        Param::new("back_falloff", "m", "distance at which the bulb's light on the back sensor halves", Choice),
+        Param::new("back_omni", "", "share of the bulb's light the back sensor sees when facing away", Choice),
+        Param::new("front_intensity", "reading", "front reading added by the light pool at the centre", Choice),
+        Param::new("front_falloff", "m", "distance at which the light pool halves", Choice),
+        Param::new("front_exponent", "", "how sharply the light pool ends", Choice),
+    ];
+
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        c.non_negative("back_ambient", self.back_ambient)?;
+        c.non_negative("back_intensity", self.back_intensity)?;
+        c.positive("back_falloff", self.back_falloff)?;
+        c.probability("back_omni", self.back_omni)?;
+        c.non_negative("front_intensity", self.front_intensity)?;
+        c.positive("front_falloff", self.front_falloff)?;
+        c.positive("front_exponent", self.front_exponent)
+    }
+}
+
+impl Params for PreyParams {
+    const PARAMS: &'static [Param] = &[
+        Param::new("rate", "1/s", "expected new prey per second", Thesis),
+        Param::new("initial", "prey", "prey placed at the start (8 in E1)", Thesis),
+        Param::new("inner_radius", "m", "inner radius of the annulus where prey appear", Thesis),
+        Param::new("outer_radius", "m", "outer radius of that annulus", Thesis),
+        Param::new("radius", "m", "radius of a prey", Choice),
+        Param::new(
+            "contest_slip_rate",
+            "1/s",
+            "hazard that a prey gripped by two robots slips from one of them while either pulls",
+            Choice,
+        ),
+    ];
+
+    /// The annulus against the arena and the number of prey against the run's length
+    /// are the configuration's checks.
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        c.within("rate", self.rate, 0.0, 10_000.0, "must be in [0, 10000] prey per second")?;
+        c.positive("radius", self.radius)?;
+        c.non_negative("inner_radius", self.inner_radius)?;
+        c.positive("outer_radius", self.outer_radius)?;
+        if self.inner_radius >= self.outer_radius {
+            return Err(c.fail(
+                "inner_radius",
+                self.inner_radius,
+                &format!("must be less than {} ({})", c.key("outer_radius"), self.outer_radius),
+            ));
+        }
+        if self.initial > 100_000 {
+            return Err(c.fail("initial", self.initial, "at most 100000"));
+        }
+        c.non_negative("contest_slip_rate", self.contest_slip_rate)
+    }
+}
+
+impl Params for BodyParams {
+    const PARAMS: &'static [Param] = &[
+        Param::new("radius", "m", "contact radius of the body (an 18 cm robot)", Thesis),
+        Param::new("top_speed", "m/s", "top speed of the tracks", Thesis),
+        Param::new("turn_rate", "°/s", "turning rate on the spot at full speed (180° in 3 s)", Thesis),
+        Param::new(
+            "drag_turn_factor",
+            "",
+            "turning rate while dragging a prey, as a fraction of turn_rate (LeavePrey's 8.75 s turn ends at about 90°)",
+            Thesis,
+        ),
+        Param::new("gripper_time", "s", "time for the gripper to go from fully open to fully closed", Thesis),
+        Param::new("grip_depth", "m", "how far in front of the body a prey may be and still be gripped", Choice),
+        Param::new("grip_half_width", "m", "how far off the robot's axis a prey may be and still be gripped", Choice),
+        Param::new("motion_noise", "", "standard deviation of the per-step relative error of the track speeds", Choice),
+    ];
+
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        c.positive("radius", self.radius)?;
+        c.positive("top_speed", self.top_speed)?;
+        c.positive("turn_rate", self.turn_rate)?;
+        c.within("drag_turn_factor", self.drag_turn_factor, f64::MIN_POSITIVE, 1.0, "must be in (0, 1]")?;
+        c.positive("gripper_time", self.gripper_time)?;
+        c.non_negative("grip_depth", self.grip_depth)?;
+        c.positive("grip_half_width", self.grip_half_width)?;
+        c.within("motion_noise", self.motion_noise, 0.0, 0.5, "must be in [0, 0.5]")
+    }
+}
+
+impl Params for FrontSensorParams {
+    const PARAMS: &'static [Param] = &[
+        Param::new("white", "reading", "reading of the white floor and walls from the sensor's own LED", Choice),
+        Param::new("black", "reading", "reading with a black object covering the whole view", Choice),
+        Param::new("half_distance", "m", "distance at which a black object's coverage of the view halves", Choice),
+        Param::new("half_angle", "°", "bearing off the axis at which coverage halves", Choice),
+        Param::new(
+            "range",
+            "m",
+            "objects farther than this are not seen at all (black is seen reliably 15–20 cm ahead)",
+            Choice,
+        ),
+        Param::new(
+            "robot_darkness",
+            "",
+            "how dark another robot's body and shadow look, relative to a black prey",
+            Choice,
+        ),
+    ];
+
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        c.non_negative("black", self.black)?;
+        c.finite("white", self.white)?;
+        if self.white <= self.black {
+            return Err(c.fail("white", self.white, &format!("must exceed {} ({})", c.key("black"), self.black)));
+        }
+        c.positive("half_distance", self.half_distance)?;
+        c.within("half_angle", self.half_angle, f64::MIN_POSITIVE, 90.0, "must be in (0, 90] degrees")?;
+        c.positive("range", self.range)?;
+        c.probability("robot_darkness", self.robot_darkness)
+    }
+}
+
+impl Params for CalibrationPoses {
+    const PARAMS: &'static [Param] = &[
+        Param::new("front_distance", "m", "distance of the robot from the centre in the B_T and P_T poses", Choice),
+        Param::new("prey_ahead", "m", "distance of the prey ahead in the P_T pose, sensor to prey", Thesis),
+        Param::new(
+            "nest_distance",
+            "m",
+            "distance of the robot from the nest centre in the N_T pose, its back to the light",
+            Choice,
+        ),
+        Param::new("samples", "", "samples averaged in each pose", Choice),
+    ];
+
+    /// The poses against the arena and the nest are the configuration's checks.
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        c.non_negative("front_distance", self.front_distance)?;
+        c.positive("prey_ahead", self.prey_ahead)?;
+        c.non_negative("nest_distance", self.nest_distance)?;
+        c.count("samples", self.samples as u64, 1, 10_000)
     }
 }

@@ -5,6 +5,7 @@
 //! the same robot in every run that uses the same seed, whatever else the run contains.
 
 use crate::rng::{Stream, stream};
+use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -49,6 +50,38 @@ impl Dist {
         }
     }
 
+    /// Checks that the distribution is well formed and gives no value below `lo`; `what`
+    /// says why in the error.
+    pub fn check(&self, c: &Check, key: &str, lo: f64, what: &str) -> Result<(), RangeError> {
+        let c = c.sub(key);
+        match *self {
+            Dist::Constant { value } => {
+                c.finite("value", value)?;
+                if value < lo {
+                    return Err(c.fail("value", value, what));
+                }
+            }
+            Dist::Uniform { min, max } => {
+                c.finite("min", min)?;
+                c.finite("max", max)?;
+                if min > max {
+                    return Err(c.fail("min", min, &format!("must not exceed {} ({max})", c.key("max"))));
+                }
+                if min < lo {
+                    return Err(c.fail("min", min, what));
+                }
+            }
+            Dist::Normal { mean, sd } => {
+                c.finite("mean", mean)?;
+                c.non_negative("sd", sd)?;
+                if mean - 3.0 * sd < lo {
+                    return Err(c.fail("mean", mean, &format!("{what} (the normal is truncated at mean − 3 sd)")));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The smallest and largest value this distribution can give.
     pub fn support(&self) -> (f64, f64) {
         match *self {
@@ -90,6 +123,53 @@ impl Default for TraitDists {
             speed: Dist::Normal { mean: 1.0, sd: 0.05 },
             grip_loss: Dist::Uniform { min: 0.05, max: 0.6 },
         }
+    }
+}
+
+impl Params for TraitDists {
+    const PARAMS: &'static [Param] = &[
+        Param::new(
+            "front_gain",
+            "",
+            "distribution of the multiplier of the front sensor's reading",
+            Provenance::Choice,
+        ),
+        Param::new(
+            "front_offset",
+            "reading",
+            "distribution of the offset added to the front reading",
+            Provenance::Choice,
+        ),
+        Param::new(
+            "front_noise",
+            "reading",
+            "distribution of the standard deviation of the front reading's noise",
+            Provenance::Choice,
+        ),
+        Param::new("back_gain", "", "distribution of the multiplier of the back sensor's reading", Provenance::Choice),
+        Param::new(
+            "back_noise",
+            "reading",
+            "distribution of the standard deviation of the back reading's noise",
+            Provenance::Choice,
+        ),
+        Param::new("speed", "", "distribution of the multiplier of the robot's track speeds", Provenance::Choice),
+        Param::new(
+            "grip_loss",
+            "1/m",
+            "distribution of the hazard of losing a held prey per metre pulled",
+            Provenance::Choice,
+        ),
+    ];
+
+    fn check(&self, c: &Check) -> Result<(), RangeError> {
+        self.front_gain.check(c, "front_gain", f64::MIN_POSITIVE, "gains must stay above 0")?;
+        self.back_gain.check(c, "back_gain", f64::MIN_POSITIVE, "gains must stay above 0")?;
+        self.speed.check(c, "speed", f64::MIN_POSITIVE, "speed factors must stay above 0")?;
+        self.front_offset.check(c, "front_offset", f64::NEG_INFINITY, "")?;
+        self.front_noise.check(c, "front_noise", 0.0, "noise must stay at 0 or more")?;
+        self.back_noise.check(c, "back_noise", 0.0, "noise must stay at 0 or more")?;
+        self.grip_loss.check(c, "grip_loss", 0.0, "a hazard rate must stay at 0 or more")
     }
 }
 

@@ -76,7 +76,7 @@ pub fn activity(e: &E2<'_>) -> Section {
         .with(Item::Band { label: None, points: bpc, color: PALETTE[1].into() })
         .with(line("base (VDR)", mpb.clone(), PALETTE[0]))
         .with(dashed("control (P_l = 1)", mpc.clone(), PALETTE[1]));
-    let activity = Section {
+    Section {
         id: "e2-activity".into(),
         title: "E2 — Activity".into(),
         paragraphs: vec![format!(
@@ -93,6 +93,5 @@ pub fn activity(e: &E2<'_>) -> Section {
             panels: vec![s_plot, p_plot],
             columns: 2,
         }],
-    };
-    activity
+    }
 }

@@ -20,7 +20,7 @@ pub fn performance(e: &E2<'_>, seed: u64) -> (Section, stats::PermutationTest) {
     );
     let retrieved =
         |c: &[Curves]| -> Vec<u32> { c.iter().map(|c| c.retrievals.last().copied().unwrap_or(0)).collect() };
-    let (ret_b, ret_c) = (retrieved(&base_c), retrieved(&ctrl_c));
+    let (ret_b, ret_c) = (retrieved(base_c), retrieved(ctrl_c));
     let diffs: Vec<f64> = ret_b.iter().zip(&ret_c).map(|(&b, &c)| b as f64 - c as f64).collect();
     let mut bars_b = Vec::new();
     let mut bars_c = Vec::new();

@@ -1,0 +1,187 @@
+//! The parameter registry: what every configuration key means, and what values it allows.
+//!
+//! Each parameter section (a struct that is one table of the configuration file, such as
+//! `[body]`) implements [`Params`] beside its definition: [`Params::PARAMS`] lists each key
+//! with its unit, meaning and [`Provenance`], and [`Params::check`] checks the section's own
+//! ranges. Checks that relate two sections (a robot must fit in the arena) belong to
+//! whoever holds both, the configuration. The registry generates `preyswarm config
+//! --explain` and the parameter table of `docs/model.md`.
+//!
+//! ```
+//! use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
+//! struct Wheel { radius: f64 }
+//! impl Params for Wheel {
+//!     const PARAMS: &'static [Param] =
+//!         &[Param::new("radius", "m", "radius of the wheel", Provenance::Choice)];
+//!     fn check(&self, c: &Check) -> Result<(), RangeError> {
+//!         c.positive("radius", self.radius)
+//!     }
+//! }
+//! let e = Wheel { radius: -1.0 }.check(&Check::new("wheel")).unwrap_err();
+//! assert_eq!(e.to_string(), "key `wheel.radius` = -1 is out of range: must be greater than 0");
+//! ```
+
+#![warn(missing_docs)]
+
+use std::fmt;
+
+/// Where a parameter's default value comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Provenance {
+    /// A value the thesis states (or that follows directly from one it states).
+    Thesis,
+    /// Calibrated against the lone robot's time to find a prey (E0).
+    CalibratedE0,
+    /// Calibrated against the control colony of E2.
+    CalibratedColony,
+    /// Not given by the thesis: chosen by preyswarm as plausible for the robots, and free.
+    Choice,
+}
+
+impl Provenance {
+    /// How the provenance is written in tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Provenance::Thesis => "thesis",
+            Provenance::CalibratedE0 => "calibrated to E0",
+            Provenance::CalibratedColony => "calibrated to the control colony",
+            Provenance::Choice => "our choice",
+        }
+    }
+}
+
+impl fmt::Display for Provenance {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One key of a parameter section.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Param {
+    /// The key within its section, as in the file (`top_speed`).
+    pub key: &'static str,
+    /// Its unit (`m/s`), or `""` for a pure number, a name or a flag.
+    pub unit: &'static str,
+    /// What it is, in a phrase.
+    pub meaning: &'static str,
+    /// Where its default comes from.
+    pub provenance: Provenance,
+}
+
+impl Param {
+    /// A key with its unit, meaning and provenance.
+    pub const fn new(key: &'static str, unit: &'static str, meaning: &'static str, provenance: Provenance) -> Param {
+        Param { key, unit, meaning, provenance }
+    }
+}
+
+/// A parameter section of the configuration.
+pub trait Params {
+    /// Every key of the section, in file order.
+    const PARAMS: &'static [Param];
+    /// Checks every value of the section against its allowed range; `c` names the section.
+    fn check(&self, c: &Check) -> Result<(), RangeError>;
+}
+
+/// A value outside its allowed range.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RangeError {
+    /// The key's full dotted path (`body.top_speed`).
+    pub key: String,
+    /// The value given, as written in the message.
+    pub value: String,
+    /// What is allowed.
+    pub allowed: String,
+}
+
+impl fmt::Display for RangeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "key `{}` = {} is out of range: {}", self.key, self.value, self.allowed)
+    }
+}
+
+impl std::error::Error for RangeError {}
+
+/// Range checks of one section, naming each key by its full path.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Check {
+    prefix: String,
+}
+
+impl Check {
+    /// Checks of the section at `prefix` (`"body"`, `"controller.calibration"`; `""` for
+    /// keys at the top).
+    pub fn new(prefix: &str) -> Check {
+        Check { prefix: prefix.to_string() }
+    }
+
+    /// Checks of the subsection `name` of this one.
+    pub fn sub(&self, name: &str) -> Check {
+        Check { prefix: self.key(name) }
+    }
+
+    /// The full path of `key` in this section.
+    pub fn key(&self, key: &str) -> String {
+        if self.prefix.is_empty() { key.to_string() } else { format!("{}.{key}", self.prefix) }
+    }
+
+    /// The error for `key` = `value`, which is not `allowed`.
+    pub fn fail(&self, key: &str, value: impl fmt::Display, allowed: &str) -> RangeError {
+        RangeError { key: self.key(key), value: value.to_string(), allowed: allowed.to_string() }
+    }
+
+    /// `v` is a finite number.
+    pub fn finite(&self, key: &str, v: f64) -> Result<(), RangeError> {
+        if v.is_finite() { Ok(()) } else { Err(self.fail(key, v, "must be a finite number")) }
+    }
+
+    /// `v` is finite and above 0.
+    pub fn positive(&self, key: &str, v: f64) -> Result<(), RangeError> {
+        self.finite(key, v)?;
+        if v > 0.0 { Ok(()) } else { Err(self.fail(key, v, "must be greater than 0")) }
+    }
+
+    /// `v` is finite and at least 0.
+    pub fn non_negative(&self, key: &str, v: f64) -> Result<(), RangeError> {
+        self.finite(key, v)?;
+        if v >= 0.0 { Ok(()) } else { Err(self.fail(key, v, "must be 0 or more")) }
+    }
+
+    /// `v` is finite and in [`lo`, `hi`]; `allowed` says so in the error.
+    pub fn within(&self, key: &str, v: f64, lo: f64, hi: f64, allowed: &str) -> Result<(), RangeError> {
+        self.finite(key, v)?;
+        if v >= lo && v <= hi { Ok(()) } else { Err(self.fail(key, v, allowed)) }
+    }
+
+    /// `v` is a probability, in [0, 1].
+    pub fn probability(&self, key: &str, v: f64) -> Result<(), RangeError> {
+        self.within(key, v, 0.0, 1.0, "a probability must be in [0, 1]")
+    }
+
+    /// `v` is a whole number in [`lo`, `hi`].
+    pub fn count(&self, key: &str, v: u64, lo: u64, hi: u64) -> Result<(), RangeError> {
+        if (lo..=hi).contains(&v) { Ok(()) } else { Err(self.fail(key, v, &format!("from {lo} to {hi}"))) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checks_name_the_full_key_and_refuse_what_is_out_of_range() {
+        let c = Check::new("controller").sub("calibration");
+        assert_eq!(c.key("margin_sd"), "controller.calibration.margin_sd");
+        assert!(c.non_negative("margin_sd", 0.0).is_ok());
+        let e = c.non_negative("margin_sd", -0.5).unwrap_err();
+        assert_eq!(e.key, "controller.calibration.margin_sd");
+        assert_eq!(e.allowed, "must be 0 or more");
+        assert!(c.positive("x", 0.0).is_err());
+        assert_eq!(c.positive("x", f64::NAN).unwrap_err().allowed, "must be a finite number");
+        assert!(c.probability("p", 1.0).is_ok() && c.probability("p", 1.0 + 1e-12).is_err());
+        assert_eq!(Check::new("").key("top"), "top");
+        assert_eq!(c.count("n", 0, 1, 5).unwrap_err().allowed, "from 1 to 5");
+        assert!(c.count("n", 5, 1, 5).is_ok());
+    }
+}
