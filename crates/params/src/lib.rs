@@ -165,6 +165,97 @@ impl Check {
     }
 }
 
+/// A name that is none of a kind's names.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownName {
+    /// What kind of thing was named (`leaving rule`).
+    pub what: &'static str,
+    /// The name given.
+    pub given: String,
+    /// The names there are.
+    pub expected: Vec<&'static str>,
+}
+
+impl fmt::Display for UnknownName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let list: Vec<String> = self.expected.iter().map(|n| format!("`{n}`")).collect();
+        write!(f, "unknown {} `{}`, expected one of {}", self.what, self.given, list.join(", "))
+    }
+}
+
+impl std::error::Error for UnknownName {}
+
+/// Gives an enum of plain variants one name per variant, in one table from which its
+/// `name()`, `ALL`, [`fmt::Display`], [`std::str::FromStr`] and serde's `Serialize` and
+/// `Deserialize` all come, so the name in a file, a message and a log is always the same.
+///
+/// ```
+/// #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// enum Colour { Red, Blue }
+/// preyswarm_params::names!(Colour, "colour", [Red => "red", Blue => "blue"]);
+/// assert_eq!(Colour::Blue.to_string(), "blue");
+/// assert_eq!("red".parse::<Colour>(), Ok(Colour::Red));
+/// assert_eq!("green".parse::<Colour>().unwrap_err().to_string(), "unknown colour `green`, expected one of `red`, `blue`");
+/// assert_eq!(Colour::ALL, [Colour::Red, Colour::Blue]);
+/// ```
+#[macro_export]
+macro_rules! names {
+    ($ty:ident, $what:literal, [$($variant:ident => $name:literal),+ $(,)?]) => {
+        impl $ty {
+            /// Every value, in the order of its names.
+            pub const ALL: [$ty; [$($name),+].len()] = [$($ty::$variant),+];
+
+            /// Its name in files, messages and logs.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($ty::$variant => $name),+
+                }
+            }
+
+            /// The value of a name written by [`Self::name`].
+            pub fn from_name(name: &str) -> Option<$ty> {
+                match name {
+                    $($name => Some($ty::$variant),)+
+                    _ => None,
+                }
+            }
+        }
+
+        impl ::std::fmt::Display for $ty {
+            fn fmt(&self, f: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+
+        impl ::std::str::FromStr for $ty {
+            type Err = $crate::UnknownName;
+            fn from_str(s: &str) -> Result<$ty, $crate::UnknownName> {
+                $ty::from_name(s).ok_or_else(|| $crate::UnknownName {
+                    what: $what,
+                    given: s.to_string(),
+                    expected: vec![$($name),+],
+                })
+            }
+        }
+
+        impl $crate::serde::Serialize for $ty {
+            fn serialize<S: $crate::serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_str(self.name())
+            }
+        }
+
+        impl<'de> $crate::serde::Deserialize<'de> for $ty {
+            fn deserialize<D: $crate::serde::Deserializer<'de>>(d: D) -> Result<$ty, D::Error> {
+                let s = <::std::borrow::Cow<'de, str> as $crate::serde::Deserialize>::deserialize(d)?;
+                s.parse().map_err(<D::Error as $crate::serde::de::Error>::custom)
+            }
+        }
+    };
+}
+
+#[doc(hidden)]
+pub use serde;
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -32,21 +32,16 @@ pub enum State {
     Rest,
 }
 
+// The names used in output files, in output-column order.
+preyswarm_params::names!(State, "state", [
+    Rest => "rest",
+    Search => "search",
+    Retrieve => "retrieve",
+    Deposit => "deposit",
+    GiveUp => "give_up",
+]);
+
 impl State {
-    /// Every state, in output-column order.
-    pub const ALL: [State; 5] = [State::Rest, State::Search, State::Retrieve, State::Deposit, State::GiveUp];
-
-    /// The name used in output files: `rest`, `search`, `retrieve`, `deposit`, `give_up`.
-    pub fn name(self) -> &'static str {
-        match self {
-            State::Search => "search",
-            State::Retrieve => "retrieve",
-            State::Deposit => "deposit",
-            State::GiveUp => "give_up",
-            State::Rest => "rest",
-        }
-    }
-
     /// Position in [`State::ALL`].
     pub fn index(self) -> usize {
         match self {

@@ -7,8 +7,6 @@
 
 use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use serde::{Deserialize, Serialize};
-use std::fmt;
-use std::str::FromStr;
 
 /// A rule for the probability of leaving the nest.
 pub trait LeavingRule {
@@ -24,8 +22,7 @@ pub trait LeavingRule {
 }
 
 /// Which rule a robot uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RuleKind {
     /// Variable Delta Rule: the step grows with the length of a run of successes or failures.
     Vdr,
@@ -35,24 +32,9 @@ pub enum RuleKind {
     Constant,
 }
 
+preyswarm_params::names!(RuleKind, "leaving rule", [Vdr => "vdr", Fdr => "fdr", Constant => "constant"]);
+
 impl RuleKind {
-    /// Every rule.
-    pub const ALL: [RuleKind; 3] = [RuleKind::Vdr, RuleKind::Fdr, RuleKind::Constant];
-
-    /// The rule of a configuration-file name (`vdr`, `fdr`, `constant`).
-    pub fn from_name(name: &str) -> Option<RuleKind> {
-        RuleKind::ALL.into_iter().find(|k| k.name() == name)
-    }
-
-    /// The name used in configuration files (the same as serde's and [`fmt::Display`]'s).
-    pub fn name(self) -> &'static str {
-        match self {
-            RuleKind::Vdr => "vdr",
-            RuleKind::Fdr => "fdr",
-            RuleKind::Constant => "constant",
-        }
-    }
-
     /// The rule's code in the log upload's header (constant 2). Codes are fixed once
     /// given: a new rule takes a new code, and no code is ever reused.
     pub fn code(self) -> u32 {
@@ -66,31 +48,6 @@ impl RuleKind {
     /// The rule of a header code, if it names one.
     pub fn from_code(code: u32) -> Option<RuleKind> {
         RuleKind::ALL.into_iter().find(|k| k.code() == code)
-    }
-}
-
-impl fmt::Display for RuleKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// A rule name that is none of [`RuleKind::ALL`]'s.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct UnknownRule(pub String);
-
-impl fmt::Display for UnknownRule {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "unknown leaving rule `{}`: expected vdr, fdr or constant", self.0)
-    }
-}
-
-impl std::error::Error for UnknownRule {}
-
-impl FromStr for RuleKind {
-    type Err = UnknownRule;
-    fn from_str(s: &str) -> Result<RuleKind, UnknownRule> {
-        RuleKind::from_name(s).ok_or_else(|| UnknownRule(s.to_string()))
     }
 }
 

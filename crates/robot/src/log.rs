@@ -13,24 +13,9 @@ pub enum EventKind {
     Timeout,
 }
 
+preyswarm_params::names!(EventKind, "event", [Exit => "exit", Retrieval => "retrieval", Timeout => "timeout"]);
+
 impl EventKind {
-    /// Every event kind, in code order.
-    pub const ALL: [EventKind; 3] = [EventKind::Exit, EventKind::Retrieval, EventKind::Timeout];
-
-    /// The name used in logs and output files: `exit`, `retrieval`, `timeout`.
-    pub fn name(self) -> &'static str {
-        match self {
-            EventKind::Exit => "exit",
-            EventKind::Retrieval => "retrieval",
-            EventKind::Timeout => "timeout",
-        }
-    }
-
-    /// Parses a name written by [`EventKind::name`].
-    pub fn from_name(name: &str) -> Option<EventKind> {
-        EventKind::ALL.into_iter().find(|k| k.name() == name)
-    }
-
     /// The one-byte code of this event on the log uplink.
     pub fn code(self) -> u8 {
         match self {

@@ -46,8 +46,7 @@ pub struct Config {
 }
 
 /// When a run stops.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stop {
     /// After `run.duration` seconds.
     Duration,
@@ -57,16 +56,11 @@ pub enum Stop {
     AllRetrieved,
 }
 
-impl Stop {
-    /// The name used in files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Stop::Duration => "duration",
-            Stop::PreyFound => "prey-found",
-            Stop::AllRetrieved => "all-retrieved",
-        }
-    }
-}
+preyswarm_params::names!(Stop, "stop condition", [
+    Duration => "duration",
+    PreyFound => "prey-found",
+    AllRetrieved => "all-retrieved",
+]);
 
 /// The `[run]` section.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -103,14 +97,15 @@ impl Params for RunParams {
 }
 
 /// How robots start.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Start {
     /// Resting in the nest (the thesis's experiments).
     Rest,
     /// Already searching at time 0 (logged as an exit at 0).
     Search,
 }
+
+preyswarm_params::names!(Start, "start", [Rest => "rest", Search => "search"]);
 
 /// The `[colony]` section.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
