@@ -193,19 +193,68 @@ const R: f64 = 18.0;
 const T: f64 = 40.0;
 const B: f64 = 56.0;
 
+/// How a legend entry is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Key {
+    Band,
+    Line,
+    Dash,
+    Point,
+}
+
+/// The legend of a panel: (label, colour, key).
+type Legend = Vec<(String, String, Key)>;
+
+/// Where a panel sits in its figure and how data map onto it.
+struct Frame {
+    /// Left edge of the panel in the figure.
+    ox: f64,
+    /// Width and height of the plotting area.
+    pw: f64,
+    ph: f64,
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Frame {
+    fn sx(&self, x: f64) -> f64 {
+        self.ox + L + (x - self.x.0) / (self.x.1 - self.x.0) * self.pw
+    }
+    fn sy(&self, y: f64) -> f64 {
+        T + self.ph - (y - self.y.0) / (self.y.1 - self.y.0) * self.ph
+    }
+}
+
 impl Plot {
     fn draw(&self, out: &mut String, ox: f64, oy: f64, id: usize) {
         let _ = write!(out, r#"<g transform="translate(0,{oy:.1})">"#);
-        self.draw_at(out, ox, id);
+        let fr = Frame { ox, pw: W - L - R, ph: H - T - B, x: self.x, y: self.y };
+        self.draw_axes(out, &fr);
+        let _ = write!(
+            out,
+            r##"<clipPath id="c{id}"><rect x="{:.1}" y="{T}" width="{:.1}" height="{:.1}"/></clipPath><g clip-path="url(#c{id})">"##,
+            ox + L,
+            fr.pw,
+            fr.ph
+        );
+        let mut legend = Legend::new();
+        for item in &self.items {
+            draw_item(out, item, &fr, &mut legend);
+        }
+        out.push_str("</g>");
+        if !legend.is_empty() {
+            draw_legend(out, &legend, &fr);
+        }
         out.push_str("</g>");
     }
 
-    fn draw_at(&self, out: &mut String, ox: f64, id: usize) {
+    /// The title, grid, ticks, frame and axis labels.
+    fn draw_axes(&self, out: &mut String, fr: &Frame) {
+        let (ox, pw, ph) = (fr.ox, fr.pw, fr.ph);
         let (x0, x1) = self.x;
         let (y0, y1) = self.y;
-        let (pw, ph) = (W - L - R, H - T - B);
-        let sx = |x: f64| ox + L + (x - x0) / (x1 - x0) * pw;
-        let sy = |y: f64| T + ph - (y - y0) / (y1 - y0) * ph;
+        let sx = |x: f64| fr.sx(x);
+        let sy = |y: f64| fr.sy(y);
         let _ = write!(
             out,
             r##"<text x="{:.1}" y="24" font-size="15" font-weight="normal" fill="#222">{}</text>"##,
@@ -264,147 +313,142 @@ impl Plot {
             T + ph / 2.0,
             esc(&self.y_label)
         );
-        let _ = write!(
-            out,
-            r##"<clipPath id="c{id}"><rect x="{:.1}" y="{T}" width="{pw:.1}" height="{ph:.1}"/></clipPath><g clip-path="url(#c{id})">"##,
-            ox + L
-        );
-        let mut legend: Vec<(String, String, &'static str)> = Vec::new();
-        for item in &self.items {
-            match item {
-                Item::Band { label, points, color } => {
-                    if points.is_empty() {
-                        continue;
-                    }
-                    let mut d = String::new();
-                    for (i, (x, _, hi)) in points.iter().enumerate() {
-                        let _ = write!(d, "{}{:.2},{:.2} ", if i == 0 { "M" } else { "L" }, sx(*x), sy(*hi));
-                    }
-                    for (x, lo, _) in points.iter().rev() {
-                        let _ = write!(d, "L{:.2},{:.2} ", sx(*x), sy(*lo));
-                    }
-                    let _ = write!(out, r##"<path d="{d}Z" fill="{color}" fill-opacity="0.22" stroke="none"/>"##);
-                    if let Some(l) = label {
-                        legend.push((l.clone(), color.clone(), "band"));
-                    }
-                }
-                Item::Bars { label, bars, color } => {
-                    for (a, b, h) in bars {
-                        let (xa, xb) = (sx(*a), sx(*b));
-                        let (ya, yb) = (sy(h.max(y0)), sy(0f64.max(y0)));
-                        let _ = write!(
-                            out,
-                            r##"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{color}" fill-opacity="0.8" stroke="white" stroke-width="0.5"/>"##,
-                            xa,
-                            ya.min(yb),
-                            (xb - xa).max(0.5),
-                            (yb - ya).abs()
-                        );
-                    }
-                    if let Some(l) = label {
-                        legend.push((l.clone(), color.clone(), "band"));
-                    }
-                }
-                Item::Line { label, points, color, dashed, step } => {
-                    let mut d = String::new();
-                    let mut prev: Option<(f64, f64)> = None;
-                    for (i, &(x, y)) in points.iter().enumerate() {
-                        if *step && let Some((_, py)) = prev {
-                            let _ = write!(d, "L{:.2},{:.2} ", sx(x), sy(py));
-                        }
-                        let _ = write!(d, "{}{:.2},{:.2} ", if i == 0 { "M" } else { "L" }, sx(x), sy(y));
-                        prev = Some((x, y));
-                    }
-                    let dash = if *dashed { r#" stroke-dasharray="6 4""# } else { "" };
-                    let _ = write!(
-                        out,
-                        r##"<path d="{d}" fill="none" stroke="{color}" stroke-width="1.8"{dash} stroke-linejoin="round"/>"##
-                    );
-                    if let Some(l) = label {
-                        legend.push((l.clone(), color.clone(), if *dashed { "dash" } else { "line" }));
-                    }
-                }
-                Item::Points { label, points, color } => {
-                    for &(x, y) in points {
-                        let _ =
-                            write!(out, r##"<circle cx="{:.2}" cy="{:.2}" r="3.2" fill="{color}"/>"##, sx(x), sy(y));
-                    }
-                    if let Some(l) = label {
-                        legend.push((l.clone(), color.clone(), "point"));
-                    }
-                }
-                Item::VLine { label, x, color } => {
-                    let _ = write!(
-                        out,
-                        r##"<line x1="{0:.2}" y1="{T}" x2="{0:.2}" y2="{1:.2}" stroke="{color}" stroke-width="1.4" stroke-dasharray="3 3"/>"##,
-                        sx(*x),
-                        T + ph
-                    );
-                    if let Some(l) = label {
-                        legend.push((l.clone(), color.clone(), "dash"));
-                    }
-                }
-                Item::HLine { label, y, color } => {
-                    let _ = write!(
-                        out,
-                        r##"<line x1="{0:.2}" y1="{1:.2}" x2="{2:.2}" y2="{1:.2}" stroke="{color}" stroke-width="1.4" stroke-dasharray="3 3"/>"##,
-                        ox + L,
-                        sy(*y),
-                        ox + L + pw
-                    );
-                    if let Some(l) = label {
-                        legend.push((l.clone(), color.clone(), "dash"));
-                    }
-                }
+    }
+}
+
+/// Draws one item and adds its legend entry.
+fn draw_item(out: &mut String, item: &Item, fr: &Frame, legend: &mut Legend) {
+    let (ox, pw, ph, y0) = (fr.ox, fr.pw, fr.ph, fr.y.0);
+    let sx = |x: f64| fr.sx(x);
+    let sy = |y: f64| fr.sy(y);
+    match item {
+        Item::Band { label, points, color } => {
+            if points.is_empty() {
+                return;
+            }
+            let mut d = String::new();
+            for (i, (x, _, hi)) in points.iter().enumerate() {
+                let _ = write!(d, "{}{:.2},{:.2} ", if i == 0 { "M" } else { "L" }, sx(*x), sy(*hi));
+            }
+            for (x, lo, _) in points.iter().rev() {
+                let _ = write!(d, "L{:.2},{:.2} ", sx(*x), sy(*lo));
+            }
+            let _ = write!(out, r##"<path d="{d}Z" fill="{color}" fill-opacity="0.22" stroke="none"/>"##);
+            if let Some(l) = label {
+                legend.push((l.clone(), color.clone(), Key::Band));
             }
         }
-        out.push_str("</g>");
-        if !legend.is_empty() {
-            let width = legend.iter().map(|l| l.0.chars().count()).max().unwrap_or(0) as f64 * 6.6 + 40.0;
-            let (lx, ly) = (ox + L + pw - width - 8.0, T + 8.0);
-            let _ = write!(
-                out,
-                r##"<rect x="{lx:.1}" y="{ly:.1}" width="{width:.1}" height="{:.1}" fill="white" fill-opacity="0.88" stroke="#bbb"/>"##,
-                legend.len() as f64 * 18.0 + 6.0
-            );
-            for (k, (label, color, kind)) in legend.iter().enumerate() {
-                let y = ly + 15.0 + k as f64 * 18.0;
-                match *kind {
-                    "band" => {
-                        let _ = write!(
-                            out,
-                            r##"<rect x="{:.1}" y="{:.1}" width="20" height="9" fill="{color}" fill-opacity="0.5"/>"##,
-                            lx + 6.0,
-                            y - 8.0
-                        );
-                    }
-                    "point" => {
-                        let _ = write!(
-                            out,
-                            r##"<circle cx="{:.1}" cy="{:.1}" r="3.2" fill="{color}"/>"##,
-                            lx + 16.0,
-                            y - 4.0
-                        );
-                    }
-                    k => {
-                        let dash = if k == "dash" { r#" stroke-dasharray="5 3""# } else { "" };
-                        let _ = write!(
-                            out,
-                            r##"<line x1="{0:.1}" y1="{1:.1}" x2="{2:.1}" y2="{1:.1}" stroke="{color}" stroke-width="2"{dash}/>"##,
-                            lx + 6.0,
-                            y - 4.0,
-                            lx + 26.0
-                        );
-                    }
-                }
+        Item::Bars { label, bars, color } => {
+            for (a, b, h) in bars {
+                let (xa, xb) = (sx(*a), sx(*b));
+                let (ya, yb) = (sy(h.max(y0)), sy(0f64.max(y0)));
                 let _ = write!(
                     out,
-                    r##"<text x="{:.1}" y="{y:.1}" font-size="11.5" fill="#222">{}</text>"##,
-                    lx + 32.0,
-                    esc(label)
+                    r##"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{color}" fill-opacity="0.8" stroke="white" stroke-width="0.5"/>"##,
+                    xa,
+                    ya.min(yb),
+                    (xb - xa).max(0.5),
+                    (yb - ya).abs()
+                );
+            }
+            if let Some(l) = label {
+                legend.push((l.clone(), color.clone(), Key::Band));
+            }
+        }
+        Item::Line { label, points, color, dashed, step } => {
+            let mut d = String::new();
+            let mut prev: Option<(f64, f64)> = None;
+            for (i, &(x, y)) in points.iter().enumerate() {
+                if *step && let Some((_, py)) = prev {
+                    let _ = write!(d, "L{:.2},{:.2} ", sx(x), sy(py));
+                }
+                let _ = write!(d, "{}{:.2},{:.2} ", if i == 0 { "M" } else { "L" }, sx(x), sy(y));
+                prev = Some((x, y));
+            }
+            let dash = if *dashed { r#" stroke-dasharray="6 4""# } else { "" };
+            let _ = write!(
+                out,
+                r##"<path d="{d}" fill="none" stroke="{color}" stroke-width="1.8"{dash} stroke-linejoin="round"/>"##
+            );
+            if let Some(l) = label {
+                legend.push((l.clone(), color.clone(), if *dashed { Key::Dash } else { Key::Line }));
+            }
+        }
+        Item::Points { label, points, color } => {
+            for &(x, y) in points {
+                let _ = write!(out, r##"<circle cx="{:.2}" cy="{:.2}" r="3.2" fill="{color}"/>"##, sx(x), sy(y));
+            }
+            if let Some(l) = label {
+                legend.push((l.clone(), color.clone(), Key::Point));
+            }
+        }
+        Item::VLine { label, x, color } => {
+            let _ = write!(
+                out,
+                r##"<line x1="{0:.2}" y1="{T}" x2="{0:.2}" y2="{1:.2}" stroke="{color}" stroke-width="1.4" stroke-dasharray="3 3"/>"##,
+                sx(*x),
+                T + ph
+            );
+            if let Some(l) = label {
+                legend.push((l.clone(), color.clone(), Key::Dash));
+            }
+        }
+        Item::HLine { label, y, color } => {
+            let _ = write!(
+                out,
+                r##"<line x1="{0:.2}" y1="{1:.2}" x2="{2:.2}" y2="{1:.2}" stroke="{color}" stroke-width="1.4" stroke-dasharray="3 3"/>"##,
+                ox + L,
+                sy(*y),
+                ox + L + pw
+            );
+            if let Some(l) = label {
+                legend.push((l.clone(), color.clone(), Key::Dash));
+            }
+        }
+    }
+}
+
+/// The legend box in the panel's top right corner.
+fn draw_legend(out: &mut String, legend: &Legend, fr: &Frame) {
+    let (ox, pw) = (fr.ox, fr.pw);
+    let width = legend.iter().map(|l| l.0.chars().count()).max().unwrap_or(0) as f64 * 6.6 + 40.0;
+    let (lx, ly) = (ox + L + pw - width - 8.0, T + 8.0);
+    let _ = write!(
+        out,
+        r##"<rect x="{lx:.1}" y="{ly:.1}" width="{width:.1}" height="{:.1}" fill="white" fill-opacity="0.88" stroke="#bbb"/>"##,
+        legend.len() as f64 * 18.0 + 6.0
+    );
+    for (k, (label, color, kind)) in legend.iter().enumerate() {
+        let y = ly + 15.0 + k as f64 * 18.0;
+        match kind {
+            Key::Band => {
+                let _ = write!(
+                    out,
+                    r##"<rect x="{:.1}" y="{:.1}" width="20" height="9" fill="{color}" fill-opacity="0.5"/>"##,
+                    lx + 6.0,
+                    y - 8.0
+                );
+            }
+            Key::Point => {
+                let _ = write!(out, r##"<circle cx="{:.1}" cy="{:.1}" r="3.2" fill="{color}"/>"##, lx + 16.0, y - 4.0);
+            }
+            Key::Line | Key::Dash => {
+                let dash = if *kind == Key::Dash { r#" stroke-dasharray="5 3""# } else { "" };
+                let _ = write!(
+                    out,
+                    r##"<line x1="{0:.1}" y1="{1:.1}" x2="{2:.1}" y2="{1:.1}" stroke="{color}" stroke-width="2"{dash}/>"##,
+                    lx + 6.0,
+                    y - 4.0,
+                    lx + 26.0
                 );
             }
         }
+        let _ = write!(
+            out,
+            r##"<text x="{:.1}" y="{y:.1}" font-size="11.5" fill="#222">{}</text>"##,
+            lx + 32.0,
+            esc(label)
+        );
     }
 }
 
