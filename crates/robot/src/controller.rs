@@ -436,7 +436,7 @@ impl<R: LeavingRule> Controller<R> {
 
     /// The robot's clock, in seconds since the start of the experiment.
     pub fn time_s(&self) -> f64 {
-        self.cycle as f64 * CYCLE_S
+        crate::seconds(self.cycle as u64)
     }
 
     /// The event log so far.

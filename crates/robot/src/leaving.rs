@@ -5,6 +5,7 @@
 //! [`LeavingRule`] trait; a study of another rule implements the trait and drives a
 //! [`crate::Controller`] with it.
 
+use crate::log::{Event, EventKind};
 use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use serde::{Deserialize, Serialize};
 
@@ -125,6 +126,28 @@ impl LeavingParams {
             RuleKind::Constant => Rule::Constant(Constant { p: self.constant_p, params: *self }),
         }
     }
+}
+
+/// A robot's P_l replayed from its log with `rule` in its initial state: (cycle from which
+/// it holds, P_l) after each retrieval and timeout, starting with (0, P_init). This is how
+/// the analyses see P_l, and how a run reports when a robot reached P_min.
+pub fn replay<R: LeavingRule>(mut rule: R, log: &[Event]) -> Vec<(u32, f64)> {
+    let mut out = vec![(0, rule.probability())];
+    for e in log {
+        match e.kind {
+            EventKind::Retrieval => rule.on_success(),
+            EventKind::Timeout => rule.on_failure(),
+            EventKind::Exit => continue,
+        }
+        out.push((e.cycle, rule.probability()));
+    }
+    out
+}
+
+/// The first cycle from which a [`replay`] is at or below `p_min`, if it gets there: when
+/// the robot "reached P_min" (docs/model.md, "Observation").
+pub fn reached_p_min(replay: &[(u32, f64)], p_min: f64) -> Option<u32> {
+    replay.iter().find(|x| x.1 <= p_min).map(|x| x.0)
 }
 
 /// The Variable Delta Rule of the thesis.

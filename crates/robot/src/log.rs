@@ -1,6 +1,6 @@
 //! The robot's event log: what the analysis of the experiments is computed from.
 
-use crate::CYCLE_S;
+use crate::seconds;
 
 /// The kinds of event a robot logs (SPEC §6).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -43,6 +43,6 @@ pub struct Event {
 impl Event {
     /// The event's time in seconds since the start of the experiment.
     pub fn time_s(&self) -> f64 {
-        self.cycle as f64 * CYCLE_S
+        seconds(self.cycle as u64)
     }
 }

@@ -1,5 +1,6 @@
 //! Prints a second-by-second trace of one run: each robot's state, behaviour, pose and
 //! readings. `cargo run -p preyswarm-lab --example trace -- PRESET SEED SECONDS [key=value...]`
+use preyswarm_robot::CYCLES_PER_S;
 use preyswarm_sim::Sim;
 use preyswarm_sim::config::Loaded;
 
@@ -21,14 +22,14 @@ fn main() {
     for q in sim.world.prey() {
         println!("prey at ({:.3}, {:.3}) r={:.3}", q.pos.x, q.pos.y, q.pos.norm());
     }
-    for step in 1..=seconds * 10 {
+    for step in 1..=seconds * CYCLES_PER_S {
         sim.step();
-        if step % 10 == 0 || std::env::var("EVERY").is_ok() {
+        if step % CYCLES_PER_S == 0 || std::env::var("EVERY").is_ok() {
             for (i, c) in sim.controllers.iter().enumerate() {
                 let v = sim.world.robot(i);
                 println!(
                     "t={:7.1} r{i} {:?} {:?}/{:?} pos=({:.3},{:.3}) |p|={:.3} hd={:.0} hold={} fb={} bb={} pl={:.4}",
-                    step as f64 / 10.0,
+                    preyswarm_robot::seconds(step as u64),
                     sim.readings()[i],
                     c.state(),
                     c.behaviour(),

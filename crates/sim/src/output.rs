@@ -6,6 +6,7 @@
 
 use crate::config::Loaded;
 use crate::run::{RunResult, state_names};
+use preyswarm_robot::CYCLES_PER_S;
 use serde_json::json;
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -34,8 +35,9 @@ pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<Pat
 pub fn events_csv(result: &RunResult) -> String {
     let mut s = String::from("time_s,robot,event\n");
     for e in result.events() {
-        // Times are whole control cycles: tenths of a second, written exactly.
-        let _ = writeln!(s, "{}.{},{},{}", e.cycle / 10, e.cycle % 10, result.robots[e.robot].name, e.kind.name());
+        // Times are whole control cycles, tenths of a second: written exactly.
+        let (whole, tenth) = (e.cycle / CYCLES_PER_S, e.cycle % CYCLES_PER_S);
+        let _ = writeln!(s, "{whole}.{tenth},{},{}", result.robots[e.robot].name, e.kind.name());
     }
     s
 }

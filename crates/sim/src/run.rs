@@ -9,6 +9,7 @@ use crate::record::Recorder;
 use crate::step::{RunError, Sim, robot_name};
 use crate::tally::Trips;
 use crate::uplink::{Channel, upload};
+use preyswarm_robot::leaving::{LeavingRule, reached_p_min, replay};
 use preyswarm_robot::uplink::{Outcome, UploadHeader};
 use preyswarm_robot::{CYCLES_PER_S, Event, EventKind, State, Thresholds, seconds};
 use preyswarm_world::Traits;
@@ -203,10 +204,6 @@ pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult
     let mut sim = Sim::new(config, seed)?;
     let n = sim.controllers.len();
     let total_cycles = (config.run.duration * CYCLES_PER_S as f64).round() as u64;
-    let p_min = config.leaving.p_min;
-    let mut seen = vec![0usize; n];
-    let mut reached_p_min: Vec<Option<f64>> =
-        sim.controllers.iter().map(|c| (c.leaving_probability() <= p_min).then_some(0.0)).collect();
     // Reserve for ordinary runs; a very long one grows as it goes.
     let mut timeseries =
         Vec::with_capacity(if options.timeseries { (config.run.duration as usize + 1).min(100_000) } else { 0 });
@@ -230,14 +227,6 @@ pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult
             && cycle.is_multiple_of(r.cycles_per_frame() as u64)
         {
             r.frame(&sim, cycle as u32);
-        }
-        for (i, c) in sim.controllers.iter().enumerate() {
-            if c.log().len() != seen[i] {
-                seen[i] = c.log().len();
-                if reached_p_min[i].is_none() && c.leaving_probability() <= p_min {
-                    reached_p_min[i] = Some(c.time_s());
-                }
-            }
         }
         if cycle.is_multiple_of(CYCLES_PER_S as u64) && options.timeseries {
             timeseries.push(row(&sim, (cycle / CYCLES_PER_S as u64) as u32));
@@ -283,7 +272,8 @@ pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult
             name: robot_name(sim.members[i]),
             pool_id: sim.members[i],
             final_p_leave: c.leaving_probability(),
-            reached_p_min_s: reached_p_min[i],
+            reached_p_min_s: reached_p_min(&replay(c.rule().params().build(), c.log()), c.rule().params().p_min)
+                .map(|cycle| seconds(cycle as u64)),
             exits: count(EventKind::Exit),
             retrievals: count(EventKind::Retrieval),
             timeouts: count(EventKind::Timeout),

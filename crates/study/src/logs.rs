@@ -7,7 +7,7 @@
 //! the time series the prey in the arena. Runs simulated in this process are turned into
 //! the same form with [`RunLogs::from_result`].
 
-use preyswarm_robot::leaving::{LeavingParams, LeavingRule};
+use preyswarm_robot::leaving::{LeavingParams, replay};
 use preyswarm_robot::{CYCLES_PER_S, Event, EventKind};
 use preyswarm_sim::RunResult;
 use preyswarm_sim::config::MAX_DURATION_S;
@@ -165,17 +165,7 @@ impl RunLogs {
     /// The robot's P_l at each event, replayed from its log with the run's leaving rule:
     /// (cycle from which it holds, P_l), starting with (0, P_init).
     pub fn replay_p_leave(&self, log: &RobotLog) -> Vec<(u32, f64)> {
-        let mut rule = self.leaving.build();
-        let mut out = vec![(0, rule.probability())];
-        for e in &log.events {
-            match e.kind {
-                EventKind::Retrieval => rule.on_success(),
-                EventKind::Timeout => rule.on_failure(),
-                EventKind::Exit => continue,
-            }
-            out.push((e.cycle, rule.probability()));
-        }
-        out
+        replay(self.leaving.build(), &log.events)
     }
 
     /// The run's length in control cycles.

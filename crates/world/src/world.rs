@@ -169,7 +169,7 @@ impl World {
 
     /// Simulated time, in seconds.
     pub fn time_s(&self) -> f64 {
-        self.steps as f64 * DT
+        preyswarm_robot::seconds(self.steps)
     }
 
     /// Number of robots.
@@ -235,8 +235,10 @@ impl World {
     pub fn step(&mut self, commands: &[Command]) {
         debug_assert_eq!(commands.len(), self.robots.len());
         self.steps += 1;
-        if self.steps.is_multiple_of(10) {
-            self.arrive((self.steps / 10) as u32);
+        // Prey arrive on whole seconds.
+        let per_s = preyswarm_robot::CYCLES_PER_S as u64;
+        if self.steps.is_multiple_of(per_s) {
+            self.arrive((self.steps / per_s) as u32);
         }
         if !self.pending.is_empty() {
             self.place_pending();

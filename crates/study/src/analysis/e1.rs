@@ -4,7 +4,8 @@
 use super::{curves, f, lost_note, opt};
 use crate::logs::RunLogs;
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, steps};
-use preyswarm_robot::{CYCLES_PER_S, EventKind};
+use preyswarm_robot::leaving::reached_p_min;
+use preyswarm_robot::{EventKind, seconds};
 
 /// E1: each robot's P_l over time under VDR and FDR, with the prey left.
 pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
@@ -32,9 +33,9 @@ pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
         let mut reached = Vec::new();
         for (k, r) in run.robots.iter().enumerate() {
             let replay = run.replay_p_leave(r);
-            let mut pts: Vec<(f64, f64)> = replay.iter().map(|&(c, p)| (c as f64 / CYCLES_PER_S as f64, p)).collect();
+            let mut pts: Vec<(f64, f64)> = replay.iter().map(|&(c, p)| (seconds(c as u64), p)).collect();
             pts.push((end, replay.last().map_or(0.0, |x| x.1)));
-            let t_min = replay.iter().find(|x| x.1 <= p_min).map(|x| x.0 as f64 / CYCLES_PER_S as f64);
+            let t_min = reached_p_min(&replay, p_min).map(|c| seconds(c as u64));
             reached.push(t_min);
             let count = |kind| r.events.iter().filter(|e| e.kind == kind).count();
             table.push(vec![

@@ -68,7 +68,7 @@ pub fn curves(run: &RunLogs, grid: &[u32]) -> Curves {
             next += 1;
         }
         c.retrievals.push(trips.retrievals());
-        c.duty_s.push(trips.colony_duty(now) as f64 / CYCLES_PER_S as f64);
+        c.duty_s.push(trips.colony_duty_s(now));
         c.searching.push(trips.under_way());
     }
     c
