@@ -195,26 +195,37 @@ pub fn parse_ack(p: &[u8]) -> Option<(u8, AckStatus)> {
 }
 
 /// The experiment's constants as the robot reports them.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct UploadHeader {
     /// The robot's pool number.
     pub robot: u32,
     /// Its leaving rule.
     pub rule: RuleKind,
     /// P_init.
+    #[serde(serialize_with = "shortest_f32")]
     pub p_init: f32,
     /// P_min.
+    #[serde(serialize_with = "shortest_f32")]
     pub p_min: f32,
     /// P_max.
+    #[serde(serialize_with = "shortest_f32")]
     pub p_max: f32,
     /// Δ.
+    #[serde(serialize_with = "shortest_f32")]
     pub delta: f32,
     /// The constant rule's probability.
+    #[serde(serialize_with = "shortest_f32")]
     pub constant_p: f32,
     /// T_L, in control cycles.
     pub t_l_cycles: u32,
     /// The run's length, in control cycles.
     pub duration_cycles: u32,
+}
+
+/// Writes an f32 as the shortest decimal that reads back to it (0.005, not the
+/// 0.004999999888241291 of its widening to f64), so files show the constants as set.
+fn shortest_f32<S: serde::Serializer>(v: &f32, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_f64(v.to_string().parse().unwrap_or(*v as f64))
 }
 
 impl UploadHeader {

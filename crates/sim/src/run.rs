@@ -130,8 +130,9 @@ pub struct RobotRecord {
     /// `events.csv`.
     #[serde(skip)]
     pub log: Option<Vec<Event>>,
-    /// The constants its upload's header carried (`None` if the log was lost).
-    #[serde(skip)]
+    /// The constants its upload's header carried (`None` if the log was lost): the
+    /// analyses replay its P_l with these.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub header: Option<UploadHeader>,
 }
 

@@ -8,6 +8,7 @@
 //! the same form with [`RunLogs::from_result`].
 
 use preyswarm_robot::leaving::{LeavingParams, replay};
+use preyswarm_robot::uplink::UploadHeader;
 use preyswarm_robot::{CYCLES_PER_S, Event, EventKind};
 use preyswarm_sim::RunResult;
 use preyswarm_sim::config::MAX_DURATION_S;
@@ -21,6 +22,16 @@ pub struct RobotLog {
     pub name: String,
     /// Its events in time order.
     pub events: Vec<Event>,
+    /// The leaving rule and constants its P_l is replayed with: those its upload's header
+    /// carried (as f32) when the header is known, else the run's.
+    pub leaving: LeavingParams,
+}
+
+impl RobotLog {
+    /// A log under the thesis's rule, until the run's or the robot's own is known.
+    pub fn new(name: &str, events: Vec<Event>) -> RobotLog {
+        RobotLog { name: name.to_string(), events, leaving: LeavingParams::default() }
+    }
 }
 
 /// One run's logs and what the experimenter recorded beside them.
@@ -34,7 +45,8 @@ pub struct RunLogs {
     pub robots: Vec<RobotLog>,
     /// Robots that took part but whose logs were lost.
     pub lost: Vec<String>,
-    /// The leaving rule, to replay each robot's P_l from its log.
+    /// The run's leaving rule as its manifest states it (the thesis's VDR if it does not):
+    /// the rule of a robot whose header is not known, and the scale of the figures.
     pub leaving: LeavingParams,
     /// Prey lying in the arena at each whole second, if recorded.
     pub prey_in_arena: Option<Vec<u32>>,
@@ -73,7 +85,10 @@ impl RunLogs {
         let robots = result
             .robots
             .iter()
-            .filter_map(|r| r.log.as_ref().map(|log| RobotLog { name: r.name.clone(), events: log.clone() }))
+            .filter_map(|r| {
+                let leaving = r.header.map_or(result.config.leaving, |h| h.leaving());
+                r.log.as_ref().map(|log| RobotLog { name: r.name.clone(), events: log.clone(), leaving })
+            })
             .collect();
         RunLogs {
             label: label.to_string(),
@@ -121,6 +136,7 @@ impl RunLogs {
         let mut lost = Vec::new();
         let mut prey_appeared = None;
         let mut first_grasp_s = None;
+        let mut summary = None;
         if let Ok(s) = std::fs::read_to_string(dir.join("summary.json")) {
             let file = dir.join("summary.json").display().to_string();
             let v: serde_json::Value = serde_json::from_str(&s).map_err(|e| LogError {
@@ -137,13 +153,31 @@ impl RunLogs {
                 .unwrap_or_default();
             prey_appeared = v["prey_appeared"].as_u64().map(|x| x as u32);
             first_grasp_s = v["first_grasp_s"].as_f64();
+            summary = Some(v.clone());
             // Robots that took part but logged nothing still count as attending.
             for r in v["robots"].as_array().into_iter().flatten() {
                 if let Some(name) = r["name"].as_str()
                     && !lost.iter().any(|l| l == name)
                     && !robots.iter().any(|x| x.name == name)
                 {
-                    robots.push(RobotLog { name: name.to_string(), events: Vec::new() });
+                    robots.push(RobotLog::new(name, Vec::new()));
+                }
+            }
+        }
+        for r in &mut robots {
+            r.leaving = leaving;
+        }
+        // Each robot's own constants, where its upload's header is recorded.
+        if let Some(v) = &summary {
+            for r in v["robots"].as_array().into_iter().flatten() {
+                let (Some(name), Some(h)) = (r["name"].as_str(), r.get("header")) else { continue };
+                let header: UploadHeader = serde_json::from_value(h.clone()).map_err(|e| LogError {
+                    file: dir.join("summary.json").display().to_string(),
+                    line: None,
+                    message: format!("robots[].header of {name}: {e}"),
+                })?;
+                if let Some(log) = robots.iter_mut().find(|x| x.name == name) {
+                    log.leaving = header.leaving();
                 }
             }
         }
@@ -162,10 +196,11 @@ impl RunLogs {
         })
     }
 
-    /// The robot's P_l at each event, replayed from its log with the run's leaving rule:
-    /// (cycle from which it holds, P_l), starting with (0, P_init).
+    /// The robot's P_l at each event, replayed from its log with its own rule and
+    /// constants ([`RobotLog::leaving`]): (cycle from which it holds, P_l), starting with
+    /// (0, P_init).
     pub fn replay_p_leave(&self, log: &RobotLog) -> Vec<(u32, f64)> {
-        replay(self.leaving.build(), &log.events)
+        replay(log.leaving.build(), &log.events)
     }
 
     /// The run's length in control cycles.
@@ -219,7 +254,7 @@ pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
         let robot = match robots.iter_mut().position(|r| r.name == f[1]) {
             Some(k) => &mut robots[k],
             None => {
-                robots.push(RobotLog { name: f[1].to_string(), events: Vec::new() });
+                robots.push(RobotLog::new(f[1], Vec::new()));
                 robots.last_mut().expect("just pushed")
             }
         };
@@ -288,20 +323,24 @@ mod tests {
             prey_appeared: None,
             first_grasp_s: None,
         };
-        let log = RobotLog {
-            name: "Mind1".into(),
-            events: vec![
+        let mut log = RobotLog::new(
+            "Mind1",
+            vec![
                 Event { cycle: 10, kind: EventKind::Exit },
                 Event { cycle: 500, kind: EventKind::Retrieval },
                 Event { cycle: 600, kind: EventKind::Exit },
                 Event { cycle: 3000, kind: EventKind::Timeout },
             ],
-        };
+        );
         let r = logs.replay_p_leave(&log);
         assert_eq!(r.len(), 3);
         assert!((p_at(&r, 499) - 0.033).abs() < 1e-12);
         assert!((p_at(&r, 500) - 0.038).abs() < 1e-12);
         assert!((p_at(&r, 3000) - 0.033).abs() < 1e-12);
+        // The robot's own constants, not the run's, drive its replay.
+        log.leaving = LeavingParams { delta: 0.01, ..LeavingParams::default() };
+        let r = logs.replay_p_leave(&log);
+        assert!((p_at(&r, 500) - 0.043).abs() < 1e-12);
         assert!(natural("Mind10") > natural("Mind2"));
     }
 }

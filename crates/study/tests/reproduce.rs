@@ -101,6 +101,8 @@ fn analysing_written_run_directories_gives_the_same_tables_as_the_runs_themselve
     let t_direct = tables(&direct);
     let t_read: Vec<(String, String)> = tables(&read.sections).into_iter().filter(|t| t.0 != "hypotheses").collect();
     assert_eq!(t_read, t_direct);
+    // Not only the tables: every paragraph and figure of every section is the same.
+    assert_eq!(&read.sections[..direct.len()], &direct[..]);
     // And the report is written whole.
     let out = dir.join("report");
     let files = read.files();
@@ -154,4 +156,32 @@ fn lost_logs_are_named_in_the_report() {
     let text: String = r.sections.iter().flat_map(|s| s.paragraphs.clone()).collect::<Vec<_>>().join("\n");
     assert!(text.contains("Logs lost on the way to the base"), "{text}");
     assert!(text.contains("Mind"), "the robots are named");
+}
+
+#[test]
+fn e1_from_memory_and_from_disk_is_the_same_and_replays_the_constants_the_header_carried() {
+    let dir = std::env::temp_dir().join(format!("preyswarm-e1-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut memory = Vec::new();
+    let mut disk = Vec::new();
+    for preset in ["thesis-vdr", "thesis-fdr"] {
+        let l = Loaded::preset(preset, &[]).unwrap();
+        let r = run(&l.config, 4, RunOptions::default()).unwrap();
+        let d = dir.join(preset);
+        output::write_run(&d, &l, &r).unwrap();
+        // The manifest's rule is not what the robots ran: the headers are what count.
+        let manifest = d.join("manifest.json");
+        let text = std::fs::read_to_string(&manifest).unwrap().replace("\"delta\": 0.005", "\"delta\": 0.02");
+        std::fs::write(&manifest, text).unwrap();
+        memory.push(RunLogs::from_result(&r, "x"));
+        disk.push(RunLogs::read_dir(&d).unwrap());
+    }
+    assert_eq!(disk[0].leaving.delta, 0.02, "the manifest was changed");
+    for (m, d) in memory.iter().zip(&disk) {
+        for (a, b) in m.robots.iter().zip(&d.robots) {
+            assert_eq!(a, b, "each robot's log and constants arrive the same way");
+            assert_eq!(b.leaving.delta, 0.005f32 as f64, "the header's Δ, as the f32 it travelled as");
+        }
+    }
+    assert_eq!(analysis::e1(&memory[0], &memory[1], 8), analysis::e1(&disk[0], &disk[1], 8));
 }

@@ -35,7 +35,8 @@ pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
             let replay = run.replay_p_leave(r);
             let mut pts: Vec<(f64, f64)> = replay.iter().map(|&(c, p)| (seconds(c as u64), p)).collect();
             pts.push((end, replay.last().map_or(0.0, |x| x.1)));
-            let t_min = reached_p_min(&replay, p_min).map(|c| seconds(c as u64));
+            // The robot's own P_min, as its header reported it.
+            let t_min = reached_p_min(&replay, r.leaving.p_min).map(|c| seconds(c as u64));
             reached.push(t_min);
             let count = |kind| r.events.iter().filter(|e| e.kind == kind).count();
             table.push(vec![
