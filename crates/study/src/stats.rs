@@ -5,6 +5,7 @@
 //! the one-sample Kolmogorov–Smirnov test with the exact distribution of its statistic
 //! (Marsaglia, Tsang and Wang, 2003). Each is checked in the tests against SciPy.
 
+use preyswarm_world::rng::{Stream, stream};
 use rand::RngExt;
 use statrs::distribution::{Binomial, ChiSquared, ContinuousCDF, DiscreteCDF};
 
@@ -66,6 +67,9 @@ pub struct PermutationTest {
     pub resamples: u64,
 }
 
+/// The index of the permutation test's stream among the analyses' ([`Stream::Statistics`]).
+const PERMUTATION: u64 = 1;
+
 /// The paired permutation test of differences (first minus second): exact enumeration of
 /// all 2ⁿ sign flips for up to `exact_up_to` pairs, otherwise `resamples` random flips
 /// drawn from `seed` (the observed assignment included, as SciPy does).
@@ -87,7 +91,7 @@ pub fn paired_permutation(diffs: &[f64], exact_up_to: usize, resamples: u64, see
         }
     } else {
         exact = false;
-        let mut rng = preyswarm_world::rng::stream(seed, preyswarm_world::rng::Stream::World, 0x5065_726d);
+        let mut rng = stream(seed, Stream::Statistics, PERMUTATION);
         ge = 1;
         abs_ge = 1;
         for _ in 0..resamples {

@@ -30,6 +30,9 @@ pub enum Stream {
     Uplink = 7,
     /// Seeds and draws of a campaign (index: experiment and replicate).
     Campaign = 8,
+    /// The analyses' Monte Carlo draws, such as a permutation test's sign flips (index:
+    /// the test), so that no analysis shares a stream with the simulation.
+    Statistics = 9,
 }
 
 fn splitmix(mut z: u64) -> u64 {
