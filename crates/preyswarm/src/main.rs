@@ -366,7 +366,7 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
     if let Some(h) = table("hypotheses") {
         for k in 0..h.rows.len() {
             let cell = |c| h.cell(k, c).unwrap_or("");
-            out!("{}: {} ({})", cell("hypothesis"), cell("outcome"), cell("evidence"));
+            out!("{}: {} ({})", cell("hypothesis"), cell("outcome"), preyswarm_report::plain(cell("evidence")));
         }
     }
     write_report(&a.out, &report)?;

@@ -29,7 +29,7 @@ pub mod figures;
 mod write;
 
 pub use figures::{Item, PALETTE, Plot, Rendered, dashed, line, steps};
-pub use write::OutFile;
+pub use write::{OutFile, plain};
 
 /// A table: a CSV file and, when small, a table in the report.
 #[derive(Clone, Debug, PartialEq)]
@@ -106,7 +106,7 @@ pub struct Section {
     pub id: String,
     /// Heading.
     pub title: String,
-    /// Paragraphs of text (plain, may contain `*emphasis*`).
+    /// Paragraphs of text, with `**bold**`, `*emphasis*` and `` `code` `` markup.
     pub paragraphs: Vec<String>,
     /// Tables.
     pub tables: Vec<Table>,

@@ -25,26 +25,72 @@ fn html_escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-/// `**bold**` and `` `code` `` in a paragraph, as HTML.
+/// The inline markup of a paragraph or caption, as in Markdown: `**bold**`, `*emphasis*`
+/// and `` `code` ``; `\*` is a literal asterisk, and so is any inside code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Mark {
+    Bold,
+    Emphasis,
+    Code,
+}
+
+/// Splits `s` into text and markup toggles.
+fn marks(s: &str) -> Vec<Result<String, Mark>> {
+    let mut out = Vec::new();
+    let mut text = String::new();
+    let mut code = false;
+    let mut chars = s.chars().peekable();
+    while let Some(c) = chars.next() {
+        let next_is_star = chars.peek() == Some(&'*');
+        let mark = match c {
+            '`' => Mark::Code,
+            '\\' if !code && next_is_star => {
+                chars.next();
+                text.push('*');
+                continue;
+            }
+            '*' if !code && next_is_star => {
+                chars.next();
+                Mark::Bold
+            }
+            '*' if !code => Mark::Emphasis,
+            _ => {
+                text.push(c);
+                continue;
+            }
+        };
+        code ^= mark == Mark::Code;
+        out.push(Ok(std::mem::take(&mut text)));
+        out.push(Err(mark));
+    }
+    out.push(Ok(text));
+    out
+}
+
+/// A paragraph as HTML.
 fn inline_html(s: &str) -> String {
     let mut out = String::new();
-    let e = html_escape(s);
-    let mut bold = false;
-    let mut code = false;
-    let mut chars = e.chars().peekable();
-    while let Some(c) = chars.next() {
-        if c == '*' && chars.peek() == Some(&'*') {
-            chars.next();
-            out.push_str(if bold { "</strong>" } else { "<strong>" });
-            bold = !bold;
-        } else if c == '`' {
-            out.push_str(if code { "</code>" } else { "<code>" });
-            code = !code;
-        } else {
-            out.push(c);
+    let mut open = [false; 3];
+    for part in marks(s) {
+        match part {
+            Ok(text) => out.push_str(&html_escape(&text)),
+            Err(m) => {
+                let (k, tag) = match m {
+                    Mark::Bold => (0, "strong"),
+                    Mark::Emphasis => (1, "em"),
+                    Mark::Code => (2, "code"),
+                };
+                out.push_str(&format!("<{}{tag}>", if open[k] { "/" } else { "" }));
+                open[k] = !open[k];
+            }
         }
     }
     out
+}
+
+/// A paragraph as plain text, for a terminal: the markup dropped, code kept as is.
+pub fn plain(s: &str) -> String {
+    marks(s).into_iter().filter_map(Result::ok).collect()
 }
 
 fn table_md(t: &Table) -> String {
@@ -165,4 +211,19 @@ fn write_report(report: &Report) -> Vec<OutFile> {
     m.push('\n');
     files.push(OutFile::new("manifest.json".into(), m));
     files
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inline_markup_renders_bold_emphasis_and_code_and_plain_text_drops_it() {
+        let p = "The *thesis* set **T_L = 228 s**; P\\* = 3; see `a*b` & <this>.";
+        assert_eq!(
+            inline_html(p),
+            "The <em>thesis</em> set <strong>T_L = 228 s</strong>; P* = 3; see <code>a*b</code> &amp; &lt;this&gt;."
+        );
+        assert_eq!(plain(p), "The thesis set T_L = 228 s; P* = 3; see a*b & <this>.");
+    }
 }

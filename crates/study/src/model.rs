@@ -204,7 +204,7 @@ impl ModelParams {
             id: "model".into(),
             title: "The model of Section 1.2".into(),
             paragraphs: vec![format!(
-                "With N = {}, φ = {}, α = {}, β = {}, g = {}, δ = {}, ε = {}, γ = {}: the net gain i(X) − c(X) is largest at X̂ = {x:.3} foragers (best whole number: {whole}), where P* = {:.2} prey lie in the arena. Change any parameter with `preyswarm model --set model.KEY=VALUE`.",
+                "With N = {}, φ = {}, α = {}, β = {}, g = {}, δ = {}, ε = {}, γ = {}: the net gain i(X) − c(X) is largest at X̂ = {x:.3} foragers (best whole number: {whole}), where P\\* = {:.2} prey lie in the arena. Change any parameter with `preyswarm model --set model.KEY=VALUE`.",
                 self.n, self.phi, self.alpha, self.beta, self.gain, self.delta, self.epsilon, self.gamma, self.equilibrium(x)
             )],
             tables: vec![t],
