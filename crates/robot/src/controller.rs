@@ -457,6 +457,27 @@ impl<R: LeavingRule> Controller<R> {
     }
 
     /// Runs one control cycle: readings in, motor commands out.
+    ///
+    /// A robot in the nest under a constant leaving probability of 1 leaves at its first
+    /// draw (a second in), logs *exit* and starts searching; a black object touching its
+    /// whisker is then a prey hit, and it stops its tracks and closes the gripper:
+    ///
+    /// ```
+    /// use preyswarm_robot::leaving::{LeavingParams, RuleKind};
+    /// use preyswarm_robot::{Command, Controller, ControllerParams, EventKind, GripperMotor, Readings, State, Thresholds};
+    /// let thresholds = Thresholds { b_t: 120, p_t: 300, n_t: 600, front_sd: 4.0, back_sd: 4.0 };
+    /// let rule = LeavingParams { rule: RuleKind::Constant, constant_p: 1.0, ..LeavingParams::default() }.build();
+    /// let mut robot = Controller::new(ControllerParams::default(), thresholds, rule, 7);
+    /// let in_nest = Readings { front: 450, back: 700, front_bumper: false };
+    /// for _ in 0..10 {
+    ///     robot.step(&in_nest);
+    /// }
+    /// assert_eq!(robot.state(), State::Search);
+    /// assert_eq!(robot.log()[0].kind, EventKind::Exit);
+    /// let prey_on_the_whisker = Readings { front: 60, back: 100, front_bumper: true };
+    /// let command = robot.step(&prey_on_the_whisker);
+    /// assert_eq!(command, Command::gripper(GripperMotor::Close));
+    /// ```
     pub fn step(&mut self, readings: &Readings) -> Command {
         self.cycle = self.cycle.saturating_add(1);
         let timeout = self.state == State::Search && self.cycle - self.search_start > self.timing.t_l;

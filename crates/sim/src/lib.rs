@@ -31,6 +31,7 @@ pub mod record;
 pub mod run;
 pub mod step;
 pub mod tally;
+pub mod timeseries;
 pub mod uplink;
 
 pub use config::{Config, ConfigError, Loaded};

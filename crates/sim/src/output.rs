@@ -5,7 +5,8 @@
 //! last and marks a complete run directory.
 
 use crate::config::Loaded;
-use crate::run::{RunResult, state_names};
+use crate::run::RunResult;
+pub use crate::timeseries::timeseries_csv;
 use preyswarm_robot::CYCLES_PER_S;
 use serde_json::json;
 use std::fmt::Write as _;
@@ -38,44 +39,6 @@ pub fn events_csv(result: &RunResult) -> String {
         // Times are whole control cycles, tenths of a second: written exactly.
         let (whole, tenth) = (e.cycle / CYCLES_PER_S, e.cycle % CYCLES_PER_S);
         let _ = writeln!(s, "{whole}.{tenth},{},{}", result.robots[e.robot].name, e.kind.name());
-    }
-    s
-}
-
-fn opt(v: Option<f64>) -> String {
-    v.map(|x| x.to_string()).unwrap_or_default()
-}
-
-/// `timeseries.csv`: one row per simulated second.
-pub fn timeseries_csv(result: &RunResult) -> String {
-    let mut s = String::from("time_s");
-    for name in state_names() {
-        let _ = write!(s, ",{name}");
-    }
-    s.push_str(",prey_in_arena,prey_appeared,prey_retrieved,retrievals,duty_time_s,nu");
-    for r in &result.robots {
-        let _ = write!(s, ",pl_{}", r.name);
-    }
-    s.push('\n');
-    for row in &result.timeseries {
-        let _ = write!(s, "{}", row.time_s);
-        for k in row.states {
-            let _ = write!(s, ",{k}");
-        }
-        let _ = write!(
-            s,
-            ",{},{},{},{},{},{}",
-            row.prey_in_arena,
-            row.prey_appeared,
-            row.prey_retrieved,
-            row.retrievals,
-            row.duty_time_s,
-            opt(row.nu())
-        );
-        for p in &row.p_leave {
-            let _ = write!(s, ",{p}");
-        }
-        s.push('\n');
     }
     s
 }

@@ -8,10 +8,11 @@ use crate::config::{Checked, Config, Stop};
 use crate::record::Recorder;
 use crate::step::{RunError, Sim, robot_name};
 use crate::tally::Trips;
+use crate::timeseries::Row;
 use crate::uplink::{Channel, upload};
 use preyswarm_robot::leaving::{LeavingRule, reached_p_min, replay};
 use preyswarm_robot::uplink::{Outcome, UploadHeader};
-use preyswarm_robot::{CYCLES_PER_S, Event, EventKind, State, Thresholds, seconds};
+use preyswarm_robot::{CYCLES_PER_S, Event, EventKind, Thresholds, seconds};
 use preyswarm_world::Traits;
 use preyswarm_world::rng::{Stream, stream};
 use serde::Serialize;
@@ -46,35 +47,6 @@ impl LoggedEvent {
     /// Seconds since the start of the experiment.
     pub fn time_s(&self) -> f64 {
         seconds(self.cycle as u64)
-    }
-}
-
-/// One row of the time series, at a whole second.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Row {
-    /// Seconds since the start.
-    pub time_s: u32,
-    /// Robots in each state, in the order of [`State::ALL`].
-    pub states: [u32; 5],
-    /// Prey lying in the arena (free or held).
-    pub prey_in_arena: u32,
-    /// Prey put down so far.
-    pub prey_appeared: u32,
-    /// Prey released inside the nest so far (ground truth).
-    pub prey_retrieved: u32,
-    /// Retrieval events so far, in the logs that reached the base.
-    pub retrievals: u32,
-    /// Colony duty time so far, in robot-seconds (SPEC §7), from the logs that reached the
-    /// base.
-    pub duty_time_s: f64,
-    /// Each robot's leaving probability.
-    pub p_leave: Vec<f64>,
-}
-
-impl Row {
-    /// ν: retrievals logged per second of colony duty time; `None` before any duty time.
-    pub fn nu(&self) -> Option<f64> {
-        (self.duty_time_s > 0.0).then(|| self.retrievals as f64 / self.duty_time_s)
     }
 }
 
@@ -214,7 +186,7 @@ pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult
         (p.rate == 0.0).then_some(p.initial)
     };
     if options.timeseries {
-        timeseries.push(row(&sim, 0));
+        timeseries.push(Row::of(&sim, 0));
     }
     let mut recorder = (options.trajectory_every > 0).then(|| Recorder::new(&sim, options.trajectory_every));
     if let Some(r) = recorder.as_mut() {
@@ -230,7 +202,7 @@ pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult
             r.frame(&sim, cycle as u32);
         }
         if cycle.is_multiple_of(CYCLES_PER_S as u64) && options.timeseries {
-            timeseries.push(row(&sim, (cycle / CYCLES_PER_S as u64) as u32));
+            timeseries.push(Row::of(&sim, (cycle / CYCLES_PER_S as u64) as u32));
         }
         let done = match config.run.stop {
             Stop::Duration => false,
@@ -323,26 +295,4 @@ fn tally_logs(result: &mut RunResult, end: u32) {
         r.duty_time_s = r.log.as_ref().map(|_| seconds(trips.duty(i, end)));
     }
     result.duty_time_s = trips.colony_duty_s(end);
-}
-
-fn row(sim: &Sim, second: u32) -> Row {
-    let mut states = [0u32; 5];
-    for c in &sim.controllers {
-        states[c.state().index()] += 1;
-    }
-    Row {
-        time_s: second,
-        states,
-        prey_in_arena: sim.world.prey_in_arena() as u32,
-        prey_appeared: sim.world.prey_appeared(),
-        prey_retrieved: sim.world.prey_retrieved(),
-        retrievals: 0,
-        duty_time_s: 0.0,
-        p_leave: sim.controllers.iter().map(|c| c.leaving_probability()).collect(),
-    }
-}
-
-/// The names of the states in time-series column order.
-pub fn state_names() -> [&'static str; 5] {
-    State::ALL.map(|s| s.name())
 }

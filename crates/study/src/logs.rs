@@ -103,6 +103,21 @@ impl RunLogs {
         }
     }
 
+    /// The logs of a run of `duration_s` seconds and nothing else recorded beside them:
+    /// no robot lost, the thesis's VDR, no prey counts.
+    pub fn from_events(robots: Vec<RobotLog>, duration_s: f64) -> RunLogs {
+        RunLogs {
+            label: "events".into(),
+            duration_s,
+            robots,
+            lost: Vec::new(),
+            leaving: LeavingParams::default(),
+            prey_in_arena: None,
+            prey_appeared: None,
+            first_grasp_s: None,
+        }
+    }
+
     /// Reads a run directory.
     pub fn read_dir(dir: &Path) -> Result<RunLogs, LogError> {
         let events_path = dir.join("events.csv");

@@ -2,7 +2,7 @@
 //! alone, one module each: [`e0`](mod@e0), [`e1`](mod@e1), the five of [`e2`](mod@e2),
 //! and the [`hypotheses`](mod@hypotheses) judged on them.
 //!
-//! Each analysis returns a [`Section`]: paragraphs that state what was found, tables
+//! Each analysis returns a [`preyswarm_report::Section`]: paragraphs that state what was found, tables
 //! (written as CSV) and figures (written as SVG and PNG), each with a caption saying what
 //! it shows and how it was computed. The inputs are [`RunLogs`], so the same analyses serve
 //! runs simulated here and logs from real robots or another simulator.
