@@ -218,6 +218,23 @@ def replay_tests(b):
         b.js("var t = document.getElementById('timeline'); t.value = 400; t.dispatchEvent(new Event('input'));")
         t4 = ps(b, "time")
         check("replay: scrubbing the timeline jumps to that moment", abs(t4 - 200.0) < 1e-6, f"time {t4}")
+        # ν shown is the logs' retrievals over duty time by then, computed here from events.csv.
+        ret, duty, open_at = 0, 0.0, {}
+        with open(os.path.join(d, "events.csv")) as f:
+            for line in f.read().splitlines()[1:]:
+                t, robot, event = line.split(",")
+                t = float(t)
+                if t > t4:
+                    continue
+                if event == "exit":
+                    open_at[robot] = t
+                else:
+                    duty += t - open_at.pop(robot, t)
+                    ret += event == "retrieval"
+        duty += sum(t4 - t for t in open_at.values())
+        expect = "–" if duty == 0 else f"{3600 * ret / duty:.2f}"
+        shown = b.js("return document.getElementById('nu').textContent;")
+        check("replay: ν at that moment is the logs' retrievals over duty time", shown == expect, f"{shown} vs {expect}")
         b.js("window.preyswarm.clickRobot(0);")
         dd = wait_for(lambda: b.js("return document.getElementById('details').textContent;") or None)
         check("replay: clicking a robot shows its traits and log so far", dd and "Mind1" in dd and "event log so far" in dd)

@@ -1,4 +1,4 @@
-//! Threshold calibration from the robot's own readings.
+//! Threshold calibration from the robot's own readings (docs/model.md §7.6).
 //!
 //! At the start of each experiment every robot is put in three fixed poses and samples
 //! its own sensors; averaging them absorbs the differences between robots' sensors, as on

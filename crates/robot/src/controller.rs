@@ -1,4 +1,4 @@
-//! The control program: a five-state machine with subsumption behaviours (SPEC §4).
+//! The control program: a five-state machine with subsumption behaviours (docs/model.md §7.7–§7.8).
 //!
 //! Every control cycle, [`Controller::step`] evaluates the [`Predicates`] from the raw
 //! readings, takes the state transition that applies, then runs the first behaviour of the

@@ -1,4 +1,4 @@
-//! Rules that adapt a robot's probability of leaving the nest, P_l (SPEC §5).
+//! Rules that adapt a robot's probability of leaving the nest, P_l (docs/model.md §7.9).
 //!
 //! A rule sees only the robot's own outcomes: a success (a prey retrieved) or a failure
 //! (a search given up after T_L). [`Rule`] gathers the rules of the thesis behind the
@@ -145,7 +145,7 @@ pub fn replay<R: LeavingRule>(mut rule: R, log: &[Event]) -> Vec<(u32, f64)> {
 }
 
 /// The first cycle from which a [`replay`] is at or below `p_min`, if it gets there: when
-/// the robot "reached P_min" (docs/model.md, "Observation").
+/// the robot "reached P_min" (docs/model.md §7.12).
 pub fn reached_p_min(replay: &[(u32, f64)], p_min: f64) -> Option<u32> {
     replay.iter().find(|x| x.1 <= p_min).map(|x| x.0)
 }

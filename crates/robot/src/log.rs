@@ -2,7 +2,7 @@
 
 use crate::seconds;
 
-/// The kinds of event a robot logs (SPEC §6).
+/// The kinds of event a robot logs (docs/model.md §7.10).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum EventKind {
     /// The robot left the nest to search (Rest → Search).

@@ -1,4 +1,4 @@
-//! The predicates of SPEC §3, each evaluated from raw readings once per control cycle.
+//! The predicates of docs/model.md §7.6, each evaluated from raw readings once per control cycle.
 
 use crate::{Readings, Thresholds};
 

@@ -1,4 +1,4 @@
-//! The robot's side of the log uplink, and the packet format both sides share.
+//! Both ends of the log uplink and the packet format they share (docs/model.md §7.10).
 //!
 //! At the end of a run each robot uploads its event log to the base over an infrared link
 //! that drops packets, corrupts them, and carries at most [`MAX_PACKET`] bytes each. The

@@ -23,9 +23,9 @@ pub struct Config {
     pub run: RunParams,
     /// Which robots take part and how they start.
     pub colony: ColonyParams,
-    /// The leaving rule (SPEC §5).
+    /// The leaving rule (docs/model.md §7.9).
     pub leaving: LeavingParams,
-    /// The control program's timings and thresholds (SPEC §3–§4).
+    /// The control program's timings and thresholds (docs/model.md §7.6–§7.8).
     pub controller: ControllerParams,
     /// The arena and nest.
     pub arena: ArenaParams,

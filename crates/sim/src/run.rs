@@ -1,8 +1,8 @@
 //! One run to its stop condition: step the colony, upload every robot's log, and gather
 //! what arrived into a [`RunResult`], the in-memory form of a run directory.
 //!
-//! At each whole second the run records a row of the time series (docs/model.md,
-//! "Observation"). A run is a pure function of its configuration and seed.
+//! At each whole second the run records a row of the time series (docs/model.md
+//! §7.12). A run is a pure function of its configuration and seed.
 
 use crate::config::{Checked, Config, Stop};
 use crate::record::Recorder;

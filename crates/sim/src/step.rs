@@ -1,5 +1,5 @@
 //! A run set up and ready to step: the world, the robots' controllers, and the one
-//! control cycle that moves them all (docs/model.md, "Process overview and scheduling").
+//! control cycle that moves them all (docs/model.md §3).
 //!
 //! Each 100 ms cycle follows ARGoS's tick order: every controller turns the readings of
 //! the last sense into commands (control), the world applies them and moves (actuate,

@@ -1,5 +1,5 @@
 //! The colony's bookkeeping, defined once: trips, duty time, retrievals and ν
-//! (docs/model.md, "Observation").
+//! (docs/model.md §7.12).
 //!
 //! A *trip* runs from a robot's *exit* to its next *retrieval* or *timeout*; a robot's duty
 //! time is the time it spent in trips, a trip under way counted up to now; the colony's

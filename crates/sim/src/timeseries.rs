@@ -24,7 +24,7 @@ pub struct Row {
     pub prey_retrieved: u32,
     /// Retrieval events so far, in the logs that reached the base.
     pub retrievals: u32,
-    /// Colony duty time so far, in robot-seconds (docs/model.md, "Observation"), from the logs that reached the
+    /// Colony duty time so far, in robot-seconds (docs/model.md §7.12), from the logs that reached the
     /// base.
     pub duty_time_s: f64,
     /// Each robot's leaving probability.

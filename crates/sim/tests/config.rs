@@ -183,3 +183,25 @@ fn the_registry_names_every_key_of_the_configuration_once_with_a_unit_meaning_an
     let line = explain.lines().find(|l| l.starts_with("controller.t_l ")).unwrap();
     assert!(line.contains("228.0") && line.contains(" s ") && line.contains("thesis"), "{line}");
 }
+
+/// The text between the parameter table's markers in a file of the repository.
+fn generated_table(file: &str) -> String {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(file);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let begin = "<!-- parameters: begin -->\n";
+    let start = text.find(begin).unwrap_or_else(|| panic!("{file} has no parameter table")) + begin.len();
+    let end = text[start..].find("<!-- parameters: end -->").unwrap() + start;
+    text[start..end].to_string()
+}
+
+#[test]
+fn the_parameter_tables_of_the_model_and_the_readme_are_the_registry_s() {
+    let expected = Loaded::preset("thesis-efficiency", &[]).unwrap().config.explain(true);
+    for file in ["docs/model.md", "README.md"] {
+        assert_eq!(
+            generated_table(file),
+            expected,
+            "{file}: regenerate with `preyswarm config --preset thesis-efficiency --explain --markdown`"
+        );
+    }
+}

@@ -1,4 +1,5 @@
-//! The model of the thesis's Section 1.2: how many foragers a colony should have.
+//! The model of the thesis's Section 1.2: how many foragers a colony should have
+//! (docs/model.md §7.13).
 //!
 //! Prey dynamics dP/dt = φ − αXP − βP with X foragers give the equilibrium
 //! P* = φ/(αX + β) and the income i(X) = g·αXP* = g·αXφ/(αX + β) (prey retrieved per second,

@@ -1,4 +1,5 @@
-//! The physical constants of the arena, the robots' bodies and their sensors.
+//! The physical constants of the arena, the robots' bodies and their sensors
+//! (docs/model.md §7.1–§7.5; each section's keys are in its registry, §8).
 //!
 //! Where the thesis gives a number it is the default; where it does not, the default is a
 //! plausible value for LEGO MindS-bots, and every such value is a named key so a study can

@@ -1,4 +1,4 @@
-//! When and where prey appear.
+//! When and where prey appear (docs/model.md §7.2).
 //!
 //! The whole schedule of a run is drawn before it starts from the prey stream alone, so a
 //! paired control run can replay exactly the appearance times and positions of its base run.

@@ -1,4 +1,4 @@
-//! The light-sensor models, as pure functions of what the sensor sees.
+//! The light-sensor models, as pure functions of what the sensor sees (docs/model.md §7.4).
 //!
 //! The world uses them every step; calibration uses the same functions in its fixed
 //! poses, so a threshold means the same thing in both.

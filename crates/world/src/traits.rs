@@ -1,4 +1,4 @@
-//! Individual differences between robots.
+//! Individual differences between robots (docs/model.md §7.3).
 //!
 //! No two MindS-bots are alike. Each robot of a pool gets its traits once, from named
 //! distributions and its own random stream (master seed, pool number), so robot MindK is

@@ -1,4 +1,4 @@
-//! The state of the arena and its step.
+//! The state of the arena and its step (docs/model.md §3, §7.5).
 //!
 //! One step of [`DT`] seconds follows ARGoS's tick order: the caller's motor commands are
 //! applied (actuate), bodies move and collide (physics), then [`World::sense`] produces the

@@ -1,5 +1,5 @@
 //! E0: the time a lone robot takes to find a prey, against a geometric distribution
-//! (docs/model.md, "Experiments").
+//! (docs/model.md §7.11).
 
 use super::f;
 use crate::logs::RunLogs;

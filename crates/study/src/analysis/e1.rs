@@ -1,5 +1,5 @@
 //! E1: the Fixed against the Variable Delta Rule, each robot's P_l over time with the prey
-//! left (docs/model.md, "Experiments").
+//! left (docs/model.md §7.11).
 
 use super::{curves, f, lost_note, opt};
 use crate::logs::RunLogs;

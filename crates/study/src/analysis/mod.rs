@@ -1,4 +1,4 @@
-//! The analyses of the study (docs/model.md, "Experiments"), computed from event logs
+//! The analyses of the study (docs/model.md §7.11), computed from event logs
 //! alone, one module each: [`e0`](mod@e0), [`e1`](mod@e1), the five of [`e2`](mod@e2),
 //! and the [`hypotheses`](mod@hypotheses) judged on them.
 //!

@@ -1,5 +1,5 @@
 //! E2, the efficiency experiment: pairs of a base run (VDR) and a control run (constant
-//! P_l) that share their robots and prey (docs/model.md, "Experiments"). Each analysis of
+//! P_l) that share their robots and prey (docs/model.md §7.11). Each analysis of
 //! it is a module: [`efficiency`](mod@efficiency), [`performance`](mod@performance),
 //! [`activity`](mod@activity), [`allocation`](mod@allocation) and
 //! [`individuals`](mod@individuals); [`e2`] runs them all on the same curves.
