@@ -18,7 +18,7 @@ pub trait LeavingRule {
     /// Called when the robot gives up a search after T_L.
     fn on_failure(&mut self);
     /// The rule and constants the robot reports in its log upload's header
-    /// (see [`crate::uplink::UploadHeader`]), from which the analysis replays P_l.
+    /// (the upload header of the uplink module), from which the analysis replays P_l.
     fn params(&self) -> LeavingParams;
 }
 

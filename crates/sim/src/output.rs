@@ -6,7 +6,7 @@
 
 use crate::config::Loaded;
 use crate::run::RunResult;
-pub use crate::timeseries::timeseries_csv;
+use crate::timeseries::timeseries_csv;
 use preyswarm_robot::CYCLES_PER_S;
 use serde_json::json;
 use std::fmt::Write as _;
@@ -99,7 +99,11 @@ pub fn write_run(dir: &Path, loaded: &Loaded, result: &RunResult) -> std::io::Re
         write_atomic(dir, "trajectory.bin", t)?;
     }
     write_atomic(dir, RUN_FILES[0], events_csv(result).as_bytes())?;
-    write_atomic(dir, RUN_FILES[1], timeseries_csv(result).as_bytes())?;
+    write_atomic(
+        dir,
+        RUN_FILES[1],
+        timeseries_csv(&result.timeseries, result.robots.iter().map(|r| r.name.as_str())).as_bytes(),
+    )?;
     write_atomic(dir, RUN_FILES[2], &pretty(&summary_json(result)))?;
     write_atomic(dir, RUN_FILES[3], &pretty(&manifest_json(loaded, result.seed)))?;
     Ok(())

@@ -54,7 +54,7 @@ pub fn robot_name(pool_id: u32) -> String {
     format!("Mind{pool_id}")
 }
 
-/// A run set up and ready to step: the world and the robots. Used by [`crate::run()`], and by
+/// A run set up and ready to step: the world and the robots. Used by the run module's `run`, and by
 /// anyone who wants to watch a run step by step.
 pub struct Sim {
     /// The world.

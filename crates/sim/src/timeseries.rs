@@ -4,7 +4,6 @@
 //! the colony, and its name and format in [`timeseries_csv`]. A new column is added in
 //! this file alone (and documented in the README's table of columns).
 
-use crate::run::RunResult;
 use crate::step::Sim;
 use preyswarm_robot::State;
 use std::fmt::Write as _;
@@ -62,18 +61,18 @@ pub fn state_names() -> [&'static str; 5] {
     State::ALL.map(|s| s.name())
 }
 
-/// `timeseries.csv`: one row per simulated second.
-pub fn timeseries_csv(result: &RunResult) -> String {
+/// `timeseries.csv` of `rows`, with a P_l column for each of the robots `names`.
+pub fn timeseries_csv<'a>(rows: &[Row], names: impl IntoIterator<Item = &'a str>) -> String {
     let mut s = String::from("time_s");
     for name in state_names() {
         let _ = write!(s, ",{name}");
     }
     s.push_str(",prey_in_arena,prey_appeared,prey_retrieved,retrievals,duty_time_s,nu");
-    for r in &result.robots {
-        let _ = write!(s, ",pl_{}", r.name);
+    for name in names {
+        let _ = write!(s, ",pl_{name}");
     }
     s.push('\n');
-    for row in &result.timeseries {
+    for row in rows {
         let _ = write!(s, "{}", row.time_s);
         for k in row.states {
             let _ = write!(s, ",{k}");

@@ -1,7 +1,7 @@
 //! E0: the time a lone robot takes to find a prey, against a geometric distribution
 //! (docs/model.md §7.11).
 
-use super::f;
+use super::common::f;
 use crate::logs::RunLogs;
 use crate::stats::{self, Geometric};
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, line, steps};

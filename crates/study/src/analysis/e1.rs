@@ -1,7 +1,7 @@
 //! E1: the Fixed against the Variable Delta Rule, each robot's P_l over time with the prey
 //! left (docs/model.md §7.11).
 
-use super::{curves, f, lost_note, opt};
+use super::common::{curves, f, lost_note, opt};
 use crate::logs::RunLogs;
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, steps};
 use preyswarm_robot::leaving::reached_p_min;

@@ -1,7 +1,7 @@
 //! E2 activity: robots searching and prey in the arena over time.
 
 use super::{Bands, E2, at, band};
-use crate::analysis::opt;
+use crate::analysis::common::opt;
 use crate::logs::RunLogs;
 use crate::stats;
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, dashed, line};

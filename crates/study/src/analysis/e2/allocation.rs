@@ -2,7 +2,7 @@
 //! base runs, and how its distribution spreads over time.
 
 use super::{E2, FORAGER_BOUNDARY};
-use crate::analysis::f;
+use crate::analysis::common::f;
 use crate::logs::{natural, p_at};
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, line};
 use preyswarm_robot::CYCLES_PER_S;

@@ -2,7 +2,7 @@
 //! with a sign test at each time.
 
 use super::{Bands, E2, at, band};
-use crate::analysis::{f, opt};
+use crate::analysis::common::{f, opt};
 use crate::stats;
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, dashed, line};
 

@@ -1,7 +1,7 @@
 //! E2 individual capabilities: which robots of the pool end as foragers, and a χ² test of
 //! whether the chance is the same for all.
 
-use crate::analysis::f;
+use crate::analysis::common::f;
 use crate::stats;
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table};
 use std::collections::BTreeMap;

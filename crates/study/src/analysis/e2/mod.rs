@@ -10,7 +10,7 @@ pub mod efficiency;
 pub mod individuals;
 pub mod performance;
 
-use super::{Curves, curves, lost_note};
+use crate::analysis::common::{Curves, curves, lost_note};
 use crate::logs::RunLogs;
 use crate::stats;
 use preyswarm_report::Section;

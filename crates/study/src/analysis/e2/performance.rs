@@ -2,8 +2,8 @@
 //! permutation test.
 
 use super::E2;
-use crate::analysis::Curves;
-use crate::analysis::f;
+use crate::analysis::common::Curves;
+use crate::analysis::common::f;
 use crate::stats;
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table};
 
