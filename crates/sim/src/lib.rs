@@ -29,6 +29,7 @@ pub mod output;
 pub mod presets;
 pub mod record;
 pub mod run;
+pub mod sampling;
 pub mod step;
 pub mod tally;
 pub mod timeseries;

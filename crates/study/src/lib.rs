@@ -28,6 +28,7 @@ pub mod analysis;
 pub mod logs;
 pub mod model;
 pub mod reproduce;
+pub mod sensitivity;
 pub mod stats;
 
 pub use preyswarm_sim::VERSION;
