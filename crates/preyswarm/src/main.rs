@@ -55,6 +55,28 @@ enum Command {
     Model(ModelArgs),
     /// Watch a colony in the browser, live or replayed from `run --record`.
     View(ViewArgs),
+    /// Which model parameters matter: Morris screening, then Sobol' indices, over campaigns.
+    Sensitivity(SensitivityArgs),
+}
+
+#[derive(Args)]
+struct SensitivityArgs {
+    /// The plan: a TOML file naming the outputs, the factors with their ranges, the
+    /// campaign of each point and the designs (see the README).
+    #[arg(required_unless_present = "preset", conflicts_with = "preset")]
+    plan: Option<PathBuf>,
+    /// A built-in plan instead of a file: `thesis` screens the model's free parameters.
+    #[arg(long)]
+    preset: Option<String>,
+    /// Report directory.
+    #[arg(long, default_value = "sensitivity")]
+    out: PathBuf,
+    /// Threads (default: all cores); the results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress line.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(Args)]
@@ -404,6 +426,45 @@ fn model_cmd(a: &ModelArgs) -> Result<()> {
     Ok(())
 }
 
+fn sensitivity_cmd(a: &SensitivityArgs) -> Result<()> {
+    use preyswarm_study::sensitivity::plan::{PLANS, Plan};
+    let (plan, text) = match (&a.plan, &a.preset) {
+        (_, Some(name)) => {
+            let text = PLANS.iter().find(|(n, _)| n == name).map(|(_, t)| t.to_string()).with_context(|| {
+                format!(
+                    "no built-in plan `{name}`; the plans are: {}",
+                    PLANS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+                )
+            })?;
+            (Plan::from_text(&text, &format!("built-in plan `{name}`"))?, text)
+        }
+        (Some(path), None) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+            (Plan::from_text(&text, &path.display().to_string())?, text)
+        }
+        (None, None) => bail!("give a plan file or --preset NAME"),
+    };
+    let start = std::time::Instant::now();
+    let run = || plan.run(a.quiet);
+    let found = match a.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n.clamp(1, 1024)).build()?.install(run)?,
+        None => run()?,
+    };
+    let report = found.report(&plan, &text);
+    for (k, out) in plan.outputs.iter().enumerate() {
+        let mut ranked: Vec<(f64, &str)> =
+            found.morris[k].iter().zip(&found.factors).map(|(m, f)| (m.mu_star, f.key.as_str())).collect();
+        ranked.sort_by(|x, y| y.0.total_cmp(&x.0));
+        let top: Vec<String> = ranked.iter().take(3).map(|(m, k)| format!("{k} ({m:.3})")).collect();
+        out!("{out}: largest mu* {}", top.join(", "));
+    }
+    write_report(&a.out, &report)?;
+    if !a.quiet {
+        eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
+    }
+    Ok(())
+}
+
 fn view_cmd(a: &ViewArgs) -> Result<()> {
     let what = match &a.replay {
         Some(dir) => view::Watch::Replay(dir.clone()),
@@ -439,6 +500,7 @@ fn main() -> ExitCode {
         Command::Analyse(a) => analyse_cmd(a),
         Command::Model(a) => model_cmd(a),
         Command::View(a) => view_cmd(a),
+        Command::Sensitivity(a) => sensitivity_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

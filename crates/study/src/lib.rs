@@ -26,6 +26,7 @@
 
 pub mod analysis;
 pub mod logs;
+pub mod metrics;
 pub mod model;
 pub mod reproduce;
 pub mod sensitivity;

@@ -105,8 +105,33 @@ fn members(ids: &[u32]) -> String {
     format!("colony.members=[{}]", ids.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(","))
 }
 
-/// Runs the campaign and analyses it.
-pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
+/// A campaign's runs, as the base received their logs, in the order of the study.
+pub struct Campaign {
+    /// The E0 trials.
+    pub e0: Vec<RunLogs>,
+    /// The E0 trials' longest search (the time-to-find preset's duration), in seconds.
+    pub e0_cap_s: f64,
+    /// E1's VDR and FDR runs, if the campaign ran E1.
+    pub e1: Option<(RunLogs, RunLogs)>,
+    /// The prey E1 placed at the start.
+    pub e1_initial_prey: u32,
+    /// E2's pairs: (base, control).
+    pub e2: Vec<(RunLogs, RunLogs)>,
+    /// The pool numbers of each pair's team.
+    pub teams: Vec<Vec<u32>>,
+    /// The configuration of the first run of each kind, by preset name.
+    pub configurations: Vec<(&'static str, Checked)>,
+}
+
+impl Campaign {
+    /// The pairs of E2 as the analyses take them.
+    pub fn pairs(&self) -> Vec<Pair<'_>> {
+        self.e2.iter().map(|(base, control)| Pair { base, control }).collect()
+    }
+}
+
+/// Runs a campaign's E0, E1 (when `with_e1`) and E2 in parallel.
+pub fn run_campaign(o: &ReproduceOptions, with_e1: bool) -> Result<Campaign, ReproduceError> {
     if o.pairs == 0 || o.e0_trials == 0 {
         return Err(ReproduceError::Invalid("--pairs and the number of E0 trials must be at least 1".into()));
     }
@@ -123,7 +148,8 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
         ));
     }
     let e1_team: Vec<u32> = (1..=o.team).collect();
-    for rule in ["thesis-vdr", "thesis-fdr"] {
+    let rules: &[&'static str] = if with_e1 { &["thesis-vdr", "thesis-fdr"] } else { &[] };
+    for rule in rules {
         jobs.push((preset(rule, o, &[team_size.clone(), members(&e1_team)])?, run_seed(o.seed, Experiment::Rules, 0)));
     }
     let mut teams = Vec::new();
@@ -135,15 +161,42 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
         teams.push(team);
     }
     let progress = Progress::new(jobs.len(), o.quiet);
-    let logs = run_all(&jobs, RunOptions::default(), o.threads, &progress, |i, _, r| {
+    let mut logs = run_all(&jobs, RunOptions::default(), o.threads, &progress, |i, _, r| {
         RunLogs::from_result(&r, &format!("run {}", i + 1))
-    })?;
-    let (e0_logs, rest) = logs.split_at(o.e0_trials as usize);
-    let (e1_logs, e2_logs) = rest.split_at(2);
-    let cap = jobs[0].0.run.duration;
-    let (e0, t_l) = analysis::e0(e0_logs, cap);
-    let e1 = analysis::e1(&e1_logs[0], &e1_logs[1], jobs[o.e0_trials as usize].0.prey.initial);
-    let pairs: Vec<Pair<'_>> = e2_logs.chunks(2).map(|c| Pair { base: &c[0], control: &c[1] }).collect();
+    })?
+    .into_iter();
+    let n0 = o.e0_trials as usize;
+    let e0: Vec<RunLogs> = logs.by_ref().take(n0).collect();
+    let e1 = if with_e1 { logs.next().zip(logs.next()) } else { None };
+    let mut e2 = Vec::new();
+    while let (Some(b), Some(c)) = (logs.next(), logs.next()) {
+        e2.push((b, c));
+    }
+    let e2_at = n0 + rules.len();
+    let mut configurations = vec![("thesis-time-to-find", jobs[0].0.clone())];
+    for (k, rule) in rules.iter().enumerate() {
+        configurations.push((rule, jobs[n0 + k].0.clone()));
+    }
+    configurations.push(("thesis-efficiency", jobs[e2_at].0.clone()));
+    configurations.push(("thesis-control", jobs[e2_at + 1].0.clone()));
+    Ok(Campaign {
+        e0,
+        e0_cap_s: jobs[0].0.run.duration,
+        e1,
+        e1_initial_prey: if with_e1 { jobs[n0].0.prey.initial } else { 0 },
+        e2,
+        teams,
+        configurations,
+    })
+}
+
+/// Runs the campaign and analyses it.
+pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
+    let c = run_campaign(o, true)?;
+    let (e0, t_l) = analysis::e0(&c.e0, c.e0_cap_s);
+    let (vdr, fdr) = c.e1.as_ref().expect("the campaign ran E1");
+    let e1 = analysis::e1(vdr, fdr, c.e1_initial_prey);
+    let pairs = c.pairs();
     let (e2, findings) = analysis::e2(&pairs, o.seed);
     let mut sections = vec![e0, e1];
     sections.extend(e2);
@@ -158,7 +211,7 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
             o.pool,
             o.seed,
             crate::VERSION,
-            if jobs[0].0.uplink.enabled {
+            if c.configurations[0].1.uplink.enabled {
                 " over the simulated infrared link"
             } else {
                 " (taken directly: the link is switched off)"
@@ -169,23 +222,18 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
             t_l.map(|t| format!("{t:.0} s")).unwrap_or_else(|| "undetermined".into())
         ),
     ];
-    let configs: serde_json::Map<String, serde_json::Value> = [
-        ("thesis-time-to-find", &jobs[0].0),
-        ("thesis-vdr", &jobs[o.e0_trials as usize].0),
-        ("thesis-fdr", &jobs[o.e0_trials as usize + 1].0),
-        ("thesis-efficiency", &jobs[o.e0_trials as usize + 2].0),
-        ("thesis-control", &jobs[o.e0_trials as usize + 3].0),
-    ]
-    .into_iter()
-    .map(|(k, c)| (k.to_string(), serde_json::to_value(c).expect("configurations serialise")))
-    .collect();
+    let configs: serde_json::Map<String, serde_json::Value> = c
+        .configurations
+        .iter()
+        .map(|(k, c)| (k.to_string(), serde_json::to_value(c).expect("configurations serialise")))
+        .collect();
     let manifest = json!({
         "preyswarm_version": crate::VERSION,
         "seed": o.seed,
         "pairs": o.pairs,
         "e0_trials": o.e0_trials,
         "pool": o.pool,
-        "teams": teams,
+        "teams": c.teams,
         "overrides": o.sets,
         "configurations": configs,
         "note": "configurations are those of the first run of each kind; teams list the pool numbers of each pair",

@@ -76,3 +76,94 @@ fn our_designs_recover_the_analytic_indices_of_the_ishigami_function() {
     assert!(m[0].mu_star > m[2].mu_star && m[1].mu_star > m[2].mu_star, "{m:?}");
     assert!(m[0].sigma > 0.5 * m[0].mu_star, "x1 interacts with x3: {m:?}");
 }
+
+use preyswarm_study::metrics::Metrics;
+use preyswarm_study::reproduce::{ReproduceOptions, run_campaign};
+use preyswarm_study::sensitivity::plan::Plan;
+
+const SMALL: &str = r#"
+seed = 4
+outputs = ["e0_mean_s", "nu_base", "retrieved_control"]
+[campaign]
+pairs = 2
+e0_trials = 3
+[morris]
+trajectories = 2
+[sobol]
+n = 4
+top = 1
+resamples = 10
+[[factors]]
+key = "front_sensor.half_distance"
+min = 0.06
+max = 0.20
+[[factors]]
+key = "controller.wedged_turn"
+type = "bool"
+"#;
+
+#[test]
+fn a_plan_gives_the_same_indices_on_one_thread_or_two_and_its_points_are_the_campaigns() {
+    let plan = Plan::from_text(SMALL, "small.toml").unwrap();
+    let on = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(|| plan.run(true).unwrap());
+    let (a, b) = (on(1), on(2));
+    assert_eq!(a, b);
+    // Three factors with the dummy; two trajectories of four points; the Sobol' design over
+    // the screen's top factor and the dummy: 4 × (2 + 2) points.
+    assert_eq!(a.factors.len(), 3);
+    assert_eq!(a.points.iter().filter(|p| p.design == "morris").count(), 8);
+    assert_eq!(a.points.iter().filter(|p| p.design == "sobol").count(), 16);
+    assert_eq!(a.sobol_factors.len(), 2);
+    // The dummy changes nothing: with common random numbers its effects are exactly 0.
+    for m in &a.morris {
+        assert_eq!(m[2].mu_star, 0.0);
+    }
+    // A point's outputs are its campaign's metrics.
+    let (u, y) = (&a.points[0].unit, &a.points[0].outputs);
+    let sets = vec![plan.factors[0].set(u[0]), plan.factors[1].set(u[1])];
+    let o = ReproduceOptions { pairs: 2, e0_trials: 3, seed: 4, quiet: true, sets, ..ReproduceOptions::default() };
+    let m = Metrics::of(&run_campaign(&o, false).unwrap(), 4);
+    assert_eq!(y, &vec![m.get("e0_mean_s"), m.get("nu_base"), m.get("retrieved_control")]);
+    // The report has its tables, and the manifest the plan and its hash.
+    let r = a.report(&plan, SMALL);
+    let names: Vec<&str> = r.sections.iter().flat_map(|s| &s.tables).map(|t| t.name.as_str()).collect();
+    assert_eq!(names, ["morris", "sobol", "points"]);
+    assert_eq!(r.manifest["plan"], SMALL);
+}
+
+#[test]
+fn a_campaign_s_metrics_are_the_report_s_figures() {
+    let o = ReproduceOptions { pairs: 3, e0_trials: 4, seed: 2, quiet: true, ..ReproduceOptions::default() };
+    let c = run_campaign(&o, false).unwrap();
+    let m = Metrics::of(&c, 2);
+    let pairs = c.pairs();
+    let (sections, _) = preyswarm_study::analysis::e2(&pairs, 2);
+    let table = |name: &str| sections.iter().flat_map(|s| &s.tables).find(|t| t.name == name).unwrap().clone();
+    let nu = table("e2_nu_final");
+    let last = nu.rows.len() - 1;
+    assert_eq!(format!("{:.3}", m.get("nu_base").unwrap()), nu.cell(last, "base_nu").unwrap());
+    let act = table("e2_activity_average");
+    assert_eq!(format!("{:.3}", m.get("prey_in_arena_control").unwrap()), act.cell(1, "control").unwrap());
+    let perf = table("e2_performance");
+    let retrieved: f64 = (0..3).map(|k| perf.cell(k, "retrieved_control").unwrap().parse::<f64>().unwrap()).sum();
+    let appeared: f64 = (0..3).map(|k| perf.cell(k, "appeared").unwrap().parse::<f64>().unwrap()).sum();
+    assert!((m.get("retrieved_fraction_control").unwrap() - retrieved / appeared).abs() < 1e-12);
+    assert!((m.get("retrieved_control").unwrap() - retrieved / 3.0).abs() < 1e-12);
+}
+
+#[test]
+fn a_plan_that_cannot_run_is_refused_with_its_key() {
+    let bad = |from: &str, to: &str| Plan::from_text(&SMALL.replace(from, to), "p.toml").unwrap_err().to_string();
+    let e = bad("\"nu_base\"", "\"nu_bass\"");
+    assert!(e.contains("p.toml") && e.contains("outputs") && e.contains("nu_bass"), "{e}");
+    let e = bad("max = 0.20", "max = 0.01");
+    assert!(e.contains("factors[0].min"), "{e}");
+    let e = bad("min = 0.06", "min = -1.0");
+    assert!(e.contains("front_sensor.half_distance"), "the simulator's own check names the key: {e}");
+    let e = bad("trajectories = 2", "trajectories = 0");
+    assert!(e.contains("morris"), "{e}");
+    let e = bad("key = \"controller.wedged_turn\"", "key = \"dummy\"");
+    assert!(e.contains("dummy"), "{e}");
+    assert!(Plan::from_text("outputs = [\"e0_mean_s\"]\nfactors = []\n", "p.toml").is_err());
+    assert!(Plan::builtin("thesis").is_some());
+}

@@ -5,16 +5,16 @@ use super::common::f;
 use crate::logs::RunLogs;
 use crate::stats::{self, Geometric};
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, line, steps};
+
+/// The trials that found their prey before the cap: (trial, time to find in seconds). The
+/// others are censored at the cap.
+pub fn found(trials: &[RunLogs], cap_s: f64) -> Vec<(usize, f64)> {
+    trials.iter().enumerate().filter_map(|(i, t)| t.first_grasp_s.filter(|&g| g < cap_s).map(|g| (i, g))).collect()
+}
+
 /// E0: the time a lone robot takes to find a prey, against a geometric distribution.
 pub fn e0(trials: &[RunLogs], cap_s: f64) -> (Section, Option<f64>) {
-    let mut found: Vec<(usize, f64)> = Vec::new();
-    for (i, t) in trials.iter().enumerate() {
-        if let Some(g) = t.first_grasp_s
-            && g < cap_s
-        {
-            found.push((i, g));
-        }
-    }
+    let found = found(trials, cap_s);
     let times: Vec<f64> = found.iter().map(|x| x.1).collect();
     let mut table = Table::new(
         "e0_time_to_find",

@@ -6,8 +6,18 @@ use crate::logs::RunLogs;
 use crate::stats;
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, dashed, line};
 
-/// The activity section.
-pub fn activity(e: &E2<'_>) -> Section {
+/// Averages over 1000–2400 s of the mean curves, base and control (`None` without data
+/// in the window).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Activity {
+    /// Robots searching.
+    pub searching: (Option<f64>, Option<f64>),
+    /// Prey in the arena.
+    pub prey_in_arena: (Option<f64>, Option<f64>),
+}
+
+/// The activity section and its averages.
+pub fn activity(e: &E2<'_>) -> (Section, Activity) {
     let (pairs, duration) = (e.pairs, e.duration);
     let (grid, tgrid, base_c, ctrl_c) = (&e.grid, &e.tgrid, &e.base, &e.control);
     let search_b: Vec<Vec<Option<f64>>> =
@@ -76,7 +86,8 @@ pub fn activity(e: &E2<'_>) -> Section {
         .with(Item::Band { label: None, points: bpc, color: PALETTE[1].into() })
         .with(line("base (VDR)", mpb.clone(), PALETTE[0]))
         .with(dashed("control (P_l = 1)", mpc.clone(), PALETTE[1]));
-    Section {
+    let found = Activity { searching: (window(&msb), window(&msc)), prey_in_arena: (window(&mpb), window(&mpc)) };
+    let section = Section {
         id: "e2-activity".into(),
         title: "E2 — Activity".into(),
         paragraphs: vec![format!(
@@ -93,5 +104,6 @@ pub fn activity(e: &E2<'_>) -> Section {
             panels: vec![s_plot, p_plot],
             columns: 2,
         }],
-    }
+    };
+    (section, found)
 }

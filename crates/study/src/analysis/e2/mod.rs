@@ -79,6 +79,12 @@ pub struct E2Findings {
     pub chi2: stats::ChiSquare,
     /// Permutation test on prey retrieved, base minus control.
     pub performance: stats::PermutationTest,
+    /// Mean prey retrieved per run, base and control.
+    pub retrieved: (f64, f64),
+    /// Prey retrieved over prey appeared, base and control.
+    pub retrieved_fraction: (Option<f64>, Option<f64>),
+    /// Robots searching and prey in the arena averaged over 1000–2400 s.
+    pub activity: activity::Activity,
 }
 
 /// What every E2 analysis reads: the pairs, their common length, and each run's curves on
@@ -125,8 +131,8 @@ impl<'a> E2<'a> {
 pub fn e2(pairs: &[Pair<'_>], seed: u64) -> (Vec<Section>, E2Findings) {
     let e = E2::new(pairs);
     let (efficiency, eff) = efficiency::efficiency(&e);
-    let (performance, perm) = performance::performance(&e, seed);
-    let activity = activity::activity(&e);
+    let (performance, perf) = performance::performance(&e, seed);
+    let (activity, act) = activity::activity(&e);
     let (allocation, alloc) = allocation::allocation(&e);
     let (individuals, chi) = individuals::individuals(&alloc.per_robot);
     let findings = E2Findings {
@@ -137,7 +143,10 @@ pub fn e2(pairs: &[Pair<'_>], seed: u64) -> (Vec<Section>, E2Findings) {
         pairs: pairs.len(),
         loafer_share: alloc.loafer_share,
         chi2: chi,
-        performance: perm,
+        performance: perf.test,
+        retrieved: perf.retrieved,
+        retrieved_fraction: perf.retrieved_fraction,
+        activity: act,
     };
     (vec![efficiency, performance, activity, allocation, individuals], findings)
 }

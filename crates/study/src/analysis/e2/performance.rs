@@ -7,9 +7,21 @@ use crate::analysis::common::f;
 use crate::stats;
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table};
 
-/// The performance section and its permutation test (base minus control); `seed` seeds
-/// the Monte Carlo test beyond 20 pairs.
-pub fn performance(e: &E2<'_>, seed: u64) -> (Section, stats::PermutationTest) {
+/// What the performance analysis found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Performance {
+    /// The paired permutation test on prey retrieved, base minus control.
+    pub test: stats::PermutationTest,
+    /// Mean prey retrieved per run (logged), base and control.
+    pub retrieved: (f64, f64),
+    /// Prey retrieved over prey appeared, summed over the pairs, base and control (`None`
+    /// when the appearances are not recorded).
+    pub retrieved_fraction: (Option<f64>, Option<f64>),
+}
+
+/// The performance section and what it found; `seed` seeds the Monte Carlo permutation
+/// test beyond 20 pairs.
+pub fn performance(e: &E2<'_>, seed: u64) -> (Section, Performance) {
     let (pairs, n) = (e.pairs, e.pairs.len());
     let (base_c, ctrl_c) = (&e.base, &e.control);
     let mut perf = Table::new(
@@ -98,5 +110,12 @@ pub fn performance(e: &E2<'_>, seed: u64) -> (Section, stats::PermutationTest) {
             columns: 1,
         }],
     };
-    (performance, perm)
+    let appeared: Option<u32> = pairs.iter().map(|p| p.base.prey_appeared).sum();
+    let fraction = |r: &[u32]| appeared.filter(|&a| a > 0).map(|a| r.iter().sum::<u32>() as f64 / a as f64);
+    let found = Performance {
+        test: perm,
+        retrieved: (stats::mean(&rb), stats::mean(&rc)),
+        retrieved_fraction: (fraction(&ret_b), fraction(&ret_c)),
+    };
+    (performance, found)
 }

@@ -26,6 +26,8 @@
 //! assert!((s.s1[0] - 0.2).abs() < 0.02 && (s.st[1] - 0.8).abs() < 0.02);
 //! ```
 
+pub mod plan;
+
 use preyswarm_sim::sampling::sobol;
 use preyswarm_world::rng::{Stream, stream};
 use rand::RngExt;
