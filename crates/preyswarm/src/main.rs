@@ -127,6 +127,10 @@ struct ReproduceArgs {
     /// No progress line.
     #[arg(long, short)]
     quiet: bool,
+    /// Also run the campaign under this many master seeds (the given one and those after
+    /// it) and report each headline figure's 2.5–50–97.5 % range across them.
+    #[arg(long)]
+    campaigns: Option<u32>,
 }
 
 #[derive(Args)]
@@ -378,7 +382,30 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
         sets: a.sets.clone(),
         ..Default::default()
     };
-    let report = reproduce::reproduce(&o)?;
+    let mut report = reproduce::reproduce(&o)?;
+    if let Some(n) = a.campaigns {
+        let (section, _) = reproduce::ranges(&o, n)?;
+        let ranges = &section.tables[0];
+        for k in 0..ranges.rows.len() {
+            let cell = |c| ranges.cell(k, c).unwrap_or("");
+            let thesis = match cell("thesis") {
+                "" => String::new(),
+                t => format!("; thesis {t} ({})", if cell("thesis_inside") == "true" { "inside" } else { "outside" }),
+            };
+            match cell("campaigns") {
+                "0" => out!("{}: no data in any campaign", cell("metric")),
+                n => out!(
+                    "{}: {} [{} – {}] over {n} campaigns{thesis}",
+                    cell("metric"),
+                    cell("median"),
+                    cell("p2_5"),
+                    cell("p97_5")
+                ),
+            }
+        }
+        let at = report.sections.iter().position(|s| s.id == "model").unwrap_or(report.sections.len());
+        report.sections.insert(at, section);
+    }
     let table = |name: &str| report.sections.iter().flat_map(|s| &s.tables).find(|t| t.name == name);
     if let Some(fit) = table("e0_fit")
         && let (Some(mean), Some(t_l)) = (fit.cell(0, "mean_s"), fit.cell(0, "t_l_s"))

@@ -23,6 +23,20 @@ pub const METRICS: &[(&str, &str)] = &[
     ("loafer_share", "E2: share of final P_l at or below 0.025 in the base runs"),
     ("sign_test_from_s", "E2: first time from which the sign test on ν is significant to the end, s"),
     ("chi2_p", "E2: p-value of the χ² test of homogeneity of the forager probability"),
+    ("e1_all_p_min_vdr_s", "E1: when the last robot reached P_min under VDR, s (none if one never did)"),
+    ("e1_all_p_min_fdr_s", "E1: when the last robot reached P_min under FDR, s"),
+];
+
+/// The thesis's measurements of the calibration data (E0 and the control colony), by
+/// metric: what a campaign's ranges are compared with. The adaptive runs' measurements are
+/// kept aside to judge the calibrated model and are not here.
+pub const THESIS: &[(&str, f64)] = &[
+    ("e0_mean_s", 416.18),
+    ("retrieved_control", 12.8),
+    ("retrieved_fraction_control", 128.0 / 169.0),
+    ("searching_control", 3.63),
+    ("prey_in_arena_control", 3.49),
+    ("nu_control", 4.39),
 ];
 
 /// A campaign's metrics, in the order of [`METRICS`]; `None` where a metric has no data
@@ -34,15 +48,17 @@ pub struct Metrics {
 }
 
 impl Metrics {
-    /// The metrics of a campaign (E1 is not used); `seed` seeds the Monte Carlo tests.
+    /// The metrics of a campaign (E1's are `None` if it did not run E1); `seed` seeds the
+    /// Monte Carlo tests.
     pub fn of(c: &Campaign, seed: u64) -> Metrics {
         let times: Vec<f64> = analysis::e0::found(&c.e0, c.e0_cap_s).into_iter().map(|x| x.1).collect();
         let pairs = c.pairs();
         let (_, e) = analysis::e2(&pairs, seed);
-        Metrics::from_parts(&times, c.e0.len(), &e)
+        let e1 = c.e1.as_ref().map(|(v, f)| (analysis::e1::all_reached_p_min(v), analysis::e1::all_reached_p_min(f)));
+        Metrics::from_parts(&times, c.e0.len(), &e, e1.unwrap_or((None, None)))
     }
 
-    fn from_parts(times: &[f64], trials: usize, e: &E2Findings) -> Metrics {
+    fn from_parts(times: &[f64], trials: usize, e: &E2Findings, e1: (Option<f64>, Option<f64>)) -> Metrics {
         let some = |v: f64| v.is_finite().then_some(v);
         let values = METRICS
             .iter()
@@ -63,6 +79,8 @@ impl Metrics {
                 "loafer_share" => some(e.loafer_share),
                 "sign_test_from_s" => e.significant_from_s,
                 "chi2_p" => some(e.chi2.p),
+                "e1_all_p_min_vdr_s" => e1.0,
+                "e1_all_p_min_fdr_s" => e1.1,
                 other => unreachable!("metric {other} has no definition"),
             })
             .collect();

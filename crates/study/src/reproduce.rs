@@ -7,7 +7,8 @@
 
 use crate::analysis::{self, Pair};
 use crate::logs::{LogError, RunLogs};
-use preyswarm_report::{Report, Section};
+use crate::metrics::{METRICS, Metrics, THESIS};
+use preyswarm_report::{Report, Section, Table};
 use preyswarm_sim::campaign::{Experiment, Progress, draw_team, run_all, run_seed};
 use preyswarm_sim::config::{Checked, ConfigError, Loaded};
 use preyswarm_sim::{RunError, RunOptions};
@@ -270,4 +271,76 @@ pub fn analyse_dirs(base: &[PathBuf], control: &[PathBuf], seed: u64) -> Result<
         "control": control.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
     });
     Ok(Report { title: "preyswarm — analysis of paired runs".into(), intro, sections, manifest })
+}
+
+/// The `q`-quantile of sorted values, interpolating linearly between order statistics (as
+/// numpy's and R's default, type 7).
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let pos = q * (sorted.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
+}
+
+/// The headline figures of `campaigns` campaigns like `o`'s, under the master seeds
+/// `o.seed`, `o.seed + 1`, …: each metric's 2.5, 50 and 97.5 % quantiles across them, beside
+/// the thesis's measurement where it is calibration data. This is how much a study of
+/// `o.pairs` pairs can vary from one campaign to the next.
+pub fn ranges(o: &ReproduceOptions, campaigns: u32) -> Result<(Section, Vec<Metrics>), ReproduceError> {
+    use rayon::prelude::*;
+    if campaigns == 0 || campaigns > 100_000 {
+        return Err(ReproduceError::Invalid(format!("--campaigns {campaigns}: from 1 to 100000")));
+    }
+    let progress = Progress::new(campaigns as usize, o.quiet);
+    let all: Vec<Metrics> = (0..campaigns as u64)
+        .into_par_iter()
+        .map(|k| {
+            let ok = ReproduceOptions { seed: o.seed.wrapping_add(k), quiet: true, ..o.clone() };
+            let m = Metrics::of(&run_campaign(&ok, true)?, ok.seed);
+            progress.tick();
+            Ok(m)
+        })
+        .collect::<Result<_, ReproduceError>>()?;
+    let mut t = Table::new(
+        "validation_ranges",
+        &format!(
+            "Each headline figure over {campaigns} campaigns of {} E0 trials, E1 and {} E2 pairs (master seeds {} to {}): its 2.5, 50 and 97.5 % quantiles across the campaigns that have it, and the thesis's measurement where it is calibration data, with whether it lies inside the 95 % range.",
+            o.e0_trials,
+            o.pairs,
+            o.seed,
+            o.seed.wrapping_add(campaigns as u64 - 1)
+        ),
+        &["metric", "meaning", "campaigns", "p2_5", "median", "p97_5", "thesis", "thesis_inside"],
+        true,
+    );
+    for (k, (name, meaning)) in METRICS.iter().enumerate() {
+        let mut v: Vec<f64> = all.iter().filter_map(|m| m.values[k]).collect();
+        v.sort_by(f64::total_cmp);
+        let thesis = THESIS.iter().find(|x| x.0 == *name).map(|x| x.1);
+        let q = |p: f64| if v.is_empty() { String::new() } else { format!("{:.4}", quantile(&v, p)) };
+        let inside = match thesis {
+            Some(x) if !v.is_empty() => (quantile(&v, 0.025) <= x && x <= quantile(&v, 0.975)).to_string(),
+            _ => String::new(),
+        };
+        t.push(vec![
+            name.to_string(),
+            meaning.to_string(),
+            v.len().to_string(),
+            q(0.025),
+            q(0.5),
+            q(0.975),
+            thesis.map(|x| format!("{x:.4}")).unwrap_or_default(),
+            inside,
+        ]);
+    }
+    let section = Section {
+        id: "validation".into(),
+        title: "How much a campaign varies".into(),
+        paragraphs: vec![format!(
+            "The same campaign under {campaigns} master seeds: new prey, new teams and a new pool of robots each time. A study of {} pairs, as the thesis's, can give any value in these ranges. The thesis's measurements are shown for the calibration data only (E0 and the control colony); whatever the adaptive runs give is reported as it comes out.",
+            o.pairs
+        )],
+        tables: vec![t],
+        figures: vec![],
+    };
+    Ok((section, all))
 }

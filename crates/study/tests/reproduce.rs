@@ -185,3 +185,27 @@ fn e1_from_memory_and_from_disk_is_the_same_and_replays_the_constants_the_header
     }
     assert_eq!(analysis::e1(&memory[0], &memory[1], 8), analysis::e1(&disk[0], &disk[1], 8));
 }
+
+#[test]
+fn quantiles_interpolate_as_numpy_and_ranges_are_those_of_the_separate_campaigns() {
+    use preyswarm_study::metrics::Metrics;
+    use preyswarm_study::reproduce::{quantile, ranges, run_campaign};
+    // numpy.percentile([3, 1, 4, 1.5, 9, 2.6], [2.5, 50, 97.5]) = [1.0625, 2.8, 8.375].
+    let mut v = vec![3.0, 1.0, 4.0, 1.5, 9.0, 2.6];
+    v.sort_by(f64::total_cmp);
+    for (q, expected) in [(0.025, 1.0625), (0.5, 2.8), (0.975, 8.375)] {
+        assert!((quantile(&v, q) - expected).abs() < 1e-12, "{q}");
+    }
+    let o = ReproduceOptions { pairs: 2, e0_trials: 3, seed: 11, quiet: true, ..Default::default() };
+    let (section, all) = ranges(&o, 3).unwrap();
+    for (k, m) in all.iter().enumerate() {
+        let ok = ReproduceOptions { seed: 11 + k as u64, ..o.clone() };
+        assert_eq!(m, &Metrics::of(&run_campaign(&ok, true).unwrap(), ok.seed), "campaign {k} is seed {}", ok.seed);
+    }
+    let t = &section.tables[0];
+    let row = t.rows.iter().position(|r| r[0] == "nu_control").unwrap();
+    let mut nu: Vec<f64> = all.iter().map(|m| m.get("nu_control").unwrap()).collect();
+    nu.sort_by(f64::total_cmp);
+    assert_eq!(t.cell(row, "median").unwrap(), format!("{:.4}", nu[1]));
+    assert_eq!(t.cell(row, "thesis").unwrap(), "4.3900");
+}

@@ -7,6 +7,17 @@ use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, steps};
 use preyswarm_robot::leaving::reached_p_min;
 use preyswarm_robot::{EventKind, seconds};
 
+/// When the last robot of a run reached P_min (replayed from its log with its own
+/// constants), in seconds; `None` if one never did or the run has no robot.
+pub fn all_reached_p_min(run: &RunLogs) -> Option<f64> {
+    let mut last: Option<f64> = None;
+    for r in &run.robots {
+        let t = reached_p_min(&run.replay_p_leave(r), r.leaving.p_min).map(|c| seconds(c as u64))?;
+        last = Some(last.map_or(t, |l: f64| l.max(t)));
+    }
+    last
+}
+
 /// E1: each robot's P_l over time under VDR and FDR, with the prey left.
 pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
     let mut table = Table::new(
