@@ -127,6 +127,10 @@ struct ReproduceArgs {
     /// No progress line.
     #[arg(long, short)]
     quiet: bool,
+    /// Run E0 first and give E1 and E2 the T_L it implies (its geometric median), as the
+    /// thesis's protocol did; without it T_L stays 228 s.
+    #[arg(long)]
+    t_l_from_e0: bool,
     /// Also run the campaign under this many master seeds (the given one and those after
     /// it) and report each headline figure's 2.5–50–97.5 % range across them.
     #[arg(long)]
@@ -380,6 +384,7 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
         threads: a.threads,
         quiet: a.quiet,
         sets: a.sets.clone(),
+        t_l_from_e0: a.t_l_from_e0,
         ..Default::default()
     };
     let mut report = reproduce::reproduce(&o)?;

@@ -31,7 +31,7 @@ pub const METRICS: &[(&str, &str)] = &[
 /// metric: what a campaign's ranges are compared with. The adaptive runs' measurements are
 /// kept aside to judge the calibrated model and are not here.
 pub const THESIS: &[(&str, f64)] = &[
-    ("e0_mean_s", 416.18),
+    ("e0_mean_s", analysis::e0::THESIS_E0_MEAN_S),
     ("retrieved_control", 12.8),
     ("retrieved_fraction_control", 128.0 / 169.0),
     ("searching_control", 3.63),

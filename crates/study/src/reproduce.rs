@@ -35,6 +35,10 @@ pub struct ReproduceOptions {
     pub team: u32,
     /// Overrides applied to every preset of the campaign.
     pub sets: Vec<String>,
+    /// Run E0 first and give E1 and E2 the T_L it implies (the geometric median of its
+    /// times to find), as the thesis's protocol did; otherwise T_L is the configuration's
+    /// (228 s).
+    pub t_l_from_e0: bool,
 }
 
 impl Default for ReproduceOptions {
@@ -48,6 +52,7 @@ impl Default for ReproduceOptions {
             pool: 6,
             team: 4,
             sets: Vec::new(),
+            t_l_from_e0: false,
         }
     }
 }
@@ -122,6 +127,8 @@ pub struct Campaign {
     pub teams: Vec<Vec<u32>>,
     /// The configuration of the first run of each kind, by preset name.
     pub configurations: Vec<(&'static str, Checked)>,
+    /// The T_L E1 and E2 ran with, in seconds, if E0 set it (`t_l_from_e0`).
+    pub t_l_from_e0: Option<f64>,
 }
 
 impl Campaign {
@@ -140,54 +147,78 @@ pub fn run_campaign(o: &ReproduceOptions, with_e1: bool) -> Result<Campaign, Rep
         return Err(ReproduceError::Invalid(format!("a team of {} cannot be drawn from a pool of {}", o.team, o.pool)));
     }
     let team_size = format!("colony.robots={}", o.team);
-    let mut jobs: Vec<(Checked, u64)> = Vec::new();
+    let mut e0_jobs: Vec<(Checked, u64)> = Vec::new();
     for t in 0..o.e0_trials {
         let id = t % o.pool + 1;
-        jobs.push((
+        e0_jobs.push((
             preset("thesis-time-to-find", o, &["colony.robots=1".into(), members(&[id])])?,
             run_seed(o.seed, Experiment::TimeToFind, t as u64),
         ));
     }
+    let n0 = o.e0_trials as usize;
+    let e0_cap_s = e0_jobs[0].0.run.duration;
+    let keep = |i: usize, _: &Checked, r: preyswarm_sim::RunResult| RunLogs::from_result(&r, &format!("run {}", i + 1));
+    // With T_L from E0, E0 runs first and the rest waits for its answer.
+    let (mut early, t_l) = if o.t_l_from_e0 {
+        let progress = Progress::new(n0, o.quiet);
+        let e0 = run_all(&e0_jobs, RunOptions::default(), o.threads, &progress, keep)?;
+        let times: Vec<f64> = analysis::e0::found(&e0, e0_cap_s).into_iter().map(|x| x.1).collect();
+        if times.is_empty() {
+            return Err(ReproduceError::Invalid(
+                "--t-l-from-e0: no E0 trial found its prey, so E0 implies no T_L".into(),
+            ));
+        }
+        (Some(e0), Some(crate::stats::Geometric::with_mean(crate::stats::mean(&times)).median()))
+    } else {
+        (None, None)
+    };
+    let mut extra = vec![team_size];
+    if let Some(t) = t_l {
+        extra.push(format!("controller.t_l={t:?}"));
+    }
+    let with = |more: &[String]| -> Vec<String> { extra.iter().cloned().chain(more.iter().cloned()).collect() };
+    let mut jobs: Vec<(Checked, u64)> = if early.is_some() { Vec::new() } else { e0_jobs.clone() };
     let e1_team: Vec<u32> = (1..=o.team).collect();
     let rules: &[&'static str] = if with_e1 { &["thesis-vdr", "thesis-fdr"] } else { &[] };
     for rule in rules {
-        jobs.push((preset(rule, o, &[team_size.clone(), members(&e1_team)])?, run_seed(o.seed, Experiment::Rules, 0)));
+        jobs.push((preset(rule, o, &with(&[members(&e1_team)]))?, run_seed(o.seed, Experiment::Rules, 0)));
     }
     let mut teams = Vec::new();
     for p in 0..o.pairs {
         let team = draw_team(o.seed, p as u64, o.pool, o.team);
         let seed = run_seed(o.seed, Experiment::Efficiency, p as u64);
-        jobs.push((preset("thesis-efficiency", o, &[team_size.clone(), members(&team)])?, seed));
-        jobs.push((preset("thesis-control", o, &[team_size.clone(), members(&team)])?, seed));
+        jobs.push((preset("thesis-efficiency", o, &with(&[members(&team)]))?, seed));
+        jobs.push((preset("thesis-control", o, &with(&[members(&team)]))?, seed));
         teams.push(team);
     }
     let progress = Progress::new(jobs.len(), o.quiet);
-    let mut logs = run_all(&jobs, RunOptions::default(), o.threads, &progress, |i, _, r| {
-        RunLogs::from_result(&r, &format!("run {}", i + 1))
-    })?
-    .into_iter();
-    let n0 = o.e0_trials as usize;
-    let e0: Vec<RunLogs> = logs.by_ref().take(n0).collect();
+    let mut logs = run_all(&jobs, RunOptions::default(), o.threads, &progress, keep)?.into_iter();
+    let e0: Vec<RunLogs> = match early.take() {
+        Some(e0) => e0,
+        None => logs.by_ref().take(n0).collect(),
+    };
     let e1 = if with_e1 { logs.next().zip(logs.next()) } else { None };
     let mut e2 = Vec::new();
     while let (Some(b), Some(c)) = (logs.next(), logs.next()) {
         e2.push((b, c));
     }
-    let e2_at = n0 + rules.len();
-    let mut configurations = vec![("thesis-time-to-find", jobs[0].0.clone())];
+    let first = if t_l.is_some() { 0 } else { n0 };
+    let e2_at = first + rules.len();
+    let mut configurations = vec![("thesis-time-to-find", e0_jobs[0].0.clone())];
     for (k, rule) in rules.iter().enumerate() {
-        configurations.push((rule, jobs[n0 + k].0.clone()));
+        configurations.push((rule, jobs[first + k].0.clone()));
     }
     configurations.push(("thesis-efficiency", jobs[e2_at].0.clone()));
     configurations.push(("thesis-control", jobs[e2_at + 1].0.clone()));
     Ok(Campaign {
         e0,
-        e0_cap_s: jobs[0].0.run.duration,
+        e0_cap_s,
         e1,
-        e1_initial_prey: if with_e1 { jobs[n0].0.prey.initial } else { 0 },
+        e1_initial_prey: if with_e1 { jobs[first].0.prey.initial } else { 0 },
         e2,
         teams,
         configurations,
+        t_l_from_e0: t_l,
     })
 }
 
@@ -222,6 +253,15 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
             "The thesis's sections map as follows: E0 is its measurement of the time to find a prey and the choice of T_L (here T_L = {}); E1 its comparison of the Fixed and Variable Delta Rules; E2 its efficiency experiment and the analyses of efficiency, performance, activity, task allocation and individual capabilities; the last section states the three hypotheses with this campaign's evidence.",
             t_l.map(|t| format!("{t:.0} s")).unwrap_or_else(|| "undetermined".into())
         ),
+        match c.t_l_from_e0 {
+            Some(t) => format!(
+                "E1 and E2 ran with the T_L this campaign's E0 implies, **{t:.0} s** (`--t-l-from-e0`), where the thesis used 228 s."
+            ),
+            None => format!(
+                "E1 and E2 ran with T_L = {:.0} s, the thesis's; `--t-l-from-e0` gives them the T_L of E0 instead, as the thesis's protocol prescribes.",
+                c.configurations.last().map_or(228.0, |x| x.1.controller.t_l)
+            ),
+        },
     ];
     let configs: serde_json::Map<String, serde_json::Value> = c
         .configurations
@@ -235,6 +275,7 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
         "e0_trials": o.e0_trials,
         "pool": o.pool,
         "teams": c.teams,
+        "t_l_from_e0": c.t_l_from_e0,
         "overrides": o.sets,
         "configurations": configs,
         "note": "configurations are those of the first run of each kind; teams list the pool numbers of each pair",

@@ -209,3 +209,23 @@ fn quantiles_interpolate_as_numpy_and_ranges_are_those_of_the_separate_campaigns
     assert_eq!(t.cell(row, "median").unwrap(), format!("{:.4}", nu[1]));
     assert_eq!(t.cell(row, "thesis").unwrap(), "4.3900");
 }
+
+#[test]
+fn t_l_from_e0_gives_e1_and_e2_the_geometric_median_of_e0() {
+    use preyswarm_study::reproduce::run_campaign;
+    use preyswarm_study::stats::{Geometric, mean};
+    let o = ReproduceOptions { pairs: 2, e0_trials: 5, seed: 3, quiet: true, t_l_from_e0: true, ..Default::default() };
+    let c = run_campaign(&o, true).unwrap();
+    let times: Vec<f64> = c.e0.iter().filter_map(|t| t.first_grasp_s).collect();
+    let t_l = Geometric::with_mean(mean(&times)).median();
+    assert_eq!(c.t_l_from_e0, Some(t_l));
+    for (name, config) in &c.configurations {
+        let expected = if *name == "thesis-time-to-find" { 1e6 } else { t_l };
+        assert_eq!(config.controller.t_l, expected, "{name}");
+    }
+    // Without the flag the thesis's 228 s stays, and E0 is the same either way.
+    let plain = run_campaign(&ReproduceOptions { t_l_from_e0: false, ..o.clone() }, true).unwrap();
+    assert_eq!(plain.t_l_from_e0, None);
+    assert_eq!(plain.configurations[1].1.controller.t_l, 228.0);
+    assert_eq!(plain.e0, c.e0);
+}

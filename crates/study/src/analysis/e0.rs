@@ -6,6 +6,9 @@ use crate::logs::RunLogs;
 use crate::stats::{self, Geometric};
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, line, steps};
 
+/// The thesis's E0: the mean time to find a prey over its 15 trials, in seconds.
+pub const THESIS_E0_MEAN_S: f64 = 416.18;
+
 /// The trials that found their prey before the cap: (trial, time to find in seconds). The
 /// others are censored at the cap.
 pub fn found(trials: &[RunLogs], cap_s: f64) -> Vec<(usize, f64)> {
@@ -51,14 +54,15 @@ pub fn e0(trials: &[RunLogs], cap_s: f64) -> (Section, Option<f64>) {
     let ks = stats::ks_one_sample(&times, |v| g.cdf(v));
     let t_l = g.median();
     paragraphs.push(format!(
-        "Mean time to find {:.1} s (sd {:.1} s). Geometric distribution on whole seconds with the same mean: p = {:.5} per second. Kolmogorov–Smirnov D = {:.3}, p = {:.3} (exact distribution of D for n = {}; the parameter was estimated from the same data, which makes the test conservative). The geometric median, the T_L this arena implies (a lone robot finds a prey before giving up with probability 1/2), is **{:.0} s** (the thesis used 228 s).",
+        "Mean time to find {:.1} s (sd {:.1} s). Geometric distribution on whole seconds with the same mean: p = {:.5} per second. Kolmogorov–Smirnov D = {:.3}, p = {:.3} (exact distribution of D for n = {}; the parameter was estimated from the same data, which makes the test conservative). The geometric median, the T_L this arena implies (a lone robot finds a prey before giving up with probability 1/2), is **{:.0} s** (the thesis used 228 s; its own E0, a mean of {THESIS_E0_MEAN_S} s, implies a geometric median of {:.0} s).",
         m,
         stats::sd(&times),
         g.p,
         ks.statistic,
         ks.p,
         times.len(),
-        t_l
+        t_l,
+        Geometric::with_mean(THESIS_E0_MEAN_S).median()
     ));
     let mut fit = Table::new(
         "e0_fit",
