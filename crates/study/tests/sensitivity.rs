@@ -79,7 +79,7 @@ fn our_designs_recover_the_analytic_indices_of_the_ishigami_function() {
 
 use preyswarm_study::metrics::Metrics;
 use preyswarm_study::reproduce::{ReproduceOptions, run_campaign};
-use preyswarm_study::sensitivity::plan::Plan;
+use preyswarm_study::sensitivity::plan::{Plan, dummy_seed};
 
 const SMALL: &str = r#"
 seed = 4
@@ -114,15 +114,17 @@ fn a_plan_gives_the_same_indices_on_one_thread_or_two_and_its_points_are_the_cam
     assert_eq!(a.points.iter().filter(|p| p.design == "morris").count(), 8);
     assert_eq!(a.points.iter().filter(|p| p.design == "sobol").count(), 16);
     assert_eq!(a.sobol_factors.len(), 2);
-    // The dummy changes nothing: with common random numbers its effects are exactly 0.
-    for m in &a.morris {
-        assert_eq!(m[2].mu_star, 0.0);
-    }
+    // The dummy changes only the campaigns' seed: E0's mean moves with it (new prey and
+    // robots), and a point's seed is the plan's exactly when the dummy is not in play.
+    assert!(a.morris[0][2].mu_star > 0.0, "a new draw moves E0's mean");
+    assert_ne!(dummy_seed(4, 0.0), dummy_seed(4, 2.0 / 3.0));
     // A point's outputs are its campaign's metrics.
     let (u, y) = (&a.points[0].unit, &a.points[0].outputs);
+    let u: Vec<f64> = u.iter().map(|x| x.unwrap()).collect();
     let sets = vec![plan.factors[0].set(u[0]), plan.factors[1].set(u[1])];
-    let o = ReproduceOptions { pairs: 2, e0_trials: 3, seed: 4, quiet: true, sets, ..ReproduceOptions::default() };
-    let m = Metrics::of(&run_campaign(&o, false).unwrap(), 4);
+    let seed = dummy_seed(4, u[2]);
+    let o = ReproduceOptions { pairs: 2, e0_trials: 3, seed, quiet: true, sets, ..ReproduceOptions::default() };
+    let m = Metrics::of(&run_campaign(&o, false).unwrap(), seed);
     assert_eq!(y, &vec![m.get("e0_mean_s"), m.get("nu_base"), m.get("retrieved_control")]);
     // The report has its tables, and the manifest the plan and its hash.
     let r = a.report(&plan, SMALL);

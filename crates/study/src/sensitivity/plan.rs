@@ -4,10 +4,12 @@
 //! presets, with the plan's base overrides), the outputs (campaign metrics, see
 //! [`crate::metrics::METRICS`]) and the factors: configuration keys with ranges. Every
 //! factor is screened with Morris's elementary effects; then the factors that matter most
-//! (or those the plan names) and a dummy factor that changes nothing, the noise floor, get
-//! Sobol' first-order and total indices from Saltelli's design. Every point runs its
-//! campaign from the plan's one master seed (common random numbers), so differences come
-//! from the factors, not from new prey or new robots.
+//! (or those the plan names) and a dummy factor get Sobol' first-order and total indices
+//! from Saltelli's design. Every point runs its campaign from the plan's one master seed
+//! (common random numbers), so differences come from the factors, not from new prey or new
+//! robots, except along the dummy: it changes nothing in the model but the campaign's
+//! seed, so its effects are the noise floor, what a new draw of prey and robots alone does.
+//! A factor whose μ* or ST is not above the dummy's cannot be told from noise.
 
 use super::{Morris, SobolIndices, morris_indices, morris_sample, saltelli, sobol_indices};
 use crate::metrics::{METRICS, Metrics, is_metric};
@@ -265,8 +267,9 @@ impl Plan {
 pub struct Point {
     /// `morris` or `sobol`.
     pub design: &'static str,
-    /// Its unit coordinates over every factor (those a design does not vary at 0.5).
-    pub unit: Vec<f64>,
+    /// Its unit coordinates over every factor (`None` where the design leaves the factor
+    /// at its configured value: the Sobol' design varies only the factors it analyses).
+    pub unit: Vec<Option<f64>>,
     /// Its campaign's outputs, in the plan's order (`None`: no data).
     pub outputs: Vec<Option<f64>>,
 }
@@ -297,22 +300,34 @@ fn evaluate(
     rows.par_iter()
         .map(|u| {
             let mut sets = plan.sets.clone();
-            for (f, &x) in factors.iter().zip(u).filter(|(f, _)| f.key != DUMMY) {
-                sets.push(f.set(x));
+            let mut seed = plan.seed;
+            for (f, &x) in factors.iter().zip(u) {
+                if f.key == DUMMY {
+                    seed = dummy_seed(plan.seed, x);
+                } else {
+                    sets.push(f.set(x));
+                }
             }
             let o = ReproduceOptions {
                 pairs: plan.campaign.pairs,
                 e0_trials: plan.campaign.e0_trials,
-                seed: plan.seed,
+                seed,
                 quiet: true,
                 sets,
                 ..ReproduceOptions::default()
             };
-            let m = Metrics::of(&run_campaign(&o, false)?, plan.seed);
+            let m = Metrics::of(&run_campaign(&o, false)?, seed);
             progress.tick();
             Ok(plan.outputs.iter().map(|name| m.get(name)).collect())
         })
         .collect()
+}
+
+/// The campaign's master seed at the dummy's unit coordinate `u`: the dummy changes
+/// nothing in the model, only the random numbers (prey, robots, teams) its campaign draws,
+/// so its effects are the noise floor, the size of effect a new draw alone makes.
+pub fn dummy_seed(seed: u64, u: f64) -> u64 {
+    seed.wrapping_add(1 + (u * (1u64 << 32) as f64) as u64)
 }
 
 /// The output column `k`, with a missing value (no data in that campaign) replaced by the
@@ -344,7 +359,7 @@ impl Plan {
         let morris: Vec<Vec<Morris>> =
             (0..self.outputs.len()).map(|k| morris_indices(&xm, &column(&ym, k).0, d, self.morris.levels)).collect();
         let mut points: Vec<Point> =
-            xm.iter().cloned().zip(ym).map(|(unit, outputs)| Point { design: "morris", unit, outputs }).collect();
+            xm.iter().zip(ym).map(|(x, outputs)| Point { design: "morris", unit: x.iter().map(|&v| Some(v)).collect(), outputs }).collect();
         let mut sobol_factors: Vec<usize> = if self.sobol.factors.is_empty() {
             let score = |j: usize| {
                 morris
@@ -373,11 +388,11 @@ impl Plan {
             let s = (0..self.outputs.len())
                 .map(|k| sobol_indices(&column(&ys, k).0, chosen.len(), self.sobol.resamples as usize, self.seed))
                 .collect();
-            // Points in the coordinates of every factor (those not analysed at 0.5).
+            // Points in the coordinates of every factor (`None`: not varied).
             for (x, y) in xs.into_iter().zip(ys) {
-                let mut full = vec![0.5; d];
+                let mut full = vec![None; d];
                 for (&j, v) in sobol_factors.iter().zip(x) {
-                    full[j] = v;
+                    full[j] = Some(v);
                 }
                 points.push(Point { design: "sobol", unit: full, outputs: y });
             }
@@ -397,7 +412,7 @@ impl Sensitivity {
         let names: Vec<&str> = self.factors.iter().map(|f| short(&f.key)).collect();
         let mut morris_t = Table::new(
             "morris",
-            "Morris elementary effects of each factor on each output: μ, μ* (the mean absolute effect, in the output's unit per unit of the factor's range scaled to [0, 1] and stepped by Δ) and σ (non-linearity and interactions). The dummy changes nothing: its μ* is the noise floor.",
+            "Morris elementary effects of each factor on each output: μ, μ* (the mean absolute effect, in the output's unit per unit of the factor's range scaled to [0, 1] and stepped by Δ) and σ (non-linearity and interactions). The dummy changes only the campaign's seed: its μ* is the noise floor, and a factor not above it cannot be told from a new draw of prey and robots.",
             &["output", "factor", "mu", "mu_star", "sigma", "mu_star_relative"],
             false,
         );
@@ -469,7 +484,7 @@ impl Sensitivity {
             let cnames: Vec<&str> = chosen.iter().map(|f| short(&f.key)).collect();
             let mut t = Table::new(
                 "sobol",
-                "Sobol' first-order (S1) and total (ST) indices of the factors the screen passed on, with the half-widths of their 95 % bootstrap intervals; the dummy's indices are the estimates' noise floor.",
+                "Sobol' first-order (S1) and total (ST) indices of the factors the screen passed on, with the half-widths of their 95 % bootstrap intervals; the dummy changes only the campaign's seed, so its indices are the noise floor.",
                 &["output", "factor", "s1", "s1_conf", "st", "st_conf"],
                 true,
             );
@@ -526,7 +541,12 @@ impl Sensitivity {
         );
         for p in &self.points {
             let mut row = vec![p.design.to_string()];
-            row.extend(self.factors.iter().zip(&p.unit).map(|(f, &x)| format!("{}", f.value(x))));
+            row.extend(
+                self.factors
+                    .iter()
+                    .zip(&p.unit)
+                    .map(|(f, x)| x.map(|x| format!("{}", f.value(x))).unwrap_or_default()),
+            );
             row.extend(p.outputs.iter().map(|v| v.map(|x| format!("{x}")).unwrap_or_default()));
             runs.push(row);
         }
