@@ -358,8 +358,11 @@ impl Plan {
         let ym = evaluate(self, &factors, &xm, &progress)?;
         let morris: Vec<Vec<Morris>> =
             (0..self.outputs.len()).map(|k| morris_indices(&xm, &column(&ym, k).0, d, self.morris.levels)).collect();
-        let mut points: Vec<Point> =
-            xm.iter().zip(ym).map(|(x, outputs)| Point { design: "morris", unit: x.iter().map(|&v| Some(v)).collect(), outputs }).collect();
+        let mut points: Vec<Point> = xm
+            .iter()
+            .zip(ym)
+            .map(|(x, outputs)| Point { design: "morris", unit: x.iter().map(|&v| Some(v)).collect(), outputs })
+            .collect();
         let mut sobol_factors: Vec<usize> = if self.sobol.factors.is_empty() {
             let score = |j: usize| {
                 morris
@@ -542,10 +545,7 @@ impl Sensitivity {
         for p in &self.points {
             let mut row = vec![p.design.to_string()];
             row.extend(
-                self.factors
-                    .iter()
-                    .zip(&p.unit)
-                    .map(|(f, x)| x.map(|x| format!("{}", f.value(x))).unwrap_or_default()),
+                self.factors.iter().zip(&p.unit).map(|(f, x)| x.map(|x| format!("{}", f.value(x))).unwrap_or_default()),
             );
             row.extend(p.outputs.iter().map(|v| v.map(|x| format!("{x}")).unwrap_or_default()));
             runs.push(row);
