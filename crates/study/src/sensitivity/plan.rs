@@ -405,14 +405,20 @@ impl Plan {
     }
 }
 
-fn short(key: &str) -> &str {
-    key.rsplit('.').next().unwrap_or(key)
+/// Axis labels for factors: the key's last part while few enough fit side by side, their
+/// numbers otherwise (the caption says which is which).
+fn labels(factors: &[&Factor]) -> Vec<String> {
+    if factors.len() <= 8 {
+        factors.iter().map(|f| f.key.rsplit('.').next().unwrap_or(&f.key).to_string()).collect()
+    } else {
+        (1..=factors.len()).map(|k| k.to_string()).collect()
+    }
 }
 
 impl Sensitivity {
     /// The report: the Morris table and figure, the Sobol' table and figure, every point.
     pub fn report(&self, plan: &Plan, plan_text: &str) -> Report {
-        let names: Vec<&str> = self.factors.iter().map(|f| short(&f.key)).collect();
+        let names = labels(&self.factors.iter().collect::<Vec<_>>());
         let mut morris_t = Table::new(
             "morris",
             "Morris elementary effects of each factor on each output: μ, μ* (the mean absolute effect, in the output's unit per unit of the factor's range scaled to [0, 1] and stepped by Δ) and σ (non-linearity and interactions). The dummy changes only the campaign's seed: its μ* is the noise floor, and a factor not above it cannot be told from a new draw of prey and robots.",
@@ -458,7 +464,8 @@ impl Sensitivity {
                 .with(Item::Points { label: Some("σ".into()), points: sig, color: PALETTE[1].into() }),
             );
         }
-        let keys = self.factors.iter().map(|f| format!("{} = {}", short(&f.key), f.key)).collect::<Vec<_>>().join("; ");
+        let keys =
+            names.iter().zip(&self.factors).map(|(l, f)| format!("{l} = {}", f.key)).collect::<Vec<_>>().join("; ");
         let mut sections = vec![Section {
             id: "morris".into(),
             title: "Morris screening".into(),
@@ -484,7 +491,7 @@ impl Sensitivity {
         }];
         if let Some(sobol) = &self.sobol {
             let chosen: Vec<&Factor> = self.sobol_factors.iter().map(|&j| &self.factors[j]).collect();
-            let cnames: Vec<&str> = chosen.iter().map(|f| short(&f.key)).collect();
+            let cnames = labels(&chosen);
             let mut t = Table::new(
                 "sobol",
                 "Sobol' first-order (S1) and total (ST) indices of the factors the screen passed on, with the half-widths of their 95 % bootstrap intervals; the dummy changes only the campaign's seed, so its indices are the noise floor.",
@@ -526,7 +533,15 @@ impl Sensitivity {
                 tables: vec![t],
                 figures: vec![Figure {
                     name: "sobol".into(),
-                    caption: "First-order (S1) and total (ST) Sobol' indices of each factor on each output.".into(),
+                    caption: format!(
+                        "First-order (S1) and total (ST) Sobol' indices of each factor on each output. Factors: {}.",
+                        cnames
+                            .iter()
+                            .zip(&chosen)
+                            .map(|(l, f)| format!("{l} = {}", f.key))
+                            .collect::<Vec<_>>()
+                            .join("; ")
+                    ),
                     panels,
                     columns: 2,
                 }],
