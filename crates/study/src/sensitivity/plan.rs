@@ -418,6 +418,26 @@ fn labels(factors: &[&Factor]) -> Vec<String> {
 impl Sensitivity {
     /// The report: the Morris table and figure, the Sobol' table and figure, every point.
     pub fn report(&self, plan: &Plan, plan_text: &str) -> Report {
+        let mut sections = vec![self.morris_section(plan)];
+        sections.extend(self.sobol_section(plan));
+        sections.push(self.points_section(plan));
+        let hash = crate::sensitivity::plan::fnv1a(plan_text.as_bytes());
+        Report {
+            title: "preyswarm — sensitivity of the model".into(),
+            intro: vec![format!("Outputs: {}. preyswarm {}.", plan.outputs.join(", "), crate::VERSION)],
+            sections,
+            manifest: json!({
+                "preyswarm_version": crate::VERSION,
+                "plan": plan_text,
+                "plan_hash": format!("{hash:016x}"),
+                "seed": plan.seed,
+                "factors": self.factors.iter().map(|f| &f.key).collect::<Vec<_>>(),
+                "sobol_factors": self.sobol_factors.iter().map(|&j| &self.factors[j].key).collect::<Vec<_>>(),
+            }),
+        }
+    }
+
+    fn morris_section(&self, plan: &Plan) -> Section {
         let names = labels(&self.factors.iter().collect::<Vec<_>>());
         let mut morris_t = Table::new(
             "morris",
@@ -466,7 +486,7 @@ impl Sensitivity {
         }
         let keys =
             names.iter().zip(&self.factors).map(|(l, f)| format!("{l} = {}", f.key)).collect::<Vec<_>>().join("; ");
-        let mut sections = vec![Section {
+        Section {
             id: "morris".into(),
             title: "Morris screening".into(),
             paragraphs: vec![format!(
@@ -488,65 +508,65 @@ impl Sensitivity {
                 panels,
                 columns: 2,
             }],
-        }];
-        if let Some(sobol) = &self.sobol {
-            let chosen: Vec<&Factor> = self.sobol_factors.iter().map(|&j| &self.factors[j]).collect();
-            let cnames = labels(&chosen);
-            let mut t = Table::new(
-                "sobol",
-                "Sobol' first-order (S1) and total (ST) indices of the factors the screen passed on, with the half-widths of their 95 % bootstrap intervals; the dummy changes only the campaign's seed, so its indices are the noise floor.",
-                &["output", "factor", "s1", "s1_conf", "st", "st_conf"],
-                true,
-            );
-            let mut panels = Vec::new();
-            for (k, out) in plan.outputs.iter().enumerate() {
-                let s = &sobol[k];
-                for (j, f) in chosen.iter().enumerate() {
-                    t.push(vec![
-                        out.clone(),
-                        f.key.clone(),
-                        format!("{:.4}", s.s1[j]),
-                        format!("{:.4}", s.s1_conf[j]),
-                        format!("{:.4}", s.st[j]),
-                        format!("{:.4}", s.st_conf[j]),
-                    ]);
-                }
-                let b1 = (0..chosen.len()).map(|j| (j as f64 + 0.6, j as f64 + 1.0, s.s1[j].max(0.0))).collect();
-                let bt = (0..chosen.len()).map(|j| (j as f64 + 1.0, j as f64 + 1.4, s.st[j].max(0.0))).collect();
-                let ymax = s.st.iter().chain(&s.s1).fold(1.0f64, |a, &b| a.max(b)) * 1.1;
-                panels.push(
-                    Plot::new(out, "factor", "Sobol' index", (0.4, chosen.len() as f64 + 0.6), (0.0, ymax))
-                        .categories(&cnames)
-                        .with(Item::Bars { label: Some("S1".into()), bars: b1, color: PALETTE[0].into() })
-                        .with(Item::Bars { label: Some("ST".into()), bars: bt, color: PALETTE[2].into() }),
-                );
-            }
-            sections.push(Section {
-                id: "sobol".into(),
-                title: "Sobol' indices".into(),
-                paragraphs: vec![format!(
-                    "Saltelli's design with N = {} base points over {} factors (the dummy included): {} campaigns.",
-                    plan.sobol.n,
-                    chosen.len(),
-                    plan.sobol.n as usize * (chosen.len() + 2)
-                )],
-                tables: vec![t],
-                figures: vec![Figure {
-                    name: "sobol".into(),
-                    caption: format!(
-                        "First-order (S1) and total (ST) Sobol' indices of each factor on each output. Factors: {}.",
-                        cnames
-                            .iter()
-                            .zip(&chosen)
-                            .map(|(l, f)| format!("{l} = {}", f.key))
-                            .collect::<Vec<_>>()
-                            .join("; ")
-                    ),
-                    panels,
-                    columns: 2,
-                }],
-            });
         }
+    }
+
+    fn sobol_section(&self, plan: &Plan) -> Option<Section> {
+        let sobol = self.sobol.as_ref()?;
+        let chosen: Vec<&Factor> = self.sobol_factors.iter().map(|&j| &self.factors[j]).collect();
+        let cnames = labels(&chosen);
+        let mut t = Table::new(
+            "sobol",
+            "Sobol' first-order (S1) and total (ST) indices of the factors the screen passed on, with the half-widths of their 95 % bootstrap intervals; the dummy changes only the campaign's seed, so its indices are the noise floor.",
+            &["output", "factor", "s1", "s1_conf", "st", "st_conf"],
+            true,
+        );
+        let mut panels = Vec::new();
+        for (k, out) in plan.outputs.iter().enumerate() {
+            let s = &sobol[k];
+            for (j, f) in chosen.iter().enumerate() {
+                t.push(vec![
+                    out.clone(),
+                    f.key.clone(),
+                    format!("{:.4}", s.s1[j]),
+                    format!("{:.4}", s.s1_conf[j]),
+                    format!("{:.4}", s.st[j]),
+                    format!("{:.4}", s.st_conf[j]),
+                ]);
+            }
+            let b1 = (0..chosen.len()).map(|j| (j as f64 + 0.6, j as f64 + 1.0, s.s1[j].max(0.0))).collect();
+            let bt = (0..chosen.len()).map(|j| (j as f64 + 1.0, j as f64 + 1.4, s.st[j].max(0.0))).collect();
+            let ymax = s.st.iter().chain(&s.s1).fold(1.0f64, |a, &b| a.max(b)) * 1.1;
+            panels.push(
+                Plot::new(out, "factor", "Sobol' index", (0.4, chosen.len() as f64 + 0.6), (0.0, ymax))
+                    .categories(&cnames)
+                    .with(Item::Bars { label: Some("S1".into()), bars: b1, color: PALETTE[0].into() })
+                    .with(Item::Bars { label: Some("ST".into()), bars: bt, color: PALETTE[2].into() }),
+            );
+        }
+        Some(Section {
+            id: "sobol".into(),
+            title: "Sobol' indices".into(),
+            paragraphs: vec![format!(
+                "Saltelli's design with N = {} base points over {} factors (the dummy included): {} campaigns.",
+                plan.sobol.n,
+                chosen.len(),
+                plan.sobol.n as usize * (chosen.len() + 2)
+            )],
+            tables: vec![t],
+            figures: vec![Figure {
+                name: "sobol".into(),
+                caption: format!(
+                    "First-order (S1) and total (ST) Sobol' indices of each factor on each output. Factors: {}.",
+                    cnames.iter().zip(&chosen).map(|(l, f)| format!("{l} = {}", f.key)).collect::<Vec<_>>().join("; ")
+                ),
+                panels,
+                columns: 2,
+            }],
+        })
+    }
+
+    fn points_section(&self, plan: &Plan) -> Section {
         let mut header: Vec<String> = vec!["design".into()];
         header.extend(self.factors.iter().map(|f| f.key.clone()));
         header.extend(plan.outputs.iter().cloned());
@@ -565,27 +585,7 @@ impl Sensitivity {
             row.extend(p.outputs.iter().map(|v| v.map(|x| format!("{x}")).unwrap_or_default()));
             runs.push(row);
         }
-        sections.push(Section {
-            id: "points".into(),
-            title: "Points".into(),
-            paragraphs: vec![],
-            tables: vec![runs],
-            figures: vec![],
-        });
-        let hash = crate::sensitivity::plan::fnv1a(plan_text.as_bytes());
-        Report {
-            title: "preyswarm — sensitivity of the model".into(),
-            intro: vec![format!("Outputs: {}. preyswarm {}.", plan.outputs.join(", "), crate::VERSION)],
-            sections,
-            manifest: json!({
-                "preyswarm_version": crate::VERSION,
-                "plan": plan_text,
-                "plan_hash": format!("{hash:016x}"),
-                "seed": plan.seed,
-                "factors": self.factors.iter().map(|f| &f.key).collect::<Vec<_>>(),
-                "sobol_factors": self.sobol_factors.iter().map(|&j| &self.factors[j].key).collect::<Vec<_>>(),
-            }),
-        }
+        Section { id: "points".into(), title: "Points".into(), paragraphs: vec![], tables: vec![runs], figures: vec![] }
     }
 }
 
