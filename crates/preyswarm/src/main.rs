@@ -140,11 +140,15 @@ struct ReproduceArgs {
 #[derive(Args)]
 struct AnalyseArgs {
     /// Run directories of the base runs (each with an events.csv).
-    #[arg(long, num_args = 1.., required = true)]
+    #[arg(long, num_args = 1.., required_unless_present = "e0")]
     base: Vec<PathBuf>,
     /// Run directories of the control runs, paired with the base runs in order.
-    #[arg(long, num_args = 1.., required = true)]
+    #[arg(long, num_args = 1.., required_unless_present = "e0")]
     control: Vec<PathBuf>,
+    /// E0 trials measured on robots: a CSV with columns time_s and found (and optionally
+    /// robot); the report fits them as it fits simulated trials.
+    #[arg(long, value_name = "TRIALS.csv")]
+    e0: Option<PathBuf>,
     /// Report directory.
     #[arg(long, default_value = "analysis")]
     out: PathBuf,
@@ -431,7 +435,26 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
 }
 
 fn analyse_cmd(a: &AnalyseArgs) -> Result<()> {
-    let report = reproduce::analyse_dirs(&a.base, &a.control, a.seed)?;
+    let e0 = a.e0.as_deref().map(reproduce::analyse_e0).transpose()?;
+    let mut report = if a.base.is_empty() && a.control.is_empty() {
+        Report {
+            title: "preyswarm — analysis of measured E0 trials".into(),
+            intro: vec![],
+            sections: vec![],
+            manifest: serde_json::json!({ "preyswarm_version": preyswarm_sim::VERSION }),
+        }
+    } else {
+        reproduce::analyse_dirs(&a.base, &a.control, a.seed)?
+    };
+    if let Some(section) = e0 {
+        if let Some(fit) = section.tables.iter().find(|t| t.name == "e0_fit")
+            && let (Some(mean), Some(t_l)) = (fit.cell(0, "mean_s"), fit.cell(0, "t_l_s"))
+        {
+            out!("E0: mean time to find a prey {mean} s; the T_L it implies (geometric median) is {t_l} s");
+        }
+        report.manifest["e0_trials"] = serde_json::json!(a.e0.as_ref().map(|p| p.display().to_string()));
+        report.sections.insert(0, section);
+    }
     write_report(&a.out, &report)
 }
 

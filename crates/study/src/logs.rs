@@ -237,6 +237,44 @@ pub fn natural(name: &str) -> (String, u64) {
     (stem, digits.parse().unwrap_or(0))
 }
 
+/// Parses a file of E0 trials: a CSV with a header naming at least the columns `time_s`
+/// (the time to find, or when the trial ended unfound) and `found` (`true`/`false`, `1`/`0`,
+/// `yes`/`no`), and optionally `robot`; other columns (a trial number, notes) are ignored.
+pub fn parse_trials(text: &str, file: &str) -> Result<Vec<crate::analysis::e0::Trial>, LogError> {
+    let err = |line: usize, message: String| LogError { file: file.to_string(), line: Some(line), message };
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let Some((_, header)) = lines.next() else {
+        return Err(err(1, "empty file: expected a header with time_s and found".into()));
+    };
+    let cols: Vec<&str> = header.trim_start_matches('\u{feff}').split(',').map(str::trim).collect();
+    let col = |name: &str| cols.iter().position(|c| *c == name);
+    let (Some(t_col), Some(f_col)) = (col("time_s"), col("found")) else {
+        return Err(err(1, format!("the header `{}` must name the columns time_s and found", header.trim())));
+    };
+    let r_col = col("robot");
+    let mut out = Vec::new();
+    for (i, line) in lines {
+        let n = i + 1;
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        if cells.len() != cols.len() {
+            return Err(err(n, format!("expected {} fields, found {}", cols.len(), cells.len())));
+        }
+        let time_s: f64 =
+            cells[t_col].parse().map_err(|_| err(n, format!("time `{}` is not a number", cells[t_col])))?;
+        if !time_s.is_finite() || !(0.0..=MAX_DURATION_S).contains(&time_s) {
+            return Err(err(n, format!("time {time_s} is outside [0, {MAX_DURATION_S}] s")));
+        }
+        let found = match cells[f_col].to_ascii_lowercase().as_str() {
+            "true" | "1" | "yes" => true,
+            "false" | "0" | "no" => false,
+            other => return Err(err(n, format!("found `{other}`: expected true or false"))),
+        };
+        let robot = r_col.map(|k| cells[k].to_string()).unwrap_or_default();
+        out.push(crate::analysis::e0::Trial { robot, time_s, found });
+    }
+    Ok(out)
+}
+
 /// Parses `events.csv`.
 pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
     let err = |line: usize, message: String| LogError { file: file.to_string(), line: Some(line), message };

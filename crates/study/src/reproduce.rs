@@ -283,6 +283,17 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
     Ok(Report { title: "preyswarm — reproduction of the prey-retrieval study".into(), intro, sections, manifest })
 }
 
+/// E0 from a file of measured trials (see [`crate::logs::parse_trials`]): the geometric
+/// fit, the KS test and the T_L they imply, as for simulated trials.
+pub fn analyse_e0(path: &std::path::Path) -> Result<Section, ReproduceError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        ReproduceError::Log(LogError { file: file.clone(), line: None, message: format!("cannot read: {e}") })
+    })?;
+    let trials = crate::logs::parse_trials(&text, &file)?;
+    Ok(analysis::e0::e0_of(&trials, &analysis::e0::Trials::Measured { file }).0)
+}
+
 /// The E2 analyses of run directories: the i-th base with the i-th control.
 pub fn analyse_dirs(base: &[PathBuf], control: &[PathBuf], seed: u64) -> Result<Report, ReproduceError> {
     if base.is_empty() || base.len() != control.len() {

@@ -229,3 +229,35 @@ fn t_l_from_e0_gives_e1_and_e2_the_geometric_median_of_e0() {
     assert_eq!(plain.configurations[1].1.controller.t_l, 228.0);
     assert_eq!(plain.e0, c.e0);
 }
+
+#[test]
+fn measured_e0_trials_are_read_with_their_censoring_and_fitted_like_simulated_ones() {
+    use preyswarm_study::analysis::e0::{Trials, e0_of};
+    use preyswarm_study::logs::parse_trials;
+    use preyswarm_study::stats::{Geometric, ks_one_sample, mean};
+    let text = "\u{feff}trial,robot,time_s,found,notes\n1,R1,120.5,true,\n2,R2,600,false,battery\n3,R1,310,TRUE,\n4,R3,45.2,1,\n";
+    let trials = parse_trials(text, "e0.csv").unwrap();
+    assert_eq!(trials.len(), 4);
+    assert!(!trials[1].found && trials[1].time_s == 600.0 && trials[1].robot == "R2");
+    let (section, t_l) = e0_of(&trials, &Trials::Measured { file: "e0.csv".into() });
+    let times = [120.5, 310.0, 45.2];
+    let g = Geometric::with_mean(mean(&times));
+    assert_eq!(t_l, Some(g.median()));
+    let fit = section.tables.iter().find(|t| t.name == "e0_fit").unwrap();
+    assert_eq!(fit.cell(0, "n"), Some("3"), "the censored trial is left out of the fit");
+    assert_eq!(fit.cell(0, "mean_s"), Some("158.6"));
+    assert_eq!(fit.cell(0, "ks_p").unwrap(), format!("{:.4}", ks_one_sample(&times, |v| g.cdf(v)).p));
+    let per = section.tables.iter().find(|t| t.name == "e0_time_to_find").unwrap();
+    assert_eq!(per.cell(1, "time_to_find_s"), Some("censored"));
+    assert!(section.paragraphs[0].contains("1 ended without it"));
+    for (bad, why) in [
+        ("time_s\n1\n", "must name the columns time_s and found"),
+        ("time_s,found\nabc,true\n", "not a number"),
+        ("time_s,found\n5,perhaps\n", "expected true or false"),
+        ("time_s,found\n-5,true\n", "outside"),
+        ("time_s,found\n5\n", "expected 2 fields"),
+    ] {
+        let e = parse_trials(bad, "e0.csv").unwrap_err().to_string();
+        assert!(e.starts_with("e0.csv:") && e.contains(why), "{bad:?}: {e}");
+    }
+}

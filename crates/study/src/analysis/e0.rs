@@ -15,10 +15,54 @@ pub fn found(trials: &[RunLogs], cap_s: f64) -> Vec<(usize, f64)> {
     trials.iter().enumerate().filter_map(|(i, t)| t.first_grasp_s.filter(|&g| g < cap_s).map(|g| (i, g))).collect()
 }
 
+/// One E0 trial as the experimenter recorded it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trial {
+    /// The robot that searched (empty if not recorded).
+    pub robot: String,
+    /// The time to find the prey, or, if it was not found, when the trial ended, in seconds.
+    pub time_s: f64,
+    /// Whether the robot found the prey (otherwise the trial is censored at `time_s`).
+    pub found: bool,
+}
+
+/// Where E0's trials come from, for the section's first paragraph.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Trials {
+    /// Simulated trials of `thesis-time-to-find`, stopped at a cap of this many seconds.
+    Simulated {
+        /// The cap.
+        cap_s: f64,
+    },
+    /// Measured trials read from a file.
+    Measured {
+        /// The file.
+        file: String,
+    },
+}
+
 /// E0: the time a lone robot takes to find a prey, against a geometric distribution.
 pub fn e0(trials: &[RunLogs], cap_s: f64) -> (Section, Option<f64>) {
     let found = found(trials, cap_s);
-    let times: Vec<f64> = found.iter().map(|x| x.1).collect();
+    let trials: Vec<Trial> = trials
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let robot = t.robots.first().map(|r| r.name.clone()).unwrap_or_default();
+            match found.iter().find(|x| x.0 == i) {
+                Some(&(_, time_s)) => Trial { robot, time_s, found: true },
+                None => Trial { robot, time_s: cap_s, found: false },
+            }
+        })
+        .collect();
+    e0_of(&trials, &Trials::Simulated { cap_s })
+}
+
+/// E0 from trials however obtained: simulated, or measured on real robots (a censored
+/// trial, one that ended unfound, is left out of the fit, which makes the mean a lower
+/// bound when trials are censored; the section says how many).
+pub fn e0_of(trials: &[Trial], source: &Trials) -> (Section, Option<f64>) {
+    let times: Vec<f64> = trials.iter().filter(|t| t.found).map(|t| t.time_s).collect();
     let mut table = Table::new(
         "e0_time_to_find",
         "Time from the start of the search to the gripper closing on the prey, per trial (the experimenter's stopwatch; trials that hit the cap are censored and left out).",
@@ -26,16 +70,24 @@ pub fn e0(trials: &[RunLogs], cap_s: f64) -> (Section, Option<f64>) {
         true,
     );
     for (i, t) in trials.iter().enumerate() {
-        let robot = t.robots.first().map(|r| r.name.clone()).unwrap_or_default();
-        let v = found.iter().find(|x| x.0 == i).map(|x| f(x.1, 1)).unwrap_or_else(|| "censored".into());
-        table.push(vec![(i + 1).to_string(), robot, v]);
+        let v = if t.found { f(t.time_s, 1) } else { "censored".into() };
+        table.push(vec![(i + 1).to_string(), t.robot.clone(), v]);
     }
-    let mut paragraphs = vec![format!(
-        "{} trials, one robot and one prey placed uniformly over the annulus each, no search timeout (preset `thesis-time-to-find`); {} found the prey before the {} s cap.",
-        trials.len(),
-        times.len(),
-        cap_s
-    )];
+    let first = match source {
+        Trials::Simulated { cap_s } => format!(
+            "{} trials, one robot and one prey placed uniformly over the annulus each, no search timeout (preset `thesis-time-to-find`); {} found the prey before the {} s cap.",
+            trials.len(),
+            times.len(),
+            cap_s
+        ),
+        Trials::Measured { file } => format!(
+            "{} trials measured, read from `{file}`; {} found the prey, {} ended without it (censored, left out of the fit).",
+            trials.len(),
+            times.len(),
+            trials.len() - times.len()
+        ),
+    };
+    let mut paragraphs = vec![first];
     if times.is_empty() {
         paragraphs.push("No trial found its prey: nothing to fit.".into());
         return (
