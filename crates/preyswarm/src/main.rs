@@ -49,7 +49,7 @@ enum Command {
     Uplink(UplinkArgs),
     /// Run the study's whole campaign (E0, E1, E2) and write the report.
     Reproduce(ReproduceArgs),
-    /// The E2 analyses and report for paired run directories from anywhere.
+    /// The E2 analyses of paired run directories from anywhere, and E0 from measured trials.
     Analyse(AnalyseArgs),
     /// The model of Section 1.2: the optimal number of foragers.
     Model(ModelArgs),
