@@ -8,7 +8,7 @@
 use crate::analysis::{self, Pair};
 use crate::logs::{LogError, RunLogs};
 use crate::metrics::{METRICS, Metrics, THESIS};
-use preyswarm_report::{Report, Section, Table};
+use preyswarm_report::{Figure, Item, PALETTE, Plot, Report, Section, Table};
 use preyswarm_sim::campaign::{Experiment, Progress, draw_team, run_all, run_seed};
 use preyswarm_sim::config::{Checked, ConfigError, Loaded};
 use preyswarm_sim::{RunError, RunOptions};
@@ -352,6 +352,7 @@ pub fn ranges(o: &ReproduceOptions, campaigns: u32) -> Result<(Section, Vec<Metr
             Ok(m)
         })
         .collect::<Result<_, ReproduceError>>()?;
+    let mut panels = Vec::new();
     let mut t = Table::new(
         "validation_ranges",
         &format!(
@@ -383,6 +384,9 @@ pub fn ranges(o: &ReproduceOptions, campaigns: u32) -> Result<(Section, Vec<Metr
             thesis.map(|x| format!("{x:.4}")).unwrap_or_default(),
             inside,
         ]);
+        if !v.is_empty() {
+            panels.push(range_panel(name, &v, thesis));
+        }
     }
     let section = Section {
         id: "validation".into(),
@@ -392,7 +396,46 @@ pub fn ranges(o: &ReproduceOptions, campaigns: u32) -> Result<(Section, Vec<Metr
             o.pairs
         )],
         tables: vec![t],
-        figures: vec![],
+        figures: vec![Figure {
+            name: "validation_ranges".into(),
+            caption: format!(
+                "Each headline figure across {campaigns} campaigns: histogram, its 2.5 and 97.5 % quantiles (dashed grey), and the thesis's measurement where it is calibration data (black)."
+            ),
+            panels,
+            columns: 3,
+        }],
     };
     Ok((section, all))
+}
+
+/// A histogram of one metric across campaigns, with its 95 % range and the thesis's value.
+fn range_panel(name: &str, sorted: &[f64], thesis: Option<f64>) -> Plot {
+    let (lo, hi) = (quantile(sorted, 0.0), quantile(sorted, 1.0));
+    let (lo, hi) = match thesis {
+        Some(x) => (lo.min(x), hi.max(x)),
+        None => (lo, hi),
+    };
+    // A figure the same in every campaign still gets an axis a reader can see.
+    let pad = if hi > lo { (hi - lo) * 0.05 } else { (lo.abs() * 0.1).max(1.0) };
+    let (x0, x1) = (lo - pad, hi + pad);
+    let bins = 20usize;
+    let width = (x1 - x0) / bins as f64;
+    let mut counts = vec![0u32; bins];
+    for &v in sorted {
+        counts[(((v - x0) / width) as usize).min(bins - 1)] += 1;
+    }
+    let top = counts.iter().copied().max().unwrap_or(1) as f64;
+    let bars = counts
+        .iter()
+        .enumerate()
+        .map(|(k, &c)| (x0 + k as f64 * width, x0 + (k + 1) as f64 * width, c as f64))
+        .collect();
+    let mut plot = Plot::new(name, name, "campaigns", (x0, x1), (0.0, top * 1.25 + 0.5))
+        .with(Item::Bars { label: None, bars, color: PALETTE[0].into() })
+        .with(Item::VLine { label: None, x: quantile(sorted, 0.025), color: "#999999".into() })
+        .with(Item::VLine { label: None, x: quantile(sorted, 0.975), color: "#999999".into() });
+    if let Some(x) = thesis {
+        plot = plot.with(Item::VLine { label: Some(format!("thesis {x:.3}")), x, color: PALETTE[7].into() });
+    }
+    plot
 }

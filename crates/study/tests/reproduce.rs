@@ -208,6 +208,10 @@ fn quantiles_interpolate_as_numpy_and_ranges_are_those_of_the_separate_campaigns
     nu.sort_by(f64::total_cmp);
     assert_eq!(t.cell(row, "median").unwrap(), format!("{:.4}", nu[1]));
     assert_eq!(t.cell(row, "thesis").unwrap(), "4.3900");
+    // One histogram per metric that has data, in the table's order.
+    let with_data: Vec<&str> = t.rows.iter().filter(|r| r[2] != "0").map(|r| r[0].as_str()).collect();
+    let titles: Vec<&str> = section.figures[0].panels.iter().map(|p| p.title.as_str()).collect();
+    assert_eq!(titles, with_data);
 }
 
 #[test]
