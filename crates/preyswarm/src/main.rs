@@ -382,7 +382,7 @@ fn write_report(out: &std::path::Path, report: &Report) -> Result<()> {
 
 fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
     let start = std::time::Instant::now();
-    let o = reproduce::ReproduceOptions {
+    let o = preyswarm_study::campaign::ReproduceOptions {
         pairs: a.pairs,
         seed: a.seed,
         threads: a.threads,
@@ -393,7 +393,7 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
     };
     let mut report = reproduce::reproduce(&o)?;
     if let Some(n) = a.campaigns {
-        let (section, _) = reproduce::ranges(&o, n)?;
+        let (section, _) = preyswarm_study::ranges::ranges(&o, n)?;
         let ranges = &section.tables[0];
         for k in 0..ranges.rows.len() {
             let cell = |c| ranges.cell(k, c).unwrap_or("");

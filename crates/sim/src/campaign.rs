@@ -109,16 +109,7 @@ pub fn run_all<T: Send>(
     progress: &Progress,
     keep: impl Fn(usize, &Checked, RunResult) -> T + Sync,
 ) -> Result<Vec<T>, RunError> {
-    let work = || {
-        jobs.par_iter()
-            .enumerate()
-            .map(|(i, (c, s))| {
-                let r = run(c, *s, options).map(|r| keep(i, c, r));
-                progress.tick();
-                r
-            })
-            .collect::<Result<Vec<_>, _>>()
-    };
+    let work = || jobs.par_iter().enumerate().map(|(i, job)| run_one(i, job, options, progress, &keep)).collect();
     match threads {
         Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build().expect("a thread pool").install(work),
         None => work(),
@@ -134,14 +125,20 @@ pub fn run_all<T: Send>(
     progress: &Progress,
     keep: impl Fn(usize, &Checked, RunResult) -> T + Sync,
 ) -> Result<Vec<T>, RunError> {
-    jobs.iter()
-        .enumerate()
-        .map(|(i, (c, s))| {
-            let r = run(c, *s, options).map(|r| keep(i, c, r));
-            progress.tick();
-            r
-        })
-        .collect()
+    jobs.iter().enumerate().map(|(i, job)| run_one(i, job, options, progress, &keep)).collect()
+}
+
+/// Job `i` of [`run_all`]: its run, kept, and a tick of the progress line.
+fn run_one<T>(
+    i: usize,
+    (c, s): &(Checked, u64),
+    options: RunOptions,
+    progress: &Progress,
+    keep: &impl Fn(usize, &Checked, RunResult) -> T,
+) -> Result<T, RunError> {
+    let r = run(c, *s, options).map(|r| keep(i, c, r));
+    progress.tick();
+    r
 }
 
 #[cfg(test)]

@@ -287,6 +287,24 @@ impl ConfigError {
 /// How [`Config::validate`] checks one section.
 type SectionCheck = fn(&Config, &Check) -> Result<(), RangeError>;
 
+/// Every section of the file, in file order: its name, its registry, and its own range
+/// check (`None` for a subsection its parent checks).
+const SECTIONS: [(&str, &[Param], Option<SectionCheck>); 13] = [
+    ("run", RunParams::PARAMS, Some(|c, k| c.run.check(k))),
+    ("colony", ColonyParams::PARAMS, Some(|c, k| c.colony.check(k))),
+    ("leaving", LeavingParams::PARAMS, Some(|c, k| c.leaving.check(k))),
+    ("controller", ControllerParams::PARAMS, Some(|c, k| c.controller.check(k))),
+    ("controller.calibration", CalibrationParams::PARAMS, None),
+    ("arena", ArenaParams::PARAMS, Some(|c, k| c.arena.check(k))),
+    ("light", LightParams::PARAMS, Some(|c, k| c.light.check(k))),
+    ("prey", PreyParams::PARAMS, Some(|c, k| c.prey.check(k))),
+    ("body", BodyParams::PARAMS, Some(|c, k| c.body.check(k))),
+    ("front_sensor", FrontSensorParams::PARAMS, Some(|c, k| c.front_sensor.check(k))),
+    ("calibration", CalibrationPoses::PARAMS, Some(|c, k| c.calibration.check(k))),
+    ("traits", TraitDists::PARAMS, Some(|c, k| c.traits.check(k))),
+    ("uplink", UplinkParams::PARAMS, Some(|c, k| c.uplink.check(k))),
+];
+
 /// A configuration whose every value has been checked ([`Config::validate`]): the only
 /// kind a run accepts, so a configuration is validated once, where it is made, and never
 /// again. It reads as a [`Config`]; to change it, take the [`Config`] out and check the
@@ -439,27 +457,12 @@ impl Config {
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
         let in_file = |e: RangeError| ConfigError::range(file, e);
         let top = Check::new("");
-        for (name, section) in self.sections() {
-            section(self, &top.sub(name)).map_err(in_file)?;
+        for (name, _, check) in SECTIONS {
+            if let Some(check) = check {
+                check(self, &top.sub(name)).map_err(in_file)?;
+            }
         }
         self.check_across(&top).map_err(in_file)
-    }
-
-    fn sections(&self) -> [(&'static str, SectionCheck); 12] {
-        [
-            ("run", |c, k| c.run.check(k)),
-            ("colony", |c, k| c.colony.check(k)),
-            ("leaving", |c, k| c.leaving.check(k)),
-            ("controller", |c, k| c.controller.check(k)),
-            ("arena", |c, k| c.arena.check(k)),
-            ("body", |c, k| c.body.check(k)),
-            ("prey", |c, k| c.prey.check(k)),
-            ("light", |c, k| c.light.check(k)),
-            ("front_sensor", |c, k| c.front_sensor.check(k)),
-            ("calibration", |c, k| c.calibration.check(k)),
-            ("traits", |c, k| c.traits.check(k)),
-            ("uplink", |c, k| c.uplink.check(k)),
-        ]
     }
 
     /// The checks that relate two sections.
@@ -500,22 +503,7 @@ impl Config {
     /// Every key of the configuration with its unit, meaning and provenance, in file
     /// order: (full dotted key, registry entry).
     pub fn registry() -> Vec<(String, &'static Param)> {
-        let sections: [(&str, &'static [Param]); 13] = [
-            ("run", RunParams::PARAMS),
-            ("colony", ColonyParams::PARAMS),
-            ("leaving", LeavingParams::PARAMS),
-            ("controller", ControllerParams::PARAMS),
-            ("controller.calibration", CalibrationParams::PARAMS),
-            ("arena", ArenaParams::PARAMS),
-            ("light", LightParams::PARAMS),
-            ("prey", PreyParams::PARAMS),
-            ("body", BodyParams::PARAMS),
-            ("front_sensor", FrontSensorParams::PARAMS),
-            ("calibration", CalibrationPoses::PARAMS),
-            ("traits", TraitDists::PARAMS),
-            ("uplink", UplinkParams::PARAMS),
-        ];
-        sections.iter().flat_map(|(s, ps)| ps.iter().map(move |p| (format!("{s}.{}", p.key), p))).collect()
+        SECTIONS.iter().flat_map(|(s, ps, _)| ps.iter().map(move |p| (format!("{s}.{}", p.key), p))).collect()
     }
 
     /// Each key's value as written in TOML (`2400.0`, `"vdr"`, `{ dist = "normal", ... }`),
@@ -554,12 +542,11 @@ impl Config {
         let header = ["key", "value", "unit", "provenance", "meaning"].map(String::from);
         let mut s = String::new();
         if markdown {
-            for r in std::iter::once(&header).chain(&rows) {
-                let cells: Vec<String> = r.iter().map(|c| c.replace('|', "\\|")).collect();
-                s.push_str(&format!("| {} |\n", cells.join(" | ")));
-                if std::ptr::eq(r, &header) {
-                    s.push_str("|---|---|---|---|---|\n");
-                }
+            let line = |r: &[String; 5]| format!("| {} |\n", r.each_ref().map(|c| c.replace('|', "\\|")).join(" | "));
+            s.push_str(&line(&header));
+            s.push_str("|---|---|---|---|---|\n");
+            for r in &rows {
+                s.push_str(&line(r));
             }
         } else {
             let width = |k: usize| rows.iter().chain([&header]).map(|r| r[k].chars().count()).max().unwrap_or(0);

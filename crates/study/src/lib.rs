@@ -25,9 +25,11 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod campaign;
 pub mod logs;
 pub mod metrics;
 pub mod model;
+pub mod ranges;
 pub mod reproduce;
 pub mod sensitivity;
 pub mod stats;

@@ -148,14 +148,16 @@ impl RunLogs {
                 })?;
             }
         }
+        for r in &mut robots {
+            r.leaving = leaving;
+        }
         let mut lost = Vec::new();
         let mut prey_appeared = None;
         let mut first_grasp_s = None;
-        let mut summary = None;
         if let Ok(s) = std::fs::read_to_string(dir.join("summary.json")) {
             let file = dir.join("summary.json").display().to_string();
             let v: serde_json::Value = serde_json::from_str(&s).map_err(|e| LogError {
-                file,
+                file: file.clone(),
                 line: Some(e.line()),
                 message: e.to_string(),
             })?;
@@ -168,31 +170,22 @@ impl RunLogs {
                 .unwrap_or_default();
             prey_appeared = v["prey_appeared"].as_u64().map(|x| x as u32);
             first_grasp_s = v["first_grasp_s"].as_f64();
-            summary = Some(v.clone());
-            // Robots that took part but logged nothing still count as attending.
             for r in v["robots"].as_array().into_iter().flatten() {
-                if let Some(name) = r["name"].as_str()
-                    && !lost.iter().any(|l| l == name)
-                    && !robots.iter().any(|x| x.name == name)
-                {
-                    robots.push(RobotLog::new(name, Vec::new()));
+                let Some(name) = r["name"].as_str() else { continue };
+                // Robots that took part but logged nothing still count as attending.
+                if !lost.iter().any(|l| l == name) && !robots.iter().any(|x| x.name == name) {
+                    robots.push(RobotLog { leaving, ..RobotLog::new(name, Vec::new()) });
                 }
-            }
-        }
-        for r in &mut robots {
-            r.leaving = leaving;
-        }
-        // Each robot's own constants, where its upload's header is recorded.
-        if let Some(v) = &summary {
-            for r in v["robots"].as_array().into_iter().flatten() {
-                let (Some(name), Some(h)) = (r["name"].as_str(), r.get("header")) else { continue };
-                let header: UploadHeader = serde_json::from_value(h.clone()).map_err(|e| LogError {
-                    file: dir.join("summary.json").display().to_string(),
-                    line: None,
-                    message: format!("robots[].header of {name}: {e}"),
-                })?;
-                if let Some(log) = robots.iter_mut().find(|x| x.name == name) {
-                    log.leaving = header.leaving();
+                // Each robot's own constants, where its upload's header is recorded.
+                if let Some(h) = r.get("header") {
+                    let header: UploadHeader = serde_json::from_value(h.clone()).map_err(|e| LogError {
+                        file: file.clone(),
+                        line: None,
+                        message: format!("robots[].header of {name}: {e}"),
+                    })?;
+                    if let Some(log) = robots.iter_mut().find(|x| x.name == name) {
+                        log.leaving = header.leaving();
+                    }
                 }
             }
         }
@@ -237,10 +230,21 @@ pub fn natural(name: &str) -> (String, u64) {
     (stem, digits.parse().unwrap_or(0))
 }
 
+/// One E0 trial as the experimenter recorded it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trial {
+    /// The robot that searched (empty if not recorded).
+    pub robot: String,
+    /// The time to find the prey, or, if it was not found, when the trial ended, in seconds.
+    pub time_s: f64,
+    /// Whether the robot found the prey (otherwise the trial is censored at `time_s`).
+    pub found: bool,
+}
+
 /// Parses a file of E0 trials: a CSV with a header naming at least the columns `time_s`
 /// (the time to find, or when the trial ended unfound) and `found` (`true`/`false`, `1`/`0`,
 /// `yes`/`no`), and optionally `robot`; other columns (a trial number, notes) are ignored.
-pub fn parse_trials(text: &str, file: &str) -> Result<Vec<crate::analysis::e0::Trial>, LogError> {
+pub fn parse_trials(text: &str, file: &str) -> Result<Vec<Trial>, LogError> {
     let err = |line: usize, message: String| LogError { file: file.to_string(), line: Some(line), message };
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
     let Some((_, header)) = lines.next() else {
@@ -270,7 +274,7 @@ pub fn parse_trials(text: &str, file: &str) -> Result<Vec<crate::analysis::e0::T
             other => return Err(err(n, format!("found `{other}`: expected true or false"))),
         };
         let robot = r_col.map(|k| cells[k].to_string()).unwrap_or_default();
-        out.push(crate::analysis::e0::Trial { robot, time_s, found });
+        out.push(Trial { robot, time_s, found });
     }
     Ok(out)
 }

@@ -2,7 +2,7 @@
 //! ranges over many campaigns are computed on.
 
 use crate::analysis::{self, E2Findings};
-use crate::reproduce::Campaign;
+use crate::campaign::Campaign;
 use crate::stats;
 
 /// Every metric: name, and what it is.
@@ -51,7 +51,7 @@ impl Metrics {
     /// The metrics of a campaign (E1's are `None` if it did not run E1); `seed` seeds the
     /// Monte Carlo tests.
     pub fn of(c: &Campaign, seed: u64) -> Metrics {
-        let times: Vec<f64> = analysis::e0::found(&c.e0, c.e0_cap_s).into_iter().map(|x| x.1).collect();
+        let times: Vec<f64> = analysis::e0::found(&c.e0, c.e0_cap_s);
         let pairs = c.pairs();
         let (_, e) = analysis::e2(&pairs, seed);
         let e1 = c.e1.as_ref().map(|(v, f)| (analysis::e1::all_reached_p_min(v), analysis::e1::all_reached_p_min(f)));

@@ -286,6 +286,14 @@ impl Geometric {
     }
 }
 
+/// The `q`-quantile of sorted values, interpolating linearly between order statistics (as
+/// numpy's and R's default, type 7).
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let pos = q * (sorted.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
+}
+
 #[cfg(test)]
 mod tests {
     //! Reference values from SciPy 1.17.1 (Python 3.11), computed with the calls shown.

@@ -5,8 +5,9 @@ use preyswarm_sim::campaign::{Experiment, draw_team, run_seed};
 use preyswarm_sim::config::Loaded;
 use preyswarm_sim::{RunOptions, Sim, output, run};
 use preyswarm_study::analysis::{self, Pair};
+use preyswarm_study::campaign::ReproduceOptions;
 use preyswarm_study::logs::RunLogs;
-use preyswarm_study::reproduce::{ReproduceOptions, analyse_dirs, reproduce};
+use preyswarm_study::reproduce::{analyse_dirs, reproduce};
 
 fn tables(sections: &[Section]) -> Vec<(String, String)> {
     sections.iter().flat_map(|s| s.tables.iter().map(|t| (t.name.clone(), t.csv()))).collect()
@@ -188,8 +189,10 @@ fn e1_from_memory_and_from_disk_is_the_same_and_replays_the_constants_the_header
 
 #[test]
 fn quantiles_interpolate_as_numpy_and_ranges_are_those_of_the_separate_campaigns() {
+    use preyswarm_study::campaign::run_campaign;
     use preyswarm_study::metrics::Metrics;
-    use preyswarm_study::reproduce::{quantile, ranges, run_campaign};
+    use preyswarm_study::ranges::ranges;
+    use preyswarm_study::stats::quantile;
     // numpy.percentile([3, 1, 4, 1.5, 9, 2.6], [2.5, 50, 97.5]) = [1.0625, 2.8, 8.375].
     let mut v = vec![3.0, 1.0, 4.0, 1.5, 9.0, 2.6];
     v.sort_by(f64::total_cmp);
@@ -216,7 +219,7 @@ fn quantiles_interpolate_as_numpy_and_ranges_are_those_of_the_separate_campaigns
 
 #[test]
 fn t_l_from_e0_gives_e1_and_e2_the_geometric_median_of_e0() {
-    use preyswarm_study::reproduce::run_campaign;
+    use preyswarm_study::campaign::run_campaign;
     use preyswarm_study::stats::{Geometric, mean};
     let o = ReproduceOptions { pairs: 2, e0_trials: 5, seed: 3, quiet: true, t_l_from_e0: true, ..Default::default() };
     let c = run_campaign(&o, true).unwrap();

@@ -77,8 +77,8 @@ fn our_designs_recover_the_analytic_indices_of_the_ishigami_function() {
     assert!(m[0].sigma > 0.5 * m[0].mu_star, "x1 interacts with x3: {m:?}");
 }
 
+use preyswarm_study::campaign::{ReproduceOptions, run_campaign};
 use preyswarm_study::metrics::Metrics;
-use preyswarm_study::reproduce::{ReproduceOptions, run_campaign};
 use preyswarm_study::sensitivity::plan::{Plan, dummy_seed};
 
 const SMALL: &str = r#"

@@ -3,27 +3,17 @@
 
 use super::common::f;
 use crate::logs::RunLogs;
+pub use crate::logs::Trial;
 use crate::stats::{self, Geometric};
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, line, steps};
 
 /// The thesis's E0: the mean time to find a prey over its 15 trials, in seconds.
 pub const THESIS_E0_MEAN_S: f64 = 416.18;
 
-/// The trials that found their prey before the cap: (trial, time to find in seconds). The
-/// others are censored at the cap.
-pub fn found(trials: &[RunLogs], cap_s: f64) -> Vec<(usize, f64)> {
-    trials.iter().enumerate().filter_map(|(i, t)| t.first_grasp_s.filter(|&g| g < cap_s).map(|g| (i, g))).collect()
-}
-
-/// One E0 trial as the experimenter recorded it.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Trial {
-    /// The robot that searched (empty if not recorded).
-    pub robot: String,
-    /// The time to find the prey, or, if it was not found, when the trial ended, in seconds.
-    pub time_s: f64,
-    /// Whether the robot found the prey (otherwise the trial is censored at `time_s`).
-    pub found: bool,
+/// The times to find of the trials that found their prey before the cap, in trial order;
+/// the others are censored at the cap.
+pub fn found(trials: &[RunLogs], cap_s: f64) -> Vec<f64> {
+    trials.iter().filter_map(|t| t.first_grasp_s.filter(|&g| g < cap_s)).collect()
 }
 
 /// Where E0's trials come from, for the section's first paragraph.
@@ -43,14 +33,12 @@ pub enum Trials {
 
 /// E0: the time a lone robot takes to find a prey, against a geometric distribution.
 pub fn e0(trials: &[RunLogs], cap_s: f64) -> (Section, Option<f64>) {
-    let found = found(trials, cap_s);
     let trials: Vec<Trial> = trials
         .iter()
-        .enumerate()
-        .map(|(i, t)| {
+        .map(|t| {
             let robot = t.robots.first().map(|r| r.name.clone()).unwrap_or_default();
-            match found.iter().find(|x| x.0 == i) {
-                Some(&(_, time_s)) => Trial { robot, time_s, found: true },
+            match t.first_grasp_s.filter(|&g| g < cap_s) {
+                Some(time_s) => Trial { robot, time_s, found: true },
                 None => Trial { robot, time_s: cap_s, found: false },
             }
         })

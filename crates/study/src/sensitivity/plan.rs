@@ -12,8 +12,8 @@
 //! A factor whose μ* or ST is not above the dummy's cannot be told from noise.
 
 use super::{Morris, SobolIndices, morris_indices, morris_sample, saltelli, sobol_indices};
+use crate::campaign::{ReproduceError, ReproduceOptions, run_campaign};
 use crate::metrics::{METRICS, Metrics, is_metric};
-use crate::reproduce::{ReproduceError, ReproduceOptions, run_campaign};
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Report, Section, Table};
 use preyswarm_sim::campaign::Progress;
 use preyswarm_sim::config::{ConfigError, from_table};
@@ -331,12 +331,12 @@ pub fn dummy_seed(seed: u64, u: f64) -> u64 {
 }
 
 /// The output column `k`, with a missing value (no data in that campaign) replaced by the
-/// mean of the others, so that one empty campaign does not void an index; the count of
-/// those replaced is returned beside it.
-fn column(outputs: &[Vec<Option<f64>>], k: usize) -> (Vec<f64>, usize) {
+/// mean of the others, so that one empty campaign does not void an index (the points
+/// table shows which had none).
+fn column(outputs: &[Vec<Option<f64>>], k: usize) -> Vec<f64> {
     let have: Vec<f64> = outputs.iter().filter_map(|o| o[k]).collect();
     let fill = if have.is_empty() { 0.0 } else { have.iter().sum::<f64>() / have.len() as f64 };
-    (outputs.iter().map(|o| o[k].unwrap_or(fill)).collect(), outputs.len() - have.len())
+    outputs.iter().map(|o| o[k].unwrap_or(fill)).collect()
 }
 
 impl Plan {
@@ -357,7 +357,7 @@ impl Plan {
         let progress = Progress::new(xm.len() + n_sobol, quiet);
         let ym = evaluate(self, &factors, &xm, &progress)?;
         let morris: Vec<Vec<Morris>> =
-            (0..self.outputs.len()).map(|k| morris_indices(&xm, &column(&ym, k).0, d, self.morris.levels)).collect();
+            (0..self.outputs.len()).map(|k| morris_indices(&xm, &column(&ym, k), d, self.morris.levels)).collect();
         let mut points: Vec<Point> = xm
             .iter()
             .zip(ym)
@@ -389,7 +389,7 @@ impl Plan {
             let xs = saltelli(self.sobol.n as usize, chosen.len(), self.seed as u32);
             let ys = evaluate(self, &chosen, &xs, &progress)?;
             let s = (0..self.outputs.len())
-                .map(|k| sobol_indices(&column(&ys, k).0, chosen.len(), self.sobol.resamples as usize, self.seed))
+                .map(|k| sobol_indices(&column(&ys, k), chosen.len(), self.sobol.resamples as usize, self.seed))
                 .collect();
             // Points in the coordinates of every factor (`None`: not varied).
             for (x, y) in xs.into_iter().zip(ys) {

@@ -4,6 +4,7 @@
 use super::{E2, FORAGER_BOUNDARY};
 use crate::analysis::common::f;
 use crate::logs::{natural, p_at};
+use crate::stats::quantile;
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, line};
 use preyswarm_robot::CYCLES_PER_S;
 use std::collections::BTreeMap;
@@ -103,11 +104,6 @@ pub fn allocation(e: &E2<'_>) -> (Section, Allocation) {
         &["time_s", "min", "q10", "q25", "median", "q75", "q90", "max"],
         true,
     );
-    let quant = |v: &[f64], q: f64| {
-        let pos = q * (v.len() - 1) as f64;
-        let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
-        v[lo] + (v[hi] - v[lo]) * (pos - lo as f64)
-    };
     let (mut med, mut iqr, mut dec) = (Vec::new(), Vec::new(), Vec::new());
     let horizon = duration.min(1800.0) as u32;
     for t in (0..=horizon).step_by(100) {
@@ -116,7 +112,7 @@ pub fn allocation(e: &E2<'_>) -> (Section, Allocation) {
             continue;
         }
         v.sort_by(f64::total_cmp);
-        let q: Vec<f64> = [0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0].iter().map(|&q| quant(&v, q)).collect();
+        let q: Vec<f64> = [0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0].iter().map(|&q| quantile(&v, q)).collect();
         over.push(std::iter::once(t.to_string()).chain(q.iter().map(|x| f(*x, 4))).collect());
         let tf = t as f64;
         med.push((tf, q[3]));
