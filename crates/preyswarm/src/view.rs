@@ -455,3 +455,30 @@ fn nu_at_frames(recording: &Recording, logs: &[RobotLog]) -> Vec<Option<f64>> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_live_tally_fed_step_by_step_equals_a_tally_of_the_whole_logs() {
+        let loaded = Loaded::preset("thesis-control", &["run.duration=600".into()]).unwrap();
+        let mut live = Live::new(loaded.config, 3, 0).unwrap();
+        let mut checked = 0;
+        for step in 1..=6000u32 {
+            live.step();
+            if step % 500 == 0 {
+                let mut whole = Trips::new(live.sim.controllers.len());
+                for (i, c) in live.sim.controllers.iter().enumerate() {
+                    for e in c.log() {
+                        whole.on(i, e.kind, e.cycle);
+                    }
+                }
+                assert_eq!(live.nu(), whole.nu_per_hour(step), "at cycle {step}");
+                checked += live.nu().is_some() as u32;
+            }
+        }
+        assert!(checked > 5, "the control colony searches from the first second");
+        assert!(live.trips.retrievals() > 0, "and retrieves within 600 s");
+    }
+}
