@@ -241,12 +241,12 @@ pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult
             (Some(c.log().to_vec()), Some(c.upload_header(sim.members[i])), None)
         };
         let count = |k: EventKind| log.as_ref().map(|l| l.iter().filter(|e| e.kind == k).count() as u32);
+        let rule = c.rule().params();
         robots.push(RobotRecord {
             name: robot_name(sim.members[i]),
             pool_id: sim.members[i],
             final_p_leave: c.leaving_probability(),
-            reached_p_min_s: reached_p_min(&replay(c.rule().params().build(), c.log()), c.rule().params().p_min)
-                .map(|cycle| seconds(cycle as u64)),
+            reached_p_min_s: reached_p_min(&replay(rule.build(), c.log()), rule.p_min).map(|c| seconds(c as u64)),
             exits: count(EventKind::Exit),
             retrievals: count(EventKind::Retrieval),
             timeouts: count(EventKind::Timeout),
