@@ -57,6 +57,38 @@ enum Command {
     View(ViewArgs),
     /// Which model parameters matter: Morris screening, then Sobol' indices, over campaigns.
     Sensitivity(SensitivityArgs),
+    /// Fit the model's free parameters to measured data (E0 trials, colony runs).
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(Args)]
+struct CalibrateArgs {
+    /// The plan: a TOML file naming the targets (measured E0 trials or their mean, colony
+    /// runs or their averages), the parameters with their bounds, and the optimiser's
+    /// budget (see the README's calibration workflow). Paths in it are relative to it.
+    #[arg(required_unless_present = "preset", conflicts_with = "preset")]
+    plan: Option<PathBuf>,
+    /// A built-in plan instead of a file: `thesis` fits the thesis's E0 and control colony.
+    #[arg(long)]
+    preset: Option<String>,
+    /// Output directory: report, trace, figure, calibrated configurations, manifest.
+    #[arg(long, default_value = "calibration")]
+    out: PathBuf,
+    /// Only simulate the plan's starting values and print each target's distance term.
+    #[arg(long)]
+    evaluate: bool,
+    /// Overrides applied before the plan's parameters (`key=value`, repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Refits for the uncertainty, instead of the plan's number.
+    #[arg(long)]
+    refits: Option<u32>,
+    /// Threads (default: all cores); the results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress line.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(Args)]
@@ -520,6 +552,95 @@ fn sensitivity_cmd(a: &SensitivityArgs) -> Result<()> {
     Ok(())
 }
 
+fn calibrate_cmd(a: &CalibrateArgs) -> Result<()> {
+    use preyswarm_study::calibrate::{self, Progress, plan::PLANS, plan::Plan};
+    let (mut plan, text, dir) = match (&a.plan, &a.preset) {
+        (_, Some(name)) => {
+            let text = PLANS.iter().find(|(n, _)| n == name).map(|(_, t)| t.to_string()).with_context(|| {
+                format!(
+                    "no built-in plan `{name}`; the plans are: {}",
+                    PLANS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+                )
+            })?;
+            (Plan::from_text(&text, &format!("built-in plan `{name}`"))?, text, PathBuf::from("."))
+        }
+        (Some(path), None) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+            let dir = path.parent().map_or_else(|| PathBuf::from("."), |d| d.to_path_buf());
+            (Plan::from_text(&text, &path.display().to_string())?, text, dir)
+        }
+        (None, None) => bail!("give a plan file or --preset NAME"),
+    };
+    plan.sets.extend(a.sets.iter().cloned());
+    if let Some(n) = a.refits {
+        plan.optimiser.refits = n.min(20);
+    }
+    let data = plan.data(&dir)?;
+    let start = std::time::Instant::now();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(a.threads.unwrap_or(0).min(1024)).build()?;
+    if a.evaluate {
+        let targets = calibrate::objective::Targets::new(&plan, &data);
+        let values: Vec<f64> = plan.parameter.iter().map(|p| p.start()).collect();
+        let sim =
+            pool.install(|| calibrate::observe::simulate(&plan, &calibrate::fit::sets(&plan, &values), plan.seed))?;
+        let terms = targets.terms(&sim);
+        for t in &terms {
+            out!(
+                "{:<20} measured {:>10.4}  simulated {:>10.4}  term {:>9.3}",
+                t.name,
+                t.measured,
+                t.simulated,
+                t.value
+            );
+        }
+        out!("distance {:.3}", terms.iter().map(|t| t.value).sum::<f64>());
+        let found: Vec<f64> = sim.e0.iter().flatten().copied().collect();
+        if found.len() > 1 {
+            let (m, sd) = (preyswarm_study::stats::mean(&found), preyswarm_study::stats::sd(&found));
+            out!(
+                "E0: {} of {} trials found their prey; over those, mean {m:.1} s, median {:.1} s, CV {:.3}",
+                found.len(),
+                sim.e0.len(),
+                {
+                    let mut s = found.clone();
+                    s.sort_by(f64::total_cmp);
+                    preyswarm_study::stats::quantile(&s, 0.5)
+                },
+                sd / m
+            );
+        }
+        return Ok(());
+    }
+    let progress = Progress::new(a.quiet);
+    let found = pool.install(|| calibrate::calibrate(&plan, &data, &|e| progress.tick(e)))?;
+    progress.finish();
+    let report = found.report(&plan, &text);
+    let mut files = report.files();
+    for (name, toml) in found.configurations(&plan)? {
+        files.push(preyswarm_report::OutFile { path: name, bytes: toml.into_bytes() });
+    }
+    let sd = found.uncertainty();
+    for (k, p) in plan.parameter.iter().enumerate() {
+        let unc = sd[k].map_or(String::new(), |s| format!(" ± {s:.4}"));
+        out!("{} = {:.4}{unc} (start {:.4})", p.key, found.fit.values[k], found.start[k]);
+    }
+    for t in &found.fit.terms {
+        out!("{:<20} measured {:>10.4}  simulated {:>10.4}  term {:>9.3}", t.name, t.measured, t.simulated, t.value);
+    }
+    let (fit_s, refit_s) = found.seconds();
+    out!("fit: {} evaluations in {fit_s:.1} s; {} refits in {refit_s:.1} s", found.fit.evaluations, found.refits.len());
+    output::write_files(&a.out, files.iter().map(|f| (f.path.as_str(), f.bytes.as_slice())))
+        .with_context(|| format!("writing {}", a.out.display()))?;
+    out!(
+        "calibration in {}/ (calibrated-*.toml, index.html, report.md, figures/, tables/, manifest.json)",
+        a.out.display()
+    );
+    if !a.quiet {
+        eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
+    }
+    Ok(())
+}
+
 fn view_cmd(a: &ViewArgs) -> Result<()> {
     let what = match &a.replay {
         Some(dir) => view::Watch::Replay(dir.clone()),
@@ -556,6 +677,7 @@ fn main() -> ExitCode {
         Command::Model(a) => model_cmd(a),
         Command::View(a) => view_cmd(a),
         Command::Sensitivity(a) => sensitivity_cmd(a),
+        Command::Calibrate(a) => calibrate_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

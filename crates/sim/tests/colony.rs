@@ -24,9 +24,10 @@ fn staged(cfg: &Checked, robots: &[(Vec2, f64)], prey: &[Vec2]) -> Sim {
 #[test]
 fn one_robot_retrieves_a_prey_placed_in_front_of_it() {
     let cfg = config(&["colony.robots=1", "colony.start=\"search\"", "prey.rate=0"]);
-    // At 0.8 m facing along the tangent, a prey 12 cm ahead of the gripper.
+    // At 0.8 m facing along the tangent, a prey 5 cm ahead of the gripper (within P_T's
+    // pose, 7 cm).
     let robot = Vec2::new(0.8, 0.0);
-    let prey = robot + Vec2::new(0.0, 0.09 + 0.04 + 0.12);
+    let prey = robot + Vec2::new(0.0, 0.09 + 0.04 + 0.05);
     let mut sim = staged(&cfg, &[(robot, std::f64::consts::FRAC_PI_2)], &[prey]);
     let mut states = vec![];
     for _ in 0..3000 {

@@ -25,6 +25,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod calibrate;
 pub mod campaign;
 pub mod logs;
 pub mod metrics;

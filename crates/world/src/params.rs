@@ -102,6 +102,13 @@ pub struct PreyParams {
     /// Hazard, per second, that a prey gripped by two robots slips from one of them (the
     /// weaker grip more likely) while either tries to move.
     pub contest_slip_rate: f64,
+    /// Farthest a prey's centre may lie from the arena's centre and still be gripped, in
+    /// metres: beyond it the prey lies against the wall and the jaws close on nothing.
+    pub grip_radius: f64,
+    /// Shoved prey: the fraction of a body's move, along the line of contact, that a free
+    /// prey it runs into is pushed by (0: prey never move unless held; 1: a prey slides as
+    /// far as the body would have gone).
+    pub shove: f64,
 }
 
 impl Default for PreyParams {
@@ -113,6 +120,8 @@ impl Default for PreyParams {
             outer_radius: 1.1,
             radius: 0.04,
             contest_slip_rate: 0.2,
+            grip_radius: 1.1,
+            shove: 0.0,
         }
     }
 }
@@ -189,7 +198,7 @@ impl Default for FrontSensorParams {
             half_distance: 0.12,
             half_angle: 22.0,
             range: 0.35,
-            robot_darkness: 0.5,
+            robot_darkness: 0.275,
         }
     }
 }
@@ -211,11 +220,11 @@ pub struct CalibrationPoses {
 
 impl Default for CalibrationPoses {
     fn default() -> Self {
-        CalibrationPoses { front_distance: 0.8, prey_ahead: 0.2, nest_distance: 0.33, samples: 20 }
+        CalibrationPoses { front_distance: 0.8, prey_ahead: 0.07, nest_distance: 0.33, samples: 20 }
     }
 }
 
-use Provenance::{Choice, Thesis};
+use Provenance::{CalibratedColony, CalibratedE0, Choice, Thesis};
 
 impl Params for ArenaParams {
     const PARAMS: &'static [Param] = &[
@@ -273,6 +282,18 @@ impl Params for PreyParams {
             "hazard that a prey gripped by two robots slips from one of them while either pulls",
             Choice,
         ),
+        Param::new(
+            "grip_radius",
+            "m",
+            "farthest from the centre a prey can be gripped (beyond, it lies against the wall)",
+            Thesis,
+        ),
+        Param::new(
+            "shove",
+            "",
+            "fraction of a body's move, along the line of contact, that pushes a free prey it runs into",
+            Choice,
+        ),
     ];
 
     /// The annulus against the arena and the number of prey against the run's length
@@ -292,7 +313,9 @@ impl Params for PreyParams {
         if self.initial > 100_000 {
             return Err(c.fail("initial", self.initial, "at most 100000"));
         }
-        c.non_negative("contest_slip_rate", self.contest_slip_rate)
+        c.non_negative("contest_slip_rate", self.contest_slip_rate)?;
+        c.positive("grip_radius", self.grip_radius)?;
+        c.within("shove", self.shove, 0.0, 1.0, "must be in [0, 1]")
     }
 }
 
@@ -341,7 +364,7 @@ impl Params for FrontSensorParams {
             "robot_darkness",
             "",
             "how dark another robot's body and shadow look, relative to a black prey",
-            Choice,
+            CalibratedColony,
         ),
     ];
 
@@ -361,7 +384,12 @@ impl Params for FrontSensorParams {
 impl Params for CalibrationPoses {
     const PARAMS: &'static [Param] = &[
         Param::new("front_distance", "m", "distance of the robot from the centre in the B_T and P_T poses", Choice),
-        Param::new("prey_ahead", "m", "distance of the prey ahead in the P_T pose, sensor to prey", Thesis),
+        Param::new(
+            "prey_ahead",
+            "m",
+            "distance of the prey ahead in the P_T pose, sensor to the prey's near side (the thesis's 20 cm, robot centre to prey centre)",
+            CalibratedE0,
+        ),
         Param::new(
             "nest_distance",
             "m",

@@ -36,6 +36,9 @@ struct Body {
     front_bumper: bool,
     back_bumper: bool,
     distance: f64,
+    /// The direction of a prey this body shoved in the last step: pushing presses a bumper
+    /// although the prey has slid out of touch.
+    shoved: Option<Vec2>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -129,6 +132,7 @@ impl World {
                 front_bumper: false,
                 back_bumper: false,
                 distance: 0.0,
+                shoved: None,
             })
             .collect();
         let mut w = World {
@@ -336,9 +340,11 @@ impl World {
         }
         let (p, u) = (self.pos[i], self.dir[i]);
         let mut best: Option<(usize, f64, Vec2)> = None;
+        let reach = self.p.prey.grip_radius;
         self.prey_grid.for_each_near(p, |k, _| {
             let q = &self.prey[k];
-            if !q.alive || q.n_holders >= 2 {
+            // Against the wall the jaws meet the wall first (§7.5).
+            if !q.alive || q.n_holders >= 2 || q.pos.norm2() > reach * reach {
                 return;
             }
             let rel = (q.pos - p).unrotate_by(u);
@@ -453,6 +459,7 @@ impl World {
         let cmd = self.robots[i].command;
         let held = self.robots[i].held;
         let moving = cmd.left != 0.0 || cmd.right != 0.0;
+        self.robots[i].shoved = None;
         if !moving {
             return;
         }
@@ -503,6 +510,9 @@ impl World {
         let len = d.norm();
         if len > 0.0 {
             let mut t = self.sweep(p, d, r, i, own);
+            if t < 1.0 && self.p.prey.shove > 0.0 {
+                self.shove(i, p, d, t);
+            }
             if let Some(k) = held {
                 t = t.min(self.sweep(self.prey[k].pos, d, pr, i, k));
             }
@@ -549,6 +559,38 @@ impl World {
         }
     }
 
+    /// Shoved prey (§7.5): the body of robot `i`, moving by `d` from `p`, was stopped after
+    /// the fraction `t` of it; if a free prey stopped it, that prey slides along the line of
+    /// contact by `shove` times the rest of the move, itself stopped by the wall and by any
+    /// other body. The robot stays at the contact for this step, its bumper pressed.
+    fn shove(&mut self, i: usize, p: Vec2, d: Vec2, t: f64) {
+        let (r, pr) = (self.p.body.radius, self.p.prey.radius);
+        let mut hit = None;
+        self.prey_grid.for_each_near(p, |k, o| {
+            let q = &self.prey[k];
+            if hit.is_none() && q.alive && q.n_holders == 0 && sweep_circle(p, d, o, r + pr) <= t + 1e-12 {
+                hit = Some(k);
+            }
+        });
+        let Some(k) = hit else { return };
+        let q = self.prey[k].pos;
+        let touch = p + d * t;
+        let n = (q - touch) * (1.0 / (q - touch).norm().max(1e-12));
+        let along = d.dot(n) * (1.0 - t) * self.p.prey.shove;
+        if along <= 0.0 {
+            return;
+        }
+        let push = n * along;
+        let f = self.sweep(q, push, pr, i, k);
+        let moved = (f * along - SKIN).max(0.0);
+        if moved > 0.0 {
+            let q = q + n * moved;
+            self.prey[k].pos = q;
+            self.prey_grid.set_pos(k, q);
+        }
+        self.robots[i].shoved = Some(n);
+    }
+
     fn update_held(&mut self, i: usize, k: usize) {
         let q = &mut self.prey[k];
         if q.n_holders == 1 {
@@ -577,6 +619,9 @@ impl World {
             };
             if p.norm2() >= wall * wall {
                 touch(p);
+            }
+            if let Some(n) = self.robots[i].shoved {
+                touch(n);
             }
             self.robot_grid.for_each_near(p, |j, o| {
                 let o = o - p;

@@ -292,12 +292,14 @@ fn the_front_sensor_sees_prey_in_the_annulus_but_not_near_the_nest() {
     let t = nominal_thresholds();
     let r = WorldParams::default().body.radius;
     let pr = WorldParams::default().prey.radius;
-    // Facing along the tangent at 0.9 m, a prey 15 cm ahead of the sensor is prey_near.
+    // Facing along the tangent at 0.9 m, a prey 5 cm ahead of the sensor is prey_near (the
+    // P_T pose has it 7 cm ahead), one 25 cm ahead is not.
     let at = |d: f64, ahead: f64| {
         let robot = Vec2::new(d, 0.0);
         front_reading(robot, std::f64::consts::FRAC_PI_2, &[robot + Vec2::new(0.0, r + ahead + pr)], &[])
     };
-    assert!(at(0.9, 0.15) <= t.p_t, "{} > P_T {}", at(0.9, 0.15), t.p_t);
+    assert!(at(0.9, 0.05) <= t.p_t, "{} > P_T {}", at(0.9, 0.05), t.p_t);
+    assert!(at(0.9, 0.25) > t.p_t, "{} <= P_T {}", at(0.9, 0.25), t.p_t);
     // The white floor alone is not, anywhere from the annulus to the wall.
     for d in [0.6, 0.8, 1.0, 1.1] {
         let robot = Vec2::new(d, 0.0);
@@ -313,16 +315,30 @@ fn the_front_sensor_sees_prey_in_the_annulus_but_not_near_the_nest() {
 }
 
 #[test]
-fn a_nest_mate_close_ahead_looks_like_a_prey_nearby_but_never_like_one_in_the_gripper() {
+fn a_nest_mate_looks_like_a_prey_only_if_it_is_dark_enough() {
     let t = nominal_thresholds();
     let r = WorldParams::default().body.radius;
     let robot = Vec2::new(0.9, 0.0);
-    let mate = robot + Vec2::new(0.0, r + 0.05 + r);
-    let f = front_reading(robot, std::f64::consts::FRAC_PI_2, &[], &[mate]);
-    assert!(f <= t.p_t, "a robot 5 cm ahead reads {f}, P_T {}", t.p_t);
-    let touching = robot + Vec2::new(0.0, 2.0 * r + 0.001);
-    let f = front_reading(robot, std::f64::consts::FRAC_PI_2, &[], &[touching]);
-    assert!(f > t.b_t);
+    let reading = |darkness: f64, gap: f64| {
+        let mut p = WorldParams::default();
+        p.front_sensor.robot_darkness = darkness;
+        let mate = robot + Vec2::new(0.0, r + gap + r);
+        let mut w = world_with_params(p, &[(robot, std::f64::consts::FRAC_PI_2), (mate, 0.0)], &[]);
+        let mut out = vec![Readings::default(); 2];
+        w.sense(&mut out);
+        out[0].front
+    };
+    let floor = front_reading(robot, std::f64::consts::FRAC_PI_2, &[], &[]);
+    // As dark as a prey, a nest-mate 5 cm ahead is prey_near.
+    assert!(reading(1.0, 0.05) <= t.p_t, "a black robot 5 cm ahead reads {}, P_T {}", reading(1.0, 0.05), t.p_t);
+    // At the calibrated darkness it shades the sensor but reads as no prey, even touching.
+    let d = WorldParams::default().front_sensor.robot_darkness;
+    let touching = reading(d, 0.001);
+    assert!(touching < floor && touching > t.p_t, "floor {floor}, touching {touching}, P_T {}", t.p_t);
+    // As dark as a prey and touching, it reads like a prey in the gripper, and a robot
+    // tries to grasp it (as the thesis's robots did); at the calibrated darkness it does not.
+    assert!(reading(1.0, 0.001) <= t.b_t);
+    assert!(touching > t.b_t);
 }
 
 #[test]
@@ -369,4 +385,67 @@ fn same_seed_same_world() {
 
 fn p_traits(i: usize) -> Traits {
     preyswarm_world::TraitDists::default().draw(11, i as u32 + 1)
+}
+
+fn world_with_params(p: WorldParams, robots: &[(Vec2, f64)], prey: &[Vec2]) -> World {
+    let bodies: Vec<_> = robots.iter().map(|&(p, h)| (Traits::NOMINAL, p, h)).collect();
+    let schedule = PreySchedule { arrivals: prey.iter().map(|&pos| PreyArrival { second: 0, pos }).collect() };
+    World::new(p, &bodies, schedule, 1)
+}
+
+#[test]
+fn a_body_running_into_a_free_prey_shoves_it_only_when_prey_can_be_shoved() {
+    let mut p = WorldParams::default();
+    p.body.motion_noise = 0.0;
+    // A robot at (0, 0.7) facing east; a prey ahead of it, off the gripper's axis so that
+    // the body, not the jaws, meets it.
+    let prey = Vec2::new(0.2, 0.7 + 0.06);
+    let run = |shove: f64| {
+        let mut q = p;
+        q.prey.shove = shove;
+        let mut w = world_with_params(q, &[(Vec2::new(0.0, 0.7), 0.0)], &[prey]);
+        let mut pressed = false;
+        for _ in 0..30 {
+            w.step(&[Command::FORWARD]);
+            pressed |= w.robot(0).front_bumper;
+        }
+        (w.prey().next().unwrap().pos, w.robot(0).pos, pressed)
+    };
+    // Immovable prey: the robot stops at it, bumper pressed, and the prey stays put.
+    let (still, robot_still, pressed) = run(0.0);
+    assert_eq!(still, prey);
+    assert!(pressed);
+    assert!((robot_still - still).norm() < p.body.radius + p.prey.radius + 0.002);
+    // Shoved: the prey moves away from the robot along the line of contact, the bumper is
+    // pressed while it pushes, and bodies never overlap.
+    let (moved, robot, pressed) = run(1.0);
+    let d = moved - prey;
+    assert!(d.norm() > 0.05, "the prey moved by {d:?}");
+    assert!(d.x > 0.0 && d.y > 0.0, "pushed away from the robot's centre line: {d:?}");
+    assert!(pressed);
+    assert!((robot - moved).norm() >= p.body.radius + p.prey.radius - 1e-9);
+    // Half the shove, less motion.
+    let (half, _, _) = run(0.5);
+    assert!((half - prey).norm() < d.norm());
+}
+
+#[test]
+fn a_prey_against_the_wall_cannot_be_gripped() {
+    let p = WorldParams::default();
+    // Facing east at the outer edge: the prey's centre 1.12 m from the centre, beyond
+    // grip_radius (1.1 m), is between the jaws but lies against the wall.
+    let x = 1.12 - p.body.radius - p.prey.radius - 0.01;
+    let grip = |prey_x: f64| {
+        let mut w = world_with(
+            &[(Vec2::new(prey_x - p.body.radius - p.prey.radius - 0.01, 0.0), 0.0)],
+            &[Vec2::new(prey_x, 0.0)],
+        );
+        for _ in 0..90 {
+            w.step(&[Command::gripper(GripperMotor::Close)]);
+        }
+        (w.robot(0).holding, w.first_grasp_s())
+    };
+    assert!(x > 0.0);
+    assert_eq!(grip(1.12), (false, None));
+    assert_eq!(grip(1.08), (true, Some(9.0)));
 }
