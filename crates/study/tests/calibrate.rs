@@ -93,8 +93,9 @@ restarts = 1
         let (fit, sd) = (c.fit.values[k], sd[k].expect("refits give an sd"));
         let range = plan.parameter[k].max - plan.parameter[k].min;
         eprintln!("{key}: truth {truth}, fitted {fit:.4} ± {sd:.4} (start {})", c.start[k]);
-        // The uncertainty must say something (well below the range) and cover the truth.
-        assert!(sd < 0.15 * range, "{key}: sd {sd} is no uncertainty over a range of {range}");
+        // The uncertainty must say something, well below the sd of a uniform draw over the
+        // bounds (0.29 of the range, what a flat distance would give), and cover the truth.
+        assert!(sd < 0.2 * range, "{key}: sd {sd} is no uncertainty over a range of {range}");
         assert!((fit - truth).abs() <= 2.0 * sd, "{key}: fitted {fit} ± {sd}, truth {truth}");
         // And the fit moved from its start towards the truth.
         assert!((fit - truth).abs() < (c.start[k] - truth).abs(), "{key}: the fit did not move towards the truth");

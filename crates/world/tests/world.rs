@@ -331,13 +331,13 @@ fn a_nest_mate_looks_like_a_prey_only_if_it_is_dark_enough() {
     let floor = front_reading(robot, std::f64::consts::FRAC_PI_2, &[], &[]);
     // As dark as a prey, a nest-mate 5 cm ahead is prey_near.
     assert!(reading(1.0, 0.05) <= t.p_t, "a black robot 5 cm ahead reads {}, P_T {}", reading(1.0, 0.05), t.p_t);
-    // At the calibrated darkness it shades the sensor but reads as no prey, even touching.
-    let d = WorldParams::default().front_sensor.robot_darkness;
-    let touching = reading(d, 0.001);
+    // Half as dark, it shades the sensor but reads as no prey, even touching.
+    let touching = reading(0.5, 0.001);
     assert!(touching < floor && touching > t.p_t, "floor {floor}, touching {touching}, P_T {}", t.p_t);
-    // As dark as a prey and touching, it reads like a prey in the gripper, and a robot
-    // tries to grasp it (as the thesis's robots did); at the calibrated darkness it does not.
-    assert!(reading(1.0, 0.001) <= t.b_t);
+    // At the calibrated darkness, touching, it reads like a prey in the gripper, and a robot
+    // tries to grasp it, as the thesis's robots did.
+    let d = WorldParams::default().front_sensor.robot_darkness;
+    assert!(reading(d, 0.001) <= t.b_t, "{} > B_T {}", reading(d, 0.001), t.b_t);
     assert!(touching > t.b_t);
 }
 

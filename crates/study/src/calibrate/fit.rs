@@ -114,8 +114,8 @@ pub fn fit(
     let mut best_u: Vec<f64> = plan.parameter.iter().zip(start).map(|(p, &v)| p.unit(v).clamp(0.0, 1.0)).collect();
     let mut best_cost = f64::INFINITY;
     // The coarse map: the start and a Sobol' design over the bounds (the same for every
-    // fit of a plan, so refits differ only in their random numbers and targets).
-    if o.design > 0 && fit == 0 {
+    // fit of a plan, so independent refits differ only in their random numbers and targets).
+    if o.design > 0 && (fit == 0 || o.refit_from == super::plan::RefitFrom::Start) {
         let mut points = vec![best_u.clone()];
         points.extend(preyswarm_sim::sampling::sobol(
             o.design as usize,

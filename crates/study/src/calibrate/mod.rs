@@ -7,6 +7,7 @@
 //! fit is to the robot population and the distance ([`objective`]) is smooth enough for
 //! Nelder–Mead ([`fit`]). The uncertainty of each fitted value is the spread of refits,
 //! each on new random numbers and with the targets redrawn within their sampling errors.
+//! What the thesis's plan fits, and why, is docs/model.md §7.14.
 
 pub mod fit;
 pub mod objective;
@@ -74,7 +75,11 @@ pub fn calibrate(plan: &Plan, data: &Data, progress: &dyn Fn(&Evaluation)) -> Re
     let mut refits = Vec::new();
     for j in 1..=plan.optimiser.refits {
         let t = redraw(&targets, plan.seed, j, &sim_sd);
-        refits.push(fit::fit(plan, &t, &main.values, refit_seed(plan.seed, j), j, &mut trace, progress)?);
+        let from = match plan.optimiser.refit_from {
+            plan::RefitFrom::Start => &start,
+            plan::RefitFrom::Fit => &main.values,
+        };
+        refits.push(fit::fit(plan, &t, from, refit_seed(plan.seed, j), j, &mut trace, progress)?);
     }
     Ok(Calibration { targets, start, start_terms, fit: main, refits, trace, simulated: (at_start, at_fit) })
 }

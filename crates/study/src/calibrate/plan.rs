@@ -155,6 +155,11 @@ pub struct OptimiserPlan {
     /// stochastic model is rugged at small scales, and a coarse map keeps the search from
     /// stalling near a poor start. 0 starts from the plan's start alone.
     pub design: u32,
+    /// Where each refit starts: `start` (the default) refits from the plan's start with the
+    /// same design, an independent fit each, so that their spread is the whole uncertainty;
+    /// `fit` starts each at the main fit, cheaper, but the spread then understates what a
+    /// rugged distance leaves open.
+    pub refit_from: RefitFrom,
     /// Times the search restarts from its best point with a fresh simplex half the size,
     /// after it stops (a simplex collapsed by noise then gets another chance).
     pub restarts: u32,
@@ -162,8 +167,26 @@ pub struct OptimiserPlan {
 
 impl Default for OptimiserPlan {
     fn default() -> Self {
-        OptimiserPlan { max_iters: 60, sd_tolerance: 0.05, refits: 3, step: 0.2, design: 0, restarts: 1 }
+        OptimiserPlan {
+            max_iters: 60,
+            sd_tolerance: 0.05,
+            refits: 3,
+            step: 0.2,
+            design: 0,
+            refit_from: RefitFrom::Start,
+            restarts: 1,
+        }
     }
+}
+
+/// Where refits start (see [`OptimiserPlan::refit_from`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RefitFrom {
+    /// The plan's start, with the design: independent fits.
+    Start,
+    /// The main fit's values.
+    Fit,
 }
 
 /// A calibration plan.
