@@ -513,24 +513,36 @@ fn model_cmd(a: &ModelArgs) -> Result<()> {
     Ok(())
 }
 
-fn sensitivity_cmd(a: &SensitivityArgs) -> Result<()> {
-    use preyswarm_study::sensitivity::plan::{PLANS, Plan};
-    let (plan, text) = match (&a.plan, &a.preset) {
+/// A plan's text, its name for errors, and the directory its paths are relative to: the
+/// file given, or the built-in plan named.
+fn plan_text(
+    file: Option<&PathBuf>,
+    preset: Option<&String>,
+    plans: &[(&str, &str)],
+) -> Result<(String, String, PathBuf)> {
+    match (file, preset) {
         (_, Some(name)) => {
-            let text = PLANS.iter().find(|(n, _)| n == name).map(|(_, t)| t.to_string()).with_context(|| {
+            let text = plans.iter().find(|(n, _)| n == name).map(|(_, t)| t.to_string()).with_context(|| {
                 format!(
                     "no built-in plan `{name}`; the plans are: {}",
-                    PLANS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+                    plans.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
                 )
             })?;
-            (Plan::from_text(&text, &format!("built-in plan `{name}`"))?, text)
+            Ok((text, format!("built-in plan `{name}`"), PathBuf::from(".")))
         }
         (Some(path), None) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
-            (Plan::from_text(&text, &path.display().to_string())?, text)
+            let dir = path.parent().map_or_else(|| PathBuf::from("."), |d| d.to_path_buf());
+            Ok((text, path.display().to_string(), dir))
         }
         (None, None) => bail!("give a plan file or --preset NAME"),
-    };
+    }
+}
+
+fn sensitivity_cmd(a: &SensitivityArgs) -> Result<()> {
+    use preyswarm_study::sensitivity::plan::{PLANS, Plan};
+    let (text, name, _) = plan_text(a.plan.as_ref(), a.preset.as_ref(), PLANS)?;
+    let plan = Plan::from_text(&text, &name)?;
     let start = std::time::Instant::now();
     let run = || plan.run(a.quiet);
     let found = match a.threads {
@@ -554,23 +566,8 @@ fn sensitivity_cmd(a: &SensitivityArgs) -> Result<()> {
 
 fn calibrate_cmd(a: &CalibrateArgs) -> Result<()> {
     use preyswarm_study::calibrate::{self, Progress, plan::PLANS, plan::Plan};
-    let (mut plan, text, dir) = match (&a.plan, &a.preset) {
-        (_, Some(name)) => {
-            let text = PLANS.iter().find(|(n, _)| n == name).map(|(_, t)| t.to_string()).with_context(|| {
-                format!(
-                    "no built-in plan `{name}`; the plans are: {}",
-                    PLANS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
-                )
-            })?;
-            (Plan::from_text(&text, &format!("built-in plan `{name}`"))?, text, PathBuf::from("."))
-        }
-        (Some(path), None) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
-            let dir = path.parent().map_or_else(|| PathBuf::from("."), |d| d.to_path_buf());
-            (Plan::from_text(&text, &path.display().to_string())?, text, dir)
-        }
-        (None, None) => bail!("give a plan file or --preset NAME"),
-    };
+    let (text, name, dir) = plan_text(a.plan.as_ref(), a.preset.as_ref(), PLANS)?;
+    let mut plan = Plan::from_text(&text, &name)?;
     plan.sets.extend(a.sets.iter().cloned());
     if let Some(n) = a.refits {
         plan.optimiser.refits = n.min(20);

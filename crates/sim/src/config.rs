@@ -282,6 +282,11 @@ impl ConfigError {
     pub fn range(file: &str, e: RangeError) -> ConfigError {
         ConfigError::Range { file: file.to_string(), key: e.key, value: e.value, allowed: e.allowed }
     }
+
+    /// Key `key` of `file` has `value`, outside what is `allowed`.
+    pub fn out_of_range(file: &str, key: &str, value: String, allowed: &str) -> ConfigError {
+        ConfigError::Range { file: file.into(), key: key.into(), value, allowed: allowed.into() }
+    }
 }
 
 /// How [`Config::validate`] checks one section.
@@ -373,6 +378,13 @@ pub fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> 
     }
     t.insert(parts[parts.len() - 1].to_string(), parse_value(value.trim()));
     Ok(())
+}
+
+/// Parses TOML text into `T`, naming `file` in errors (plans and other TOML inputs).
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigError> {
+    let table: toml::Table =
+        text.parse().map_err(|e: toml::de::Error| ConfigError::Syntax { file: file.into(), message: e.to_string() })?;
+    from_table(table, file)
 }
 
 /// Deserialises a TOML table into `T`, naming the full key of any unknown key or wrong

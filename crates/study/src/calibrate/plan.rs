@@ -2,7 +2,7 @@
 //! the optimiser's budget (TOML; see the README's calibration workflow).
 
 use crate::logs::{RunLogs, Trial, parse_trials};
-use preyswarm_sim::config::{ConfigError, Loaded, from_table};
+use preyswarm_sim::config::{ConfigError, Loaded, parse_toml};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -228,10 +228,7 @@ pub struct Data {
 impl Plan {
     /// Reads a plan from TOML text; `file` names it in errors.
     pub fn from_text(text: &str, file: &str) -> Result<Plan, ConfigError> {
-        let table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| ConfigError::Syntax { file: file.into(), message: e.to_string() })?;
-        let plan: Plan = from_table(table, file)?;
+        let plan: Plan = parse_toml(text, file)?;
         plan.check(file)?;
         Ok(plan)
     }
@@ -243,12 +240,7 @@ impl Plan {
     }
 
     fn check(&self, file: &str) -> Result<(), ConfigError> {
-        let bad = |key: &str, value: String, allowed: &str| ConfigError::Range {
-            file: file.into(),
-            key: key.into(),
-            value,
-            allowed: allowed.into(),
-        };
+        let bad = |key: &str, value: String, allowed: &str| ConfigError::out_of_range(file, key, value, allowed);
         if self.parameter.is_empty() {
             return Err(bad("parameter", "[]".into(), "name at least one [[parameter]] with key, min and max"));
         }

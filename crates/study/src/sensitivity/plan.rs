@@ -16,7 +16,7 @@ use crate::campaign::{ReproduceError, ReproduceOptions, run_campaign};
 use crate::metrics::{METRICS, Metrics, is_metric};
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Report, Section, Table};
 use preyswarm_sim::campaign::Progress;
-use preyswarm_sim::config::{ConfigError, from_table};
+use preyswarm_sim::config::{ConfigError, parse_toml};
 use preyswarm_sim::sampling::Range;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -169,10 +169,7 @@ pub const DUMMY: &str = "dummy";
 impl Plan {
     /// Reads a plan from TOML text; `file` names it in errors.
     pub fn from_text(text: &str, file: &str) -> Result<Plan, ConfigError> {
-        let table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| ConfigError::Syntax { file: file.into(), message: e.to_string() })?;
-        let plan: Plan = from_table(table, file)?;
+        let plan: Plan = parse_toml(text, file)?;
         plan.check(file)?;
         Ok(plan)
     }
@@ -184,12 +181,7 @@ impl Plan {
     }
 
     fn check(&self, file: &str) -> Result<(), ConfigError> {
-        let bad = |key: &str, value: String, allowed: &str| ConfigError::Range {
-            file: file.into(),
-            key: key.into(),
-            value,
-            allowed: allowed.into(),
-        };
+        let bad = |key: &str, value: String, allowed: &str| ConfigError::out_of_range(file, key, value, allowed);
         let known: Vec<&str> = METRICS.iter().map(|m| m.0).collect();
         if self.outputs.is_empty() {
             return Err(bad("outputs", "[]".into(), &format!("name at least one of {}", known.join(", "))));
