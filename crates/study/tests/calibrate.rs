@@ -50,10 +50,10 @@ fn measure(dir: &std::path::Path) -> Vec<String> {
 }
 
 // Known to fail today, and so kept out of the default run (`cargo test --release -p
-// preyswarm-study --test calibrate -- --ignored`): P_T's pose is recovered (0.098 ± 0.020
-// against 0.11), the grip loss's upper end is not (2.74 ± 0.04 against 2.0). The distance
-// is flat in the grip loss there, and every refit starts from the same Sobol' design, so
-// the refits agree with each other rather than with the truth.
+// preyswarm-study --test calibrate -- --ignored`): P_T's pose is recovered (0.098 ± 0.024
+// against 0.11), the grip loss's upper end is not (2.74 ± 0.22 against 2.0): every fit,
+// each refit with its own design and random numbers, settles high, where the distance is
+// flat in the grip loss.
 #[test]
 #[ignore = "the grip loss is not recovered yet (see the comment above)"]
 fn a_calibration_recovers_known_parameters_within_its_uncertainty() {

@@ -113,14 +113,16 @@ pub fn fit(
     let o = &plan.optimiser;
     let mut best_u: Vec<f64> = plan.parameter.iter().zip(start).map(|(p, &v)| p.unit(v).clamp(0.0, 1.0)).collect();
     let mut best_cost = f64::INFINITY;
-    // The coarse map: the start and a Sobol' design over the bounds (the same for every
-    // fit of a plan, so independent refits differ only in their random numbers and targets).
+    // The coarse map: the start and a Sobol' design over the bounds.
     if o.design > 0 && (fit == 0 || o.refit_from == super::plan::RefitFrom::Start) {
         let mut points = vec![best_u.clone()];
+        // The main fit's design comes from the master seed, each refit's from its own, so
+        // that independent refits do not all begin at the same point of a flat distance.
+        let design_seed = if fit == 0 { plan.seed } else { refit_seed(plan.seed, fit) };
         points.extend(preyswarm_sim::sampling::sobol(
             o.design as usize,
             best_u.len(),
-            (plan.seed & 0xFFFF_FFFF) as u32,
+            (design_seed & 0xFFFF_FFFF) as u32,
         ));
         for u in points {
             let c = cost.cost(&u).map_err(|e| CalibrateError::Optimiser(e.to_string()))?;
