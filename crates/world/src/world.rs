@@ -510,11 +510,12 @@ impl World {
         let len = d.norm();
         if len > 0.0 {
             let mut t = self.sweep(p, d, r, i, own);
-            if t < 1.0 && self.p.prey.shove > 0.0 {
-                self.shove(i, p, d, t);
-            }
             if let Some(k) = held {
                 t = t.min(self.sweep(self.prey[k].pos, d, pr, i, k));
+            }
+            // Only a prey the body reaches before anything else stops the move is shoved.
+            if t < 1.0 && self.p.prey.shove > 0.0 {
+                self.shove(i, p, d, t);
             }
             let s = (t * len - SKIN).max(0.0);
             let mut end = p + d * (s / len);
