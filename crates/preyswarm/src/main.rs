@@ -11,16 +11,55 @@ use std::process::ExitCode;
 
 /// `println!` that ends the program quietly when standard output is closed (as by
 /// `preyswarm ... | head`) instead of panicking.
+/// Prints a line on standard output. A failed write (a full disk, a closed pipe) is kept,
+/// nothing more is printed, and the command still finishes its files; it then exits 1
+/// ([`stdout_failed`]), never 0.
 macro_rules! out {
     () => { out!("") };
     ($($arg:tt)*) => {{
         use std::io::Write as _;
-        if writeln!(std::io::stdout(), $($arg)*).is_err() {
-            std::process::exit(0);
+        if !$crate::STDOUT_FAILED.load(std::sync::atomic::Ordering::Relaxed)
+            && let Err(e) = writeln!(std::io::stdout(), $($arg)*)
+        {
+            $crate::stdout_failed(e);
         }
     }};
 }
 pub(crate) use out;
+
+/// Whether a write to standard output has failed.
+static STDOUT_FAILED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+static STDOUT_ERROR: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+
+/// Records that standard output failed with `e`.
+fn stdout_failed(e: std::io::Error) {
+    STDOUT_FAILED.store(true, std::sync::atomic::Ordering::Relaxed);
+    if let Ok(mut m) = STDOUT_ERROR.lock() {
+        m.get_or_insert_with(|| e.to_string());
+    }
+}
+
+/// Where a command writes its directory and whether an occupied one may be replaced: the
+/// `--out` given is refused if it holds other outputs, unless `--force`; the default one is
+/// replaced when it holds a complete output that `same` recognises (the same command, and
+/// for a run the same configuration and seed).
+fn write_out<'a>(
+    given: Option<&PathBuf>,
+    default: &str,
+    force: bool,
+    same: &dyn Fn(&serde_json::Value) -> bool,
+    files: impl IntoIterator<Item = (&'a str, &'a [u8])>,
+) -> Result<PathBuf> {
+    use output::Existing;
+    let dir = given.cloned().unwrap_or_else(|| PathBuf::from(default));
+    let existing = match (force, given) {
+        (true, _) => Existing::Replace,
+        (false, Some(_)) => Existing::Refuse,
+        (false, None) => Existing::ReplaceIf(same),
+    };
+    output::write_files(&dir, existing, files)?;
+    Ok(dir)
+}
 
 mod view;
 
@@ -71,9 +110,13 @@ struct CalibrateArgs {
     /// A built-in plan instead of a file: `thesis` fits the thesis's E0 and control colony.
     #[arg(long)]
     preset: Option<String>,
-    /// Output directory: report, trace, figure, calibrated configurations, manifest.
-    #[arg(long, default_value = "calibration")]
-    out: PathBuf,
+    /// Output directory: report, trace, figure, calibrated configurations, manifest
+    /// (default: calibration).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the output directory whole if it already holds other outputs.
+    #[arg(long)]
+    force: bool,
     /// Only simulate the plan's starting values and print each target's distance term.
     #[arg(long)]
     evaluate: bool,
@@ -100,9 +143,12 @@ struct SensitivityArgs {
     /// A built-in plan instead of a file: `thesis` screens the model's free parameters.
     #[arg(long)]
     preset: Option<String>,
-    /// Report directory.
-    #[arg(long, default_value = "sensitivity")]
-    out: PathBuf,
+    /// Report directory (default: sensitivity).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the output directory whole if it already holds other outputs.
+    #[arg(long)]
+    force: bool,
     /// Threads (default: all cores); the results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
@@ -147,9 +193,12 @@ struct ReproduceArgs {
     /// The master seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Report directory.
-    #[arg(long, default_value = "report")]
-    out: PathBuf,
+    /// Report directory (default: report).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the output directory whole if it already holds other outputs.
+    #[arg(long)]
+    force: bool,
     /// Threads (default: all cores); the results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
@@ -181,9 +230,12 @@ struct AnalyseArgs {
     /// robot); the report fits them as it fits simulated trials.
     #[arg(long, value_name = "TRIALS.csv")]
     e0: Option<PathBuf>,
-    /// Report directory.
-    #[arg(long, default_value = "analysis")]
-    out: PathBuf,
+    /// Report directory (default: analysis).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the output directory whole if it already holds other outputs.
+    #[arg(long)]
+    force: bool,
     /// Seed of the Monte Carlo permutation test (used beyond 20 pairs).
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -194,9 +246,12 @@ struct ModelArgs {
     /// Set a parameter, e.g. `--set model.n=10` (see the README).
     #[arg(long = "set", value_name = "model.KEY=VALUE")]
     sets: Vec<String>,
-    /// Directory for the figure and table.
-    #[arg(long, default_value = "runs/model")]
-    out: PathBuf,
+    /// Directory for the figure and table (default: runs/model).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the output directory whole if it already holds other outputs.
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Args)]
@@ -251,9 +306,13 @@ struct RunArgs {
     /// The seed (default: run.seed of the configuration).
     #[arg(long)]
     seed: Option<u64>,
-    /// Output directory (default: runs/NAME-sSEED).
+    /// Output directory (default: runs/NAME-sSEED-HASH, HASH naming the resolved
+    /// configuration).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace the output directory whole if it already holds other outputs.
+    #[arg(long)]
+    force: bool,
     /// Print nothing but errors.
     #[arg(long, short)]
     quiet: bool,
@@ -278,10 +337,17 @@ struct BenchArgs {
 fn run_cmd(a: &RunArgs) -> Result<()> {
     let loaded = a.source.load()?;
     let seed = a.seed.unwrap_or(loaded.config.run.seed);
-    let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/{}-s{seed}", loaded.name())));
+    let default = format!("runs/{}-s{seed}-{}", loaded.name(), output::config_hash(&loaded));
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from(&default));
     let options = preyswarm_sim::RunOptions { trajectory_every: if a.record { 5 } else { 0 }, ..Default::default() };
     let result = run(&loaded.config, seed, options)?;
-    output::write_run(&out, &loaded, &result).with_context(|| format!("writing {}", out.display()))?;
+    let same = output::same_run(&loaded, seed);
+    let existing = match (a.force, &a.out) {
+        (true, _) => output::Existing::Replace,
+        (false, Some(_)) => output::Existing::Refuse,
+        (false, None) => output::Existing::ReplaceIf(&same),
+    };
+    output::write_run(&out, existing, &loaded, &result)?;
     if !a.quiet {
         out!(
             "{} (seed {seed}): {:.0} s simulated, stopped by {}",
@@ -404,12 +470,43 @@ fn uplink_cmd(a: &UplinkArgs) -> Result<()> {
     Ok(())
 }
 
-fn write_report(out: &std::path::Path, report: &Report) -> Result<()> {
-    let files = report.files();
-    output::write_files(out, files.iter().map(|f| (f.path.as_str(), f.bytes.as_slice())))
-        .with_context(|| format!("writing {}", out.display()))?;
-    out!("report in {}/ (index.html, report.md, figures/, tables/, manifest.json)", out.display());
+/// Writes a command's report directory whole ([`write_out`]), its manifest naming the
+/// command, then prints `lines` and where the report is.
+fn write_report(
+    command: &str,
+    given: Option<&PathBuf>,
+    force: bool,
+    mut report: Report,
+    extra: Vec<preyswarm_report::OutFile>,
+    lines: &[String],
+) -> Result<()> {
+    report.manifest["command"] = serde_json::json!(command);
+    let mut files = report.files();
+    files.extend(extra);
+    let same = |m: &serde_json::Value| m["command"].as_str() == Some(command);
+    let dir = write_out(
+        given,
+        command_dir(command),
+        force,
+        &same,
+        files.iter().map(|f| (f.path.as_str(), f.bytes.as_slice())),
+    )?;
+    for l in lines {
+        out!("{l}");
+    }
+    out!("report in {}/ (index.html, report.md, figures/, tables/, manifest.json)", dir.display());
     Ok(())
+}
+
+/// A command's default output directory.
+fn command_dir(command: &str) -> &'static str {
+    match command {
+        "reproduce" => "report",
+        "analyse" => "analysis",
+        "sensitivity" => "sensitivity",
+        "calibrate" => "calibration",
+        _ => "runs/model",
+    }
 }
 
 fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
@@ -424,6 +521,7 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
         ..Default::default()
     };
     let mut report = reproduce::reproduce(&o)?;
+    let mut lines = Vec::new();
     if let Some(n) = a.campaigns {
         let (section, _) = preyswarm_study::ranges::ranges(&o, n)?;
         let ranges = &section.tables[0];
@@ -434,14 +532,14 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
                 t => format!("; thesis {t} ({})", if cell("thesis_inside") == "true" { "inside" } else { "outside" }),
             };
             match cell("campaigns") {
-                "0" => out!("{}: no data in any campaign", cell("metric")),
-                n => out!(
+                "0" => lines.push(format!("{}: no data in any campaign", cell("metric"))),
+                n => lines.push(format!(
                     "{}: {} [{} – {}] over {n} campaigns{thesis}",
                     cell("metric"),
                     cell("median"),
                     cell("p2_5"),
                     cell("p97_5")
-                ),
+                )),
             }
         }
         let at = report.sections.iter().position(|s| s.id == "model").unwrap_or(report.sections.len());
@@ -451,15 +549,22 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
     if let Some(fit) = table("e0_fit")
         && let (Some(mean), Some(t_l)) = (fit.cell(0, "mean_s"), fit.cell(0, "t_l_s"))
     {
-        out!("E0: mean time to find a prey {mean} s; the T_L this arena implies (geometric median) is {t_l} s");
+        lines.push(format!(
+            "E0: mean time to find a prey {mean} s; the T_L this arena implies (geometric median) is {t_l} s"
+        ));
     }
     if let Some(h) = table("hypotheses") {
         for k in 0..h.rows.len() {
             let cell = |c| h.cell(k, c).unwrap_or("");
-            out!("{}: {} ({})", cell("hypothesis"), cell("outcome"), preyswarm_report::plain(cell("evidence")));
+            lines.push(format!(
+                "{}: {} ({})",
+                cell("hypothesis"),
+                cell("outcome"),
+                preyswarm_report::plain(cell("evidence"))
+            ));
         }
     }
-    write_report(&a.out, &report)?;
+    write_report("reproduce", a.out.as_ref(), a.force, report, vec![], &lines)?;
     if !a.quiet {
         eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
     }
@@ -478,16 +583,19 @@ fn analyse_cmd(a: &AnalyseArgs) -> Result<()> {
     } else {
         reproduce::analyse_dirs(&a.base, &a.control, a.seed)?
     };
+    let mut lines = Vec::new();
     if let Some(section) = e0 {
         if let Some(fit) = section.tables.iter().find(|t| t.name == "e0_fit")
             && let (Some(mean), Some(t_l)) = (fit.cell(0, "mean_s"), fit.cell(0, "t_l_s"))
         {
-            out!("E0: mean time to find a prey {mean} s; the T_L it implies (geometric median) is {t_l} s");
+            lines.push(format!(
+                "E0: mean time to find a prey {mean} s; the T_L it implies (geometric median) is {t_l} s"
+            ));
         }
         report.manifest["e0_trials"] = serde_json::json!(a.e0.as_ref().map(|p| p.display().to_string()));
         report.sections.insert(0, section);
     }
-    write_report(&a.out, &report)
+    write_report("analyse", a.out.as_ref(), a.force, report, vec![], &lines)
 }
 
 fn model_cmd(a: &ModelArgs) -> Result<()> {
@@ -502,14 +610,19 @@ fn model_cmd(a: &ModelArgs) -> Result<()> {
         m.net(x)
     );
     let s = m.section();
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let (f, t) = (&s.figures[0], &s.tables[0]);
     let figure = f.files();
     let csv = (format!("{}.csv", t.name), t.csv());
-    let files =
-        figure.iter().map(|f| (f.path.as_str(), f.bytes.as_slice())).chain([(csv.0.as_str(), csv.1.as_bytes())]);
-    output::write_files(&a.out, files).with_context(|| format!("writing {}", a.out.display()))?;
-    out!("figure in {0}/{1}.svg and {1}.png, numbers in {2}.csv", a.out.display(), f.name, t.name);
+    let manifest = serde_json::to_vec_pretty(&serde_json::json!({
+        "preyswarm_version": preyswarm_sim::VERSION, "command": "model", "sets": a.sets,
+    }))?;
+    let files = figure
+        .iter()
+        .map(|f| (f.path.as_str(), f.bytes.as_slice()))
+        .chain([(csv.0.as_str(), csv.1.as_bytes()), ("manifest.json", manifest.as_slice())]);
+    let same = |m: &serde_json::Value| m["command"].as_str() == Some("model");
+    let dir = write_out(a.out.as_ref(), command_dir("model"), a.force, &same, files)?;
+    out!("figure in {0}/{1}.svg and {1}.png, numbers in {2}.csv", dir.display(), f.name, t.name);
     Ok(())
 }
 
@@ -550,14 +663,15 @@ fn sensitivity_cmd(a: &SensitivityArgs) -> Result<()> {
         None => run()?,
     };
     let report = found.report(&plan, &text);
+    let mut lines = Vec::new();
     for (k, out) in plan.outputs.iter().enumerate() {
         let mut ranked: Vec<(f64, &str)> =
             found.morris[k].iter().zip(&found.factors).map(|(m, f)| (m.mu_star, f.key.as_str())).collect();
         ranked.sort_by(|x, y| y.0.total_cmp(&x.0));
         let top: Vec<String> = ranked.iter().take(3).map(|(m, k)| format!("{k} ({m:.3})")).collect();
-        out!("{out}: largest mu* {}", top.join(", "));
+        lines.push(format!("{out}: largest mu* {}", top.join(", ")));
     }
-    write_report(&a.out, &report)?;
+    write_report("sensitivity", a.out.as_ref(), a.force, report, vec![], &lines)?;
     if !a.quiet {
         eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
     }
@@ -612,26 +726,30 @@ fn calibrate_cmd(a: &CalibrateArgs) -> Result<()> {
     let found = pool.install(|| calibrate::calibrate(&plan, &data, &|e| progress.tick(e)))?;
     progress.finish();
     let report = found.report(&plan, &text);
-    let mut files = report.files();
+    let mut extra = Vec::new();
     for (name, toml) in found.configurations(&plan)? {
-        files.push(preyswarm_report::OutFile { path: name, bytes: toml.into_bytes() });
+        extra.push(preyswarm_report::OutFile { path: name, bytes: toml.into_bytes() });
     }
     let sd = found.uncertainty();
+    let mut lines = Vec::new();
     for (k, p) in plan.parameter.iter().enumerate() {
         let unc = sd[k].map_or(String::new(), |s| format!(" ± {s:.4}"));
-        out!("{} = {:.4}{unc} (start {:.4})", p.key, found.fit.values[k], found.start[k]);
+        lines.push(format!("{} = {:.4}{unc} (start {:.4})", p.key, found.fit.values[k], found.start[k]));
     }
     for t in &found.fit.terms {
-        out!("{:<20} measured {:>10.4}  simulated {:>10.4}  term {:>9.3}", t.name, t.measured, t.simulated, t.value);
+        lines.push(format!(
+            "{:<20} measured {:>10.4}  simulated {:>10.4}  term {:>9.3}",
+            t.name, t.measured, t.simulated, t.value
+        ));
     }
-    let (fit_s, refit_s) = found.seconds();
-    out!("fit: {} evaluations in {fit_s:.1} s; {} refits in {refit_s:.1} s", found.fit.evaluations, found.refits.len());
-    output::write_files(&a.out, files.iter().map(|f| (f.path.as_str(), f.bytes.as_slice())))
-        .with_context(|| format!("writing {}", a.out.display()))?;
-    out!(
-        "calibration in {}/ (calibrated-*.toml, index.html, report.md, figures/, tables/, manifest.json)",
-        a.out.display()
-    );
+    let (fit_s, curvature_s, refit_s) = found.seconds();
+    lines.push(format!(
+        "fit: {} evaluations in {fit_s:.1} s; curvature in {curvature_s:.1} s; {} refits in {refit_s:.1} s",
+        found.fit.evaluations,
+        found.refits.len()
+    ));
+    lines.push("calibrated configurations: calibrated-*.toml".into());
+    write_report("calibrate", a.out.as_ref(), a.force, report, extra, &lines)?;
     if !a.quiet {
         eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
     }
@@ -676,11 +794,20 @@ fn main() -> ExitCode {
         Command::Sensitivity(a) => sensitivity_cmd(a),
         Command::Calibrate(a) => calibrate_cmd(a),
     };
+    let flushed = std::io::Write::flush(&mut std::io::stdout());
+    if let Err(e) = flushed {
+        stdout_failed(e);
+    }
     match result {
-        Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("preyswarm: {e:#}");
             ExitCode::from(2)
         }
+        Ok(()) if STDOUT_FAILED.load(std::sync::atomic::Ordering::Relaxed) => {
+            let why = STDOUT_ERROR.lock().ok().and_then(|m| m.clone()).unwrap_or_default();
+            eprintln!("preyswarm: cannot write to standard output: {why}");
+            ExitCode::from(1)
+        }
+        Ok(()) => ExitCode::SUCCESS,
     }
 }

@@ -415,16 +415,64 @@ pub fn serve(what: Watch, port: u16) -> Result<()> {
     Ok(())
 }
 
+/// The largest replay file served, in bytes.
+pub const MAX_REPLAY_FILE: u64 = 1 << 30;
+
+/// Reads `dir/name` if it is a regular file of at most `limit` bytes, never through a
+/// symbolic link; `Ok(None)` if it is absent.
+fn read_regular(dir: &Path, name: &str, limit: u64) -> Result<Option<Vec<u8>>> {
+    use std::io::Read as _;
+    let path = dir.join(name);
+    let mut open = std::fs::OpenOptions::new();
+    open.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt as _;
+        open.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
+    }
+    let file = match open.open(&path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => anyhow::bail!("{}: refused ({e}; replay files must be regular files, not links)", path.display()),
+    };
+    let meta = file.metadata().with_context(|| path.display().to_string())?;
+    if !meta.is_file() {
+        anyhow::bail!("{}: refused: not a regular file", path.display());
+    }
+    if meta.len() > limit {
+        anyhow::bail!(
+            "{}: refused: {} bytes, more than the {limit} a replay file may have",
+            path.display(),
+            meta.len()
+        );
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(limit + 1).read_to_end(&mut bytes).with_context(|| path.display().to_string())?;
+    if bytes.len() as u64 > limit {
+        anyhow::bail!("{}: refused: it grew beyond the {limit} bytes a replay file may have", path.display());
+    }
+    Ok(Some(bytes))
+}
+
 fn load_replay(dir: &Path) -> Result<Mode> {
+    if read_regular(dir, "manifest.json", 1 << 24)?.is_none() {
+        anyhow::bail!("{}: not a complete run directory (no manifest.json)", dir.display());
+    }
     let tpath = dir.join("trajectory.bin");
-    let trajectory = std::fs::read(&tpath)
+    let trajectory = read_regular(dir, "trajectory.bin", MAX_REPLAY_FILE)?
         .with_context(|| format!("{}: no recording here (make one with `preyswarm run --record`)", tpath.display()))?;
     let recording =
         preyswarm_sim::record::decode(&trajectory).map_err(|e| anyhow::anyhow!("{}: {e}", tpath.display()))?;
     let epath = dir.join("events.csv");
-    let events = std::fs::read_to_string(&epath).unwrap_or_else(|_| "time_s,robot,event\n".into());
+    let text = |b: Option<Vec<u8>>, path: &Path, empty: &str| -> Result<String> {
+        match b {
+            Some(b) => String::from_utf8(b).map_err(|_| anyhow::anyhow!("{}: not UTF-8 text", path.display())),
+            None => Ok(empty.to_string()),
+        }
+    };
+    let events = text(read_regular(dir, "events.csv", MAX_REPLAY_FILE)?, &epath, "time_s,robot,event\n")?;
     let logs = parse_events(&events, &epath.display().to_string())?;
-    let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_else(|_| "{}".into());
+    let summary = text(read_regular(dir, "summary.json", 1 << 24)?, &dir.join("summary.json"), "{}")?;
     Ok(Mode::Replay {
         trajectory: Arc::new(trajectory),
         events: Arc::new(events),
@@ -480,5 +528,32 @@ mod tests {
         }
         assert!(checked > 5, "the control colony searches from the first second");
         assert!(live.trips.retrievals() > 0, "and retrieves within 600 s");
+    }
+
+    #[test]
+    fn a_replay_is_refused_without_its_manifest_and_a_linked_file_is_never_read() {
+        let d = std::env::temp_dir().join(format!("preyswarm-view-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let loaded = Loaded::preset("thesis-control", &["run.duration=60".into()]).unwrap();
+        let r =
+            preyswarm_sim::run(&loaded.config, 1, preyswarm_sim::RunOptions { timeseries: true, trajectory_every: 5 })
+                .unwrap();
+        let run = d.join("r");
+        preyswarm_sim::output::write_run(&run, preyswarm_sim::output::Existing::Refuse, &loaded, &r).unwrap();
+        assert!(load_replay(&run).is_ok());
+        // A link in place of the events: refused, and the target's text never served.
+        std::fs::write(d.join("secret"), "time_s,robot,event\n1.0,Mind1,exit\n").unwrap();
+        std::fs::remove_file(run.join("events.csv")).unwrap();
+        std::os::unix::fs::symlink(d.join("secret"), run.join("events.csv")).unwrap();
+        let e = load_replay(&run).err().expect("a link is refused").to_string();
+        assert!(e.contains("events.csv") && e.contains("refused"), "{e}");
+        // A directory in place of a file, and no manifest.
+        std::fs::remove_file(run.join("events.csv")).unwrap();
+        std::fs::create_dir(run.join("events.csv")).unwrap();
+        assert!(load_replay(&run).err().unwrap().to_string().contains("regular file"));
+        std::fs::remove_file(run.join("manifest.json")).unwrap();
+        assert!(load_replay(&run).err().unwrap().to_string().contains("manifest.json"));
+        let _ = std::fs::remove_dir_all(&d);
     }
 }

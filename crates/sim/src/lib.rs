@@ -25,6 +25,7 @@
 pub mod bench;
 pub mod campaign;
 pub mod config;
+pub mod outdir;
 pub mod output;
 pub mod presets;
 pub mod record;

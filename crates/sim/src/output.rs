@@ -1,36 +1,20 @@
-//! The files of a run directory, each written completely or not at all.
+//! The files of a run directory, and directories written whole ([`crate::outdir`]).
 //!
-//! Every file is written to a temporary name in the same directory and renamed into
-//! place, so an interrupted run leaves whole files or none; `manifest.json` is written
-//! last and marks a complete run directory.
+//! A run directory is built under a temporary sibling and swapped into place, so an
+//! interrupted run leaves the previous directory or the new one, never a mixture;
+//! `manifest.json` is written last and marks a complete run directory.
 
 use crate::config::Loaded;
+pub use crate::outdir::{Existing, OutDirError};
 use crate::run::RunResult;
 use crate::timeseries::timeseries_csv;
 use preyswarm_robot::CYCLES_PER_S;
 use serde_json::json;
 use std::fmt::Write as _;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The files of a run directory, in the order they are written.
 pub const RUN_FILES: [&str; 4] = ["events.csv", "timeseries.csv", "summary.json", "manifest.json"];
-
-/// Writes `bytes` to `dir/name` through a temporary file and a rename.
-pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<PathBuf> {
-    let target = dir.join(name);
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, &target)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map(|_| target)
-}
 
 /// `events.csv`: one row per logged event.
 pub fn events_csv(result: &RunResult) -> String {
@@ -60,11 +44,24 @@ pub fn summary_json(result: &RunResult) -> serde_json::Value {
     })
 }
 
+/// The FNV-1a hash of `bytes` (64 bits): a short, stable name for a configuration or a
+/// plan.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// The hash of a resolved configuration, as `manifest.json` records it and default run
+/// directories are named: the first 8 hexadecimal digits of [`fnv1a`] of its TOML.
+pub fn config_hash(loaded: &Loaded) -> String {
+    format!("{:016x}", fnv1a(loaded.config.to_toml().as_bytes()))[..8].to_string()
+}
+
 /// `manifest.json`: what produced the directory.
 pub fn manifest_json(loaded: &Loaded, seed: u64) -> serde_json::Value {
     json!({
         "preyswarm_version": crate::VERSION,
         "seed": seed,
+        "config_hash": config_hash(loaded),
         "source": loaded.source,
         "overrides": loaded.overrides,
         "config": loaded.config,
@@ -78,72 +75,37 @@ fn pretty(v: &serde_json::Value) -> Vec<u8> {
     s.into_bytes()
 }
 
-/// Writes files given by their paths relative to `dir` (with `/` separators), each
-/// atomically and in the order given, creating the directories they need.
-pub fn write_files<'a>(dir: &Path, files: impl IntoIterator<Item = (&'a str, &'a [u8])>) -> std::io::Result<()> {
-    for (path, bytes) in files {
-        let full = dir.join(path);
-        let parent = full.parent().unwrap_or(dir);
-        std::fs::create_dir_all(parent)?;
-        let name = full.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        write_atomic(parent, &name, bytes)?;
-    }
-    Ok(())
+/// Writes the directory `dir` whole from files given by their paths relative to it (with
+/// `/` separators), `manifest.json` last ([`crate::outdir::write_dir`]).
+pub fn write_files<'a>(
+    dir: &Path,
+    existing: Existing<'_>,
+    files: impl IntoIterator<Item = (&'a str, &'a [u8])>,
+) -> Result<(), OutDirError> {
+    crate::outdir::write_dir(dir, existing, files)
 }
 
-/// Writes a whole run directory, creating it if needed (with `trajectory.bin` when the
-/// run was recorded).
-pub fn write_run(dir: &Path, loaded: &Loaded, result: &RunResult) -> std::io::Result<()> {
-    std::fs::create_dir_all(dir)?;
+/// Writes a whole run directory (with `trajectory.bin` when the run was recorded).
+pub fn write_run(dir: &Path, existing: Existing<'_>, loaded: &Loaded, result: &RunResult) -> Result<(), OutDirError> {
+    let events = events_csv(result);
+    let timeseries = timeseries_csv(&result.timeseries, result.robots.iter().map(|r| r.name.as_str()));
+    let summary = pretty(&summary_json(result));
+    let manifest = pretty(&manifest_json(loaded, result.seed));
+    let mut files: Vec<(&str, &[u8])> = vec![
+        (RUN_FILES[0], events.as_bytes()),
+        (RUN_FILES[1], timeseries.as_bytes()),
+        (RUN_FILES[2], &summary),
+        (RUN_FILES[3], &manifest),
+    ];
     if let Some(t) = &result.trajectory {
-        write_atomic(dir, "trajectory.bin", t)?;
+        files.push(("trajectory.bin", t));
     }
-    write_atomic(dir, RUN_FILES[0], events_csv(result).as_bytes())?;
-    write_atomic(
-        dir,
-        RUN_FILES[1],
-        timeseries_csv(&result.timeseries, result.robots.iter().map(|r| r.name.as_str())).as_bytes(),
-    )?;
-    write_atomic(dir, RUN_FILES[2], &pretty(&summary_json(result)))?;
-    write_atomic(dir, RUN_FILES[3], &pretty(&manifest_json(loaded, result.seed)))?;
-    Ok(())
+    write_files(dir, existing, files)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn dir(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("preyswarm-out-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        d
-    }
-
-    fn listing(d: &Path) -> Vec<String> {
-        let mut v: Vec<String> =
-            std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-        v.sort();
-        v
-    }
-
-    #[test]
-    fn an_atomic_write_replaces_the_file_whole() {
-        let d = dir("replace");
-        write_atomic(&d, "a.csv", b"old").unwrap();
-        write_atomic(&d, "a.csv", b"new contents").unwrap();
-        assert_eq!(std::fs::read(d.join("a.csv")).unwrap(), b"new contents");
-        assert_eq!(listing(&d), vec!["a.csv"]);
-    }
-
-    #[test]
-    fn a_failed_write_leaves_neither_a_partial_file_nor_a_temporary_one() {
-        let d = dir("fail");
-        // The target name is taken by a directory: the rename fails.
-        std::fs::create_dir(d.join("events.csv")).unwrap();
-        std::fs::write(d.join("events.csv").join("keep"), b"x").unwrap();
-        assert!(write_atomic(&d, "events.csv", b"data").is_err());
-        assert_eq!(listing(&d), vec!["events.csv"]);
-        assert!(d.join("events.csv").is_dir());
-    }
+/// The test a default-named run directory passes to be replaced: its manifest records the
+/// same configuration (by hash) and seed.
+pub fn same_run(loaded: &Loaded, seed: u64) -> impl Fn(&serde_json::Value) -> bool {
+    let hash = config_hash(loaded);
+    move |m| m["config_hash"].as_str() == Some(hash.as_str()) && m["seed"].as_u64() == Some(seed)
 }

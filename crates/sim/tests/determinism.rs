@@ -6,7 +6,7 @@ use preyswarm_sim::{RunOptions, output, run};
 fn files(preset: &str, seed: u64, dir: &std::path::Path) -> Vec<Vec<u8>> {
     let loaded = Loaded::preset(preset, &[]).unwrap();
     let r = run(&loaded.config, seed, RunOptions::default()).unwrap();
-    output::write_run(dir, &loaded, &r).unwrap();
+    output::write_run(dir, output::Existing::Replace, &loaded, &r).unwrap();
     output::RUN_FILES.iter().map(|f| std::fs::read(dir.join(f)).unwrap()).collect()
 }
 

@@ -272,7 +272,7 @@ fn with_a_perfect_link_the_uploaded_logs_give_the_same_outputs_as_direct_logs() 
         let l = Loaded::preset("thesis-efficiency", &sets).unwrap();
         let r = run(&l.config, 21, RunOptions::default()).unwrap();
         let d = dir.join(files.len().to_string());
-        output::write_run(&d, &l, &r).unwrap();
+        output::write_run(&d, output::Existing::Replace, &l, &r).unwrap();
         files.push((std::fs::read(d.join("events.csv")).unwrap(), std::fs::read(d.join("timeseries.csv")).unwrap(), r));
     }
     assert_eq!(files[0].0, files[1].0);

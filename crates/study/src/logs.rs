@@ -118,8 +118,18 @@ impl RunLogs {
         }
     }
 
-    /// Reads a run directory.
+    /// Reads a run directory: preyswarm's (complete: its `manifest.json`, written last, is
+    /// there) or one with only an `events.csv` from elsewhere.
     pub fn read_dir(dir: &Path) -> Result<RunLogs, LogError> {
+        let ours = ["summary.json", "timeseries.csv", "trajectory.bin"].iter().any(|f| dir.join(f).exists());
+        if ours && !dir.join("manifest.json").exists() {
+            return Err(LogError {
+                file: dir.display().to_string(),
+                line: None,
+                message: "an incomplete run directory (no manifest.json, which preyswarm writes last): run it again"
+                    .into(),
+            });
+        }
         let events_path = dir.join("events.csv");
         let file = events_path.display().to_string();
         let text = std::fs::read_to_string(&events_path).map_err(|e| LogError {

@@ -91,7 +91,7 @@ fn analysing_written_run_directories_gives_the_same_tables_as_the_runs_themselve
             let l = Loaded::preset(preset, &[]).unwrap();
             let r = run(&l.config, 100 + p, RunOptions::default()).unwrap();
             let d = dir.join(format!("{kind}{p}"));
-            output::write_run(&d, &l, &r).unwrap();
+            output::write_run(&d, output::Existing::Replace, &l, &r).unwrap();
             in_process.push(RunLogs::from_result(&r, "x"));
             if kind == "base" { bases.push(d) } else { controls.push(d) }
         }
@@ -107,7 +107,8 @@ fn analysing_written_run_directories_gives_the_same_tables_as_the_runs_themselve
     // And the report is written whole.
     let out = dir.join("report");
     let files = read.files();
-    output::write_files(&out, files.iter().map(|f| (f.path.as_str(), f.bytes.as_slice()))).unwrap();
+    output::write_files(&out, output::Existing::Replace, files.iter().map(|f| (f.path.as_str(), f.bytes.as_slice())))
+        .unwrap();
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     for s in &read.sections {
         for f in &s.figures {
@@ -169,7 +170,7 @@ fn e1_from_memory_and_from_disk_is_the_same_and_replays_the_constants_the_header
         let l = Loaded::preset(preset, &[]).unwrap();
         let r = run(&l.config, 4, RunOptions::default()).unwrap();
         let d = dir.join(preset);
-        output::write_run(&d, &l, &r).unwrap();
+        output::write_run(&d, output::Existing::Replace, &l, &r).unwrap();
         // The manifest's rule is not what the robots ran: the headers are what count.
         let manifest = d.join("manifest.json");
         let text = std::fs::read_to_string(&manifest).unwrap().replace("\"delta\": 0.005", "\"delta\": 0.02");

@@ -2,6 +2,7 @@
 //! random numbers, then refits for the uncertainty.
 
 use super::CalibrateError;
+use super::curvature::{self, Spread};
 use super::objective::{Targets, Term};
 use super::observe::{Simulated, simulate};
 use super::plan::Plan;
@@ -184,10 +185,10 @@ pub fn refit_seed(master: u64, j: u32) -> u64 {
     stream_seed(master, Stream::Statistics, 0xCA11_0000 + j as u64)
 }
 
-/// The targets redrawn within their own sampling errors, for refit `j` (a parametric
-/// bootstrap of the measurements; a measured sd that was not recorded takes the simulated
-/// one at the fit, `sim_sd`).
-pub fn redraw(targets: &Targets, master: u64, j: u32, sim_sd: &dyn Fn(&str) -> f64) -> Targets {
+/// The targets redrawn within their own sampling errors, for refit `j`: a parametric
+/// bootstrap of the measurements, the colony's targets drawn together from their measured
+/// covariance ([`Targets::colony_covariances`] at the fit, `at_fit`).
+pub fn redraw(targets: &Targets, master: u64, j: u32, at_fit: &Simulated) -> Targets {
     let mut rng = stream(master, Stream::Statistics, 0xCA12_0000 + j as u64);
     let mut z = || -> f64 { StandardNormal.sample(&mut rng) };
     let mut t = targets.clone();
@@ -198,9 +199,53 @@ pub fn redraw(targets: &Targets, master: u64, j: u32, sim_sd: &dyn Fn(&str) -> f
         }
         e.mean = mean;
     }
-    for c in &mut t.colony {
-        let sd = c.sd.unwrap_or_else(|| sim_sd(c.name));
-        c.value += z() * sd / c.n.sqrt();
+    let (measured, _) = targets.colony_covariances(at_fit);
+    let p = t.colony.len();
+    let draws = nalgebra::DVector::from_fn(p, |_, _| z());
+    let shift = match measured.clone().cholesky() {
+        Some(ch) => ch.l() * draws,
+        None => nalgebra::DVector::from_fn(p, |i, _| measured[(i, i)].max(0.0).sqrt() * draws[i]),
+    };
+    for (c, dx) in t.colony.iter_mut().zip(shift.iter()) {
+        c.value += dx;
     }
     t
+}
+
+/// The uncertainty from the distance's curvature at the fit `at` (values), on the main fit's
+/// random numbers `seed`: [`curvature::probes`] evaluated (into `trace`, as fit 0), then the
+/// quadratic surface through them and the earlier evaluations of fit 0 near the fit. Each
+/// parameter's spread is in its own units; `None` when no surface could be fitted.
+pub fn curvature(
+    plan: &Plan,
+    targets: &Targets,
+    at: &[f64],
+    seed: u64,
+    trace: &mut Vec<Evaluation>,
+    progress: &dyn Fn(&Evaluation),
+) -> Result<Option<Vec<Spread>>, CalibrateError> {
+    let h = plan.optimiser.curvature_step;
+    let unit: Vec<f64> = plan.parameter.iter().zip(at).map(|(p, &v)| p.unit(v).clamp(0.0, 1.0)).collect();
+    for u in curvature::probes(&unit, h) {
+        let (cost, values, terms, _) =
+            Problem { plan, targets, seed, fit: 0, trace: RefCell::default(), failed: RefCell::default(), progress }
+                .evaluate(&u)?;
+        let e = Evaluation { fit: 0, values, cost, terms };
+        progress(&e);
+        trace.push(e);
+    }
+    let points: Vec<(Vec<f64>, f64)> = trace
+        .iter()
+        .filter(|e| e.fit == 0)
+        .map(|e| (plan.parameter.iter().zip(&e.values).map(|(p, &v)| p.unit(v)).collect(), e.cost))
+        .collect();
+    Ok(curvature::spread(&points, &unit, 2.0 * h).map(|s| {
+        s.into_iter()
+            .zip(&plan.parameter)
+            .map(|(s, p)| match s {
+                Spread::Sd(u) => Spread::Sd(u * (p.max - p.min)),
+                Spread::Undetermined => Spread::Undetermined,
+            })
+            .collect()
+    }))
 }

@@ -5,10 +5,12 @@
 //! bounds, and the optimiser's budget. Every candidate runs the same seeds (common random
 //! numbers), each trial and run with a fresh robot pool drawn from the master seed, so the
 //! fit is to the robot population and the distance ([`objective`]) is smooth enough for
-//! Nelder–Mead ([`fit`]). The uncertainty of each fitted value is the spread of refits,
-//! each on new random numbers and with the targets redrawn within their sampling errors.
+//! Nelder–Mead ([`fit`]). The uncertainty of each fitted value comes from the distance's
+//! curvature at the fit ([`curvature`]) and from the spread of refits, each on new random
+//! numbers and with the targets redrawn within their sampling errors; the larger counts.
 //! What the thesis's plan fits, and why, is docs/model.md §7.14.
 
+pub mod curvature;
 pub mod fit;
 pub mod objective;
 pub mod observe;
@@ -17,9 +19,10 @@ mod report;
 
 pub use observe::CalibrateError;
 
+use curvature::Spread;
 use fit::{Evaluation, FitResult, redraw, refit_seed};
 use objective::Targets;
-use observe::{Simulated, simulate, summarise};
+use observe::{Simulated, simulate};
 use plan::{Data, Plan};
 use std::time::Instant;
 
@@ -34,6 +37,11 @@ pub struct Calibration {
     pub start_terms: Vec<objective::Term>,
     /// The main fit.
     pub fit: FitResult,
+    /// What the distance's curvature at the fit says of each parameter (`None` if skipped or
+    /// if the evaluations near the fit could not determine a surface).
+    pub curvature: Option<Vec<Spread>>,
+    /// Wall-clock seconds spent on the curvature's probes.
+    pub curvature_seconds: f64,
     /// The refits.
     pub refits: Vec<FitResult>,
     /// Every evaluation, fit by fit.
@@ -43,10 +51,10 @@ pub struct Calibration {
 }
 
 impl Calibration {
-    /// Each parameter's uncertainty: the standard deviation of its values over the main fit
-    /// and the refits (`None` without a refit). The main fit counts: where the distance is
-    /// flat or has several minima, refits started from it may settle together elsewhere.
-    pub fn uncertainty(&self) -> Vec<Option<f64>> {
+    /// Each parameter's standard deviation over the main fit and the refits (`None` without
+    /// a refit). The main fit counts: where the distance is flat or has several minima,
+    /// refits started from it may settle together elsewhere.
+    pub fn refit_sd(&self) -> Vec<Option<f64>> {
         (0..self.fit.values.len())
             .map(|k| {
                 let v: Vec<f64> = std::iter::once(&self.fit).chain(&self.refits).map(|r| r.values[k]).collect();
@@ -55,9 +63,33 @@ impl Calibration {
             .collect()
     }
 
-    /// Seconds spent in the main fit and in the refits.
-    pub fn seconds(&self) -> (f64, f64) {
-        (self.fit.seconds, self.refits.iter().map(|r| r.seconds).sum())
+    /// Each parameter's standard deviation from the curvature, where it was determined.
+    pub fn curvature_sd(&self) -> Vec<Option<f64>> {
+        (0..self.fit.values.len())
+            .map(|k| match self.curvature.as_ref().map(|c| c[k]) {
+                Some(Spread::Sd(s)) => Some(s),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// Each parameter's uncertainty: the larger of the curvature's and the refits'
+    /// standard deviations. The curvature measures how sharply the measured data pin the
+    /// value down; the refits add what the simulation's noise and the optimiser leave open.
+    pub fn uncertainty(&self) -> Vec<Option<f64>> {
+        self.curvature_sd()
+            .into_iter()
+            .zip(self.refit_sd())
+            .map(|(c, r)| match (c, r) {
+                (Some(c), Some(r)) => Some(c.max(r)),
+                (c, r) => c.or(r),
+            })
+            .collect()
+    }
+
+    /// Seconds spent in the main fit, on the curvature's probes and in the refits.
+    pub fn seconds(&self) -> (f64, f64, f64) {
+        (self.fit.seconds, self.curvature_seconds, self.refits.iter().map(|r| r.seconds).sum())
     }
 }
 
@@ -70,18 +102,33 @@ pub fn calibrate(plan: &Plan, data: &Data, progress: &dyn Fn(&Evaluation)) -> Re
     let start_terms = targets.terms(&at_start);
     let mut trace = Vec::new();
     let main = fit::fit(plan, &targets, &start, plan.seed, 0, &mut trace, progress)?;
+    let clock = Instant::now();
+    let curvature = match plan.optimiser.curvature_step > 0.0 {
+        true => fit::curvature(plan, &targets, &main.values, plan.seed, &mut trace, progress)?,
+        false => None,
+    };
+    let curvature_seconds = clock.elapsed().as_secs_f64();
     let at_fit = simulate(plan, &fit::sets(plan, &main.values), plan.seed)?;
-    let sim_sd = |name: &str| summarise(&at_fit.colony, name).map_or(0.0, |s| s.1);
     let mut refits = Vec::new();
     for j in 1..=plan.optimiser.refits {
-        let t = redraw(&targets, plan.seed, j, &sim_sd);
+        let t = redraw(&targets, plan.seed, j, &at_fit);
         let from = match plan.optimiser.refit_from {
             plan::RefitFrom::Start => &start,
             plan::RefitFrom::Fit => &main.values,
         };
         refits.push(fit::fit(plan, &t, from, refit_seed(plan.seed, j), j, &mut trace, progress)?);
     }
-    Ok(Calibration { targets, start, start_terms, fit: main, refits, trace, simulated: (at_start, at_fit) })
+    Ok(Calibration {
+        targets,
+        start,
+        start_terms,
+        fit: main,
+        curvature,
+        curvature_seconds,
+        refits,
+        trace,
+        simulated: (at_start, at_fit),
+    })
 }
 
 /// A progress line for a calibration: evaluations made, the best distance so far, elapsed

@@ -1,19 +1,24 @@
 //! The distance between measured and simulated data that a calibration minimises.
 //!
-//! Every colony observable contributes z², with z its simulated mean's distance from the
-//! measured one in units of their combined sampling error (the measured between-run sd over
-//! the measured runs, the simulated one over the simulated runs; the simulated sd stands in
-//! for a measured one that was not recorded). E0 contributes its mean the same way (a
-//! geometric distribution's sd equals its mean), or, declared a constraint, nothing inside
-//! its tolerance and a steep penalty outside; and the Kolmogorov–Smirnov distance between
-//! the simulated and the measured distribution of times (the geometric with the measured
-//! mean when only a summary was measured), in units of its 5 % critical value for the
-//! measured trials.
+//! The colony's observables contribute together, as the squared Mahalanobis distance
+//! dᵀ C⁻¹ d between the simulated and the measured means, with C the covariance of that
+//! difference: the measured runs' covariance over their number plus the simulated runs'
+//! over theirs. The observables are correlated (prey retrieved, prey left lying and ν all
+//! follow the same retrievals), and counting each as an independent z² would count the
+//! same evidence several times and make the fit overconfident. Where the measured runs are
+//! only summaries, their covariance is the simulated runs' correlation scaled by the
+//! measured sds (the simulated sd stands in for a measured one that was not recorded).
+//! E0 contributes its mean as a z² (a geometric distribution's sd equals its mean), or,
+//! declared a constraint, nothing inside its tolerance and a steep penalty outside; and the
+//! Kolmogorov–Smirnov distance between the simulated and the measured distribution of times
+//! (the geometric with the measured mean when only a summary was measured), in units of its
+//! 5 % critical value for the measured trials.
 
-use super::observe::{OBSERVABLES, Simulated, summarise};
+use super::observe::{ColonyObs, OBSERVABLES, Simulated, summarise};
 use super::plan::{Data, Plan};
 use crate::logs::Trial;
 use crate::stats::{self, Geometric};
+use nalgebra::{DMatrix, DVector};
 
 /// The measured distribution of E0's times.
 #[derive(Clone, Debug, PartialEq)]
@@ -89,6 +94,9 @@ pub struct Targets {
     pub e0: Option<E0Target>,
     /// The colony's.
     pub colony: Vec<ColonyTarget>,
+    /// The measured runs' covariance between the colony targets (in their order, one run's
+    /// values against another's, not divided by the runs), when runs were measured.
+    pub colony_cov: Option<DMatrix<f64>>,
 }
 
 /// One term of the distance.
@@ -135,15 +143,18 @@ impl Targets {
             }
         });
         let mut colony = Vec::new();
+        let mut colony_cov = None;
         if let Some(c) = &plan.colony {
             match &data.colony_runs {
                 Some(runs) => {
-                    let obs: Vec<_> = runs.iter().map(|r| super::observe::ColonyObs::of(r, c.window_s)).collect();
+                    let obs: Vec<_> = runs.iter().map(|r| ColonyObs::of(r, c.window_s)).collect();
                     for name in OBSERVABLES {
                         if let Some((value, sd)) = summarise(&obs, name) {
                             colony.push(ColonyTarget { name, value, sd: Some(sd), n: obs.len() as f64 });
                         }
                     }
+                    let names: Vec<&str> = colony.iter().map(|t| t.name).collect();
+                    colony_cov = covariance(&obs, &names);
                 }
                 None => {
                     let given = [&c.searching, &c.prey_in_arena, &c.retrieved_fraction, &c.nu];
@@ -155,7 +166,39 @@ impl Targets {
                 }
             }
         }
-        Targets { e0, colony }
+        Targets { e0, colony, colony_cov }
+    }
+
+    /// The covariance of the measured colony means (the measured runs' covariance over
+    /// their number; without measured runs, the simulated runs' correlation scaled by the
+    /// measured sds, the simulated ones standing in where none was given), and of the
+    /// simulated means, both in the order of [`Targets::colony`].
+    pub fn colony_covariances(&self, sim: &Simulated) -> (DMatrix<f64>, DMatrix<f64>) {
+        let names: Vec<&str> = self.colony.iter().map(|t| t.name).collect();
+        let p = names.len();
+        let n_sim = sim.colony.len().max(1) as f64;
+        let sim_sd: Vec<f64> = names.iter().map(|n| summarise(&sim.colony, n).map_or(0.0, |s| s.1)).collect();
+        let sim_cov = covariance(&sim.colony, &names)
+            .unwrap_or_else(|| DMatrix::from_fn(p, p, |i, j| if i == j { sim_sd[i] * sim_sd[i] } else { 0.0 }));
+        let n = |i: usize| self.colony[i].n.max(1.0);
+        let measured = match &self.colony_cov {
+            Some(c) => DMatrix::from_fn(p, p, |i, j| c[(i, j)] / (n(i) * n(j)).sqrt()),
+            None => {
+                let sd: Vec<f64> = (0..p).map(|i| self.colony[i].sd.unwrap_or(sim_sd[i])).collect();
+                let corr = |i: usize, j: usize| {
+                    let v = sim_cov[(i, i)] * sim_cov[(j, j)];
+                    if i == j {
+                        1.0
+                    } else if v > 0.0 {
+                        sim_cov[(i, j)] / v.sqrt()
+                    } else {
+                        0.0
+                    }
+                };
+                DMatrix::from_fn(p, p, |i, j| corr(i, j) * sd[i] * sd[j] / (n(i) * n(j)).sqrt())
+            }
+        };
+        (measured, sim_cov / n_sim)
     }
 
     /// The terms of the distance of `sim` from the targets.
@@ -180,23 +223,68 @@ impl Targets {
             let critical = 1.358 * (1.0 / e.n + 1.0 / times.len() as f64).sqrt();
             terms.push(Term { name: "e0_ks".into(), measured: 0.0, simulated: d, value: (d / critical).powi(2) });
         }
-        for t in &self.colony {
-            let Some((m, sd_sim)) = summarise(&sim.colony, t.name) else {
-                terms.push(Term { name: t.name.into(), measured: t.value, simulated: f64::NAN, value: 1e6 });
-                continue;
-            };
-            let sd_meas = t.sd.unwrap_or(sd_sim);
-            let se = (sd_meas * sd_meas / t.n + sd_sim * sd_sim / sim.colony.len() as f64).sqrt();
-            let se = se.max(1e-6 * t.value.abs().max(1e-9));
-            terms.push(Term {
-                name: t.name.into(),
-                measured: t.value,
-                simulated: m,
-                value: ((m - t.value) / se).powi(2),
-            });
-        }
+        terms.extend(self.colony_terms(sim));
         terms
     }
+
+    /// The colony's terms: each target's share dᵢ·(C⁻¹d)ᵢ of the Mahalanobis distance
+    /// (a share may be negative where correlated targets pull opposite ways; the shares sum
+    /// to the distance). A target the simulation gives no value for costs 10⁶.
+    fn colony_terms(&self, sim: &Simulated) -> Vec<Term> {
+        let means: Vec<Option<f64>> = self.colony.iter().map(|t| summarise(&sim.colony, t.name).map(|s| s.0)).collect();
+        let (measured, simulated) = self.colony_covariances(sim);
+        let have: Vec<usize> = (0..self.colony.len()).filter(|&i| means[i].is_some()).collect();
+        let k = have.len();
+        let d = DVector::from_fn(k, |a, _| means[have[a]].unwrap_or(0.0) - self.colony[have[a]].value);
+        let mut c = DMatrix::from_fn(k, k, |a, b| measured[(have[a], have[b])] + simulated[(have[a], have[b])]);
+        for a in 0..k {
+            // A floor on each variance, so that a target no run varies in stays finite.
+            let floor = (1e-6 * self.colony[have[a]].value.abs().max(1e-9)).powi(2);
+            c[(a, a)] = c[(a, a)].max(floor);
+        }
+        let w = match c.clone().cholesky() {
+            Some(ch) => ch.solve(&d),
+            // Not positive definite (fewer runs than targets, say): the targets independent.
+            None => DVector::from_fn(k, |a, _| d[a] / c[(a, a)]),
+        };
+        self.colony
+            .iter()
+            .enumerate()
+            .map(|(i, t)| match have.iter().position(|&h| h == i) {
+                Some(a) => {
+                    Term { name: t.name.into(), measured: t.value, simulated: d[a] + t.value, value: d[a] * w[a] }
+                }
+                None => Term { name: t.name.into(), measured: t.value, simulated: f64::NAN, value: 1e6 },
+            })
+            .collect()
+    }
+}
+
+/// One run's value of observable `name` (retrieved fraction: that run's own).
+fn per_run(o: &ColonyObs, name: &str) -> Option<f64> {
+    match name {
+        "searching" => o.searching,
+        "prey_in_arena" => o.prey_in_arena,
+        "nu" => o.nu,
+        "retrieved_fraction" => o.appeared.filter(|&a| a > 0).map(|a| o.retrieved as f64 / a as f64),
+        _ => None,
+    }
+}
+
+/// The covariance between observables `names` over the runs that have them all (`None`
+/// with fewer than two such runs).
+pub fn covariance(obs: &[ColonyObs], names: &[&str]) -> Option<DMatrix<f64>> {
+    let rows: Vec<Vec<f64>> =
+        obs.iter().filter_map(|o| names.iter().map(|n| per_run(o, n)).collect::<Option<Vec<f64>>>()).collect();
+    if rows.len() < 2 {
+        return None;
+    }
+    let p = names.len();
+    let n = rows.len() as f64;
+    let mean: Vec<f64> = (0..p).map(|i| rows.iter().map(|r| r[i]).sum::<f64>() / n).collect();
+    Some(DMatrix::from_fn(p, p, |i, j| {
+        rows.iter().map(|r| (r[i] - mean[i]) * (r[j] - mean[j])).sum::<f64>() / (n - 1.0)
+    }))
 }
 
 /// sup |F_sim − F_ref| over every jump of the simulated distribution (unfound trials never
@@ -256,5 +344,55 @@ mod tests {
         let half: Vec<Option<f64>> = vec![Some(1.0), None];
         let d = ks_distance(&half, &Reference::Trials(vec![trial(1.0, true), trial(2.0, true)]));
         assert!((d - 0.5).abs() < 1e-12, "{d}");
+    }
+
+    fn obs(searching: f64, prey: f64) -> ColonyObs {
+        ColonyObs { searching: Some(searching), prey_in_arena: Some(prey), retrieved: 0, appeared: None, nu: None }
+    }
+
+    #[test]
+    fn correlated_colony_targets_count_once_as_a_mahalanobis_distance() {
+        // Simulated runs in which prey in the arena follows robots searching closely.
+        let runs = [(3.5, 2.0), (3.7, 2.5), (3.6, 2.1), (3.9, 3.1), (3.4, 1.6), (3.8, 2.9)];
+        let sim = Simulated { e0: vec![], e0_cap_s: 0.0, colony: runs.iter().map(|&(a, b)| obs(a, b)).collect() };
+        let target = |name, value, sd| ColonyTarget { name, value, sd: Some(sd), n: 10.0 };
+        let targets = Targets {
+            e0: None,
+            colony: vec![target("searching", 3.5, 0.2), target("prey_in_arena", 1.9, 0.6)],
+            colony_cov: None,
+        };
+        // By hand: means, covariances of the simulated runs, the measured one from the
+        // simulated correlation and the measured sds, then d C⁻¹ d for two targets.
+        let n = runs.len() as f64;
+        let (ma, mb) = (runs.iter().map(|r| r.0).sum::<f64>() / n, runs.iter().map(|r| r.1).sum::<f64>() / n);
+        let cov = |f: &dyn Fn(&(f64, f64)) -> f64, g: &dyn Fn(&(f64, f64)) -> f64, mf: f64, mg: f64| {
+            runs.iter().map(|r| (f(r) - mf) * (g(r) - mg)).sum::<f64>() / (n - 1.0)
+        };
+        let (saa, sbb, sab) =
+            (cov(&|r| r.0, &|r| r.0, ma, ma), cov(&|r| r.1, &|r| r.1, mb, mb), cov(&|r| r.0, &|r| r.1, ma, mb));
+        let rho = sab / (saa * sbb).sqrt();
+        let c11 = 0.04 / 10.0 + saa / n;
+        let c22 = 0.36 / 10.0 + sbb / n;
+        let c12 = rho * 0.2 * 0.6 / 10.0 + sab / n;
+        let (d1, d2) = (ma - 3.5, mb - 1.9);
+        let expected = (d1 * d1 * c22 - 2.0 * d1 * d2 * c12 + d2 * d2 * c11) / (c11 * c22 - c12 * c12);
+        let terms = targets.terms(&sim);
+        let total: f64 = terms.iter().map(|t| t.value).sum();
+        assert!((total - expected).abs() < 1e-9 * expected, "{total} vs {expected}");
+        assert!(rho > 0.9);
+        // Both simulated above their targets, as their correlation makes likely: counted as
+        // independent z², the same evidence would weigh more.
+        let independent = d1 * d1 / c11 + d2 * d2 / c22;
+        assert!(independent > 1.5 * total, "{independent} vs {total}");
+        // With a measured covariance that is diagonal and no simulated correlation, each
+        // target is its own z² again.
+        let flat = Simulated { colony: vec![obs(3.6, 2.0), obs(3.6, 3.0), obs(3.8, 2.5), obs(3.4, 2.5)], ..sim };
+        let diag =
+            Targets { colony_cov: Some(DMatrix::from_diagonal(&DVector::from_vec(vec![0.04, 0.36]))), ..targets };
+        let t = diag.terms(&flat);
+        let z1 = (3.6f64 - 3.5).powi(2) / (0.004 + (0.08 / 3.0) / 4.0);
+        assert!((t[0].value - z1).abs() < 1e-9, "{} vs {z1}", t[0].value);
+        let z2 = (2.5f64 - 1.9).powi(2) / (0.036 + (0.5 / 3.0) / 4.0);
+        assert!((t[1].value - z2).abs() < 1e-9, "{} vs {z2}", t[1].value);
     }
 }

@@ -163,6 +163,10 @@ pub struct OptimiserPlan {
     /// Times the search restarts from its best point with a fresh simplex half the size,
     /// after it stops (a simplex collapsed by noise then gets another chance).
     pub restarts: u32,
+    /// The uncertainty from the distance's curvature: probes this far from the fit (a
+    /// fraction of each parameter's range) and a quadratic surface through every evaluation
+    /// within twice that; 0 skips it.
+    pub curvature_step: f64,
 }
 
 impl Default for OptimiserPlan {
@@ -175,6 +179,7 @@ impl Default for OptimiserPlan {
             design: 0,
             refit_from: RefitFrom::Start,
             restarts: 1,
+            curvature_step: 0.15,
         }
     }
 }
@@ -311,11 +316,12 @@ impl Plan {
             || o.refits > 20
             || o.design > 4096
             || o.restarts > 10
+            || !(0.0..=0.3).contains(&o.curvature_step)
         {
             return Err(bad(
                 "optimiser",
                 format!("{o:?}"),
-                "max_iters ≥ 1, 0 < step ≤ 1, sd_tolerance ≥ 0, refits ≤ 20, design ≤ 4096, restarts ≤ 10",
+                "max_iters ≥ 1, 0 < step ≤ 1, sd_tolerance ≥ 0, refits ≤ 20, design ≤ 4096, restarts ≤ 10, 0 ≤ curvature_step ≤ 0.3",
             ));
         }
         Ok(())

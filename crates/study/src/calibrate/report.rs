@@ -41,11 +41,12 @@ impl Calibration {
     fn fit_table(&self, plan: &Plan) -> Table {
         let mut t = Table::new(
             "calibration_fit",
-            "Each parameter: its bounds, the start, the fitted value and its uncertainty (the standard deviation over the fit and the refits, each refit on new random numbers with the targets redrawn within their sampling errors), and each refit's value.",
-            &["key", "min", "max", "start", "fitted", "sd", "refits"],
+            "Each parameter: its bounds, the start, the fitted value and its uncertainty sd, the larger of sd_curvature (from the distance's curvature at the fit, 2·H⁻¹; `undetermined`: near the fit the distance is too flat or too noisy to show one) and sd_refits (the standard deviation over the fit and the refits, each refit on new random numbers with the targets redrawn within their sampling errors), and each refit's value.",
+            &["key", "min", "max", "start", "fitted", "sd", "sd_curvature", "sd_refits", "refits"],
             true,
         );
         let sd = self.uncertainty();
+        let by_refits = self.refit_sd();
         for (k, p) in plan.parameter.iter().enumerate() {
             let refits: Vec<String> = self.refits.iter().map(|r| format!("{:.4}", r.values[k])).collect();
             t.push(vec![
@@ -55,6 +56,12 @@ impl Calibration {
                 format!("{:.4}", self.start[k]),
                 format!("{:.4}", self.fit.values[k]),
                 sd[k].map_or("—".into(), |s| format!("{s:.4}")),
+                match self.curvature.as_ref().map(|c| c[k]) {
+                    Some(super::curvature::Spread::Sd(s)) => format!("{s:.4}"),
+                    Some(super::curvature::Spread::Undetermined) => "undetermined".into(),
+                    None => "—".into(),
+                },
+                by_refits[k].map_or("—".into(), |s| format!("{s:.4}")),
                 refits.join(" "),
             ]);
         }
@@ -145,7 +152,7 @@ impl Calibration {
             id: "calibration".into(),
             title: "Calibration".into(),
             paragraphs: vec![format!(
-                "Fitted {} by Nelder–Mead on common random numbers (master seed {}): {} evaluations, distance {:.3} (at the start {:.3}); {} refits for the uncertainty. Every trial and run draws a fresh robot pool from the master seed, so the fit is to the robot population, not to particular robots.",
+                "Fitted {} by Nelder–Mead on common random numbers (master seed {}): {} evaluations, distance {:.3} (at the start {:.3}); the uncertainty from the distance's curvature at the fit and {} refits. Every trial and run draws a fresh robot pool from the master seed, so the fit is to the robot population, not to particular robots.",
                 summary.join(", "),
                 plan.seed,
                 self.fit.evaluations,
@@ -157,6 +164,7 @@ impl Calibration {
             figures: self.cdf_figure().into_iter().collect(),
         };
         let hash = crate::sensitivity::plan::fnv1a(plan_text.as_bytes());
+        let (by_curvature, by_refits) = (self.curvature_sd(), self.refit_sd());
         Report {
             title: "preyswarm — calibration".into(),
             intro: vec![format!("preyswarm {}.", crate::VERSION)],
@@ -168,6 +176,7 @@ impl Calibration {
                 "seed": plan.seed,
                 "parameters": plan.parameter.iter().enumerate().map(|(k, p)| json!({
                     "key": p.key, "fitted": self.fit.values[k], "sd": sd[k], "start": self.start[k],
+                    "sd_curvature": by_curvature[k], "sd_refits": by_refits[k],
                 })).collect::<Vec<_>>(),
                 "distance": self.fit.cost,
                 "evaluations": self.fit.evaluations,

@@ -581,7 +581,4 @@ impl Sensitivity {
     }
 }
 
-/// FNV-1a, 64 bits: the plan's hash in the manifest.
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
-}
+pub use preyswarm_sim::output::fnv1a;

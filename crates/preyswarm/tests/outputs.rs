@@ -1,0 +1,142 @@
+//! Output directories: complete and from one run, or absent; occupied ones refused; a
+//! failed standard output never exits 0.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn preyswarm_in(cwd: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_preyswarm")).current_dir(cwd).args(args).output().expect("the binary runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("preyswarm-outputs-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn listing(d: &Path) -> Vec<String> {
+    let mut v: Vec<String> =
+        std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    v.sort();
+    v
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
+}
+
+#[test]
+fn default_run_directories_are_named_by_configuration_and_replaced_only_by_the_same_run() {
+    let d = tmp("default");
+    let ok = |args: &[&str]| {
+        let o = preyswarm_in(&d, args);
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    let plain = ["run", "--preset", "thesis-efficiency", "-q", "--set", "run.duration=300"];
+    ok(&plain);
+    ok(&plain);
+    let runs = listing(&d.join("runs"));
+    assert_eq!(runs.len(), 1, "{runs:?}");
+    assert!(runs[0].starts_with("thesis-efficiency-s1-"), "{runs:?}");
+    // Another configuration gets another name.
+    ok(&[&plain[..], &["--set", "colony.robots=5"]].concat());
+    assert_eq!(listing(&d.join("runs")).len(), 2);
+    let manifest = json(&d.join("runs").join(&runs[0]).join("manifest.json"));
+    assert!(runs[0].ends_with(manifest["config_hash"].as_str().unwrap()), "{runs:?} {manifest}");
+    // A named directory that holds another run is refused, untouched…
+    let out = d.join("mine");
+    ok(&[&plain[..], &["--record", "--out", out.to_str().unwrap()]].concat());
+    let before = listing(&out);
+    assert!(before.contains(&"trajectory.bin".to_string()));
+    let o = preyswarm_in(&d, &[&plain[..], &["--seed", "2", "--out", out.to_str().unwrap()]].concat());
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("mine") && e.contains("--force"), "{e}");
+    assert_eq!(json(&out.join("manifest.json"))["seed"], 1);
+    // …and replaced whole with --force: no stale recording survives.
+    ok(&[&plain[..], &["--seed", "2", "--force", "--out", out.to_str().unwrap()]].concat());
+    assert_eq!(json(&out.join("manifest.json"))["seed"], 2);
+    assert_eq!(json(&out.join("summary.json"))["seed"], 2);
+    assert!(!out.join("trajectory.bin").exists(), "{:?}", listing(&out));
+    assert_eq!(listing(&d), ["mine", "runs"]);
+}
+
+#[test]
+fn a_full_standard_output_fails_the_command_but_its_files_land() {
+    let d = tmp("full");
+    let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") else { return };
+    let o = Command::new(env!("CARGO_BIN_EXE_preyswarm"))
+        .current_dir(&d)
+        .args(["run", "--preset", "thesis-control", "--set", "run.duration=120", "--out", "r"])
+        .stdout(Stdio::from(full))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("standard output"));
+    assert_eq!(json(&d.join("r/manifest.json"))["seed"], 1);
+    for args in [&["presets"][..], &["config", "--preset", "thesis-vdr"]] {
+        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_preyswarm")).args(args).stdout(Stdio::from(full)).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+    }
+}
+
+#[test]
+fn analyse_refuses_an_incomplete_run_directory() {
+    let d = tmp("incomplete");
+    let o = preyswarm_in(&d, &["run", "--preset", "thesis-control", "--set", "run.duration=300", "--out", "c"]);
+    assert!(o.status.success());
+    std::fs::remove_file(d.join("c/manifest.json")).unwrap();
+    let o = preyswarm_in(&d, &["analyse", "--base", "c", "--control", "c", "--out", "a"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("manifest.json") && e.contains("incomplete"), "{e}");
+    assert!(!d.join("a").exists());
+}
+
+/// A run killed at random moments while it replaces a directory leaves the old run or the
+/// new one, whole, never a mixture, and no temporary once a run completes.
+#[test]
+fn a_killed_run_leaves_the_previous_directory_or_the_new_one_never_a_mixture() {
+    let d = tmp("killed");
+    let base = ["run", "--preset", "thesis-efficiency", "-q", "--record", "--set", "colony.robots=20"];
+    let o = preyswarm_in(&d, &[&base[..], &["--set", "run.duration=600", "--out", "r"]].concat());
+    assert!(o.status.success());
+    let check = |what: &str| {
+        let (m, s) = (json(&d.join("r/manifest.json")), json(&d.join("r/summary.json")));
+        assert_eq!(m["seed"], s["seed"], "{what}: manifest and summary of different runs");
+        let duration = m["config"]["run"]["duration"].as_f64().unwrap();
+        let rows = std::fs::read_to_string(d.join("r/timeseries.csv")).unwrap().lines().count();
+        assert_eq!(rows as f64, duration + 2.0, "{what}: the time series of another run");
+        assert!(d.join("r/trajectory.bin").exists(), "{what}");
+        m["seed"].as_u64().unwrap()
+    };
+    let mut last = check("first");
+    assert_eq!(last, 1);
+    for k in 0..8u64 {
+        // A longer run with another seed, killed after 0.2 … 3 s.
+        let seed = (2 + k).to_string();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_preyswarm"))
+            .current_dir(&d)
+            .args(base)
+            .args(["--set", "run.duration=4000", "--seed", &seed, "--force", "--out", "r"])
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(200 + (k * 373) % 2800));
+        let _ = child.kill();
+        child.wait().unwrap();
+        // The run before, or this one if it finished before the kill.
+        let now = check(&format!("kill {k}"));
+        assert!(now == last || now == 2 + k, "kill {k}: seed {now}, expected {last} or {}", 2 + k);
+        last = now;
+    }
+    // A complete run afterwards clears what the killed ones left.
+    let o = preyswarm_in(
+        &d,
+        &[&base[..], &["--set", "run.duration=300", "--seed", "99", "--force", "--out", "r"]].concat(),
+    );
+    assert!(o.status.success());
+    assert_eq!(check("last"), 99);
+    assert_eq!(listing(&d), ["r"]);
+}
