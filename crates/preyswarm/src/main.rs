@@ -730,10 +730,15 @@ fn calibrate_cmd(a: &CalibrateArgs) -> Result<()> {
     for (name, toml) in found.configurations(&plan)? {
         extra.push(preyswarm_report::OutFile { path: name, bytes: toml.into_bytes() });
     }
-    let sd = found.uncertainty();
+    let (sd, half) = (found.uncertainty(), found.half_width_95());
     let mut lines = Vec::new();
     for (k, p) in plan.parameter.iter().enumerate() {
-        let unc = sd[k].map_or(String::new(), |s| format!(" ± {s:.4}"));
+        let unc = match (sd[k], half[k]) {
+            (Some(s), Some(h)) => {
+                format!(" ± {s:.4} (95 %: {:.4} – {:.4})", found.fit.values[k] - h, found.fit.values[k] + h)
+            }
+            _ => String::new(),
+        };
         lines.push(format!("{} = {:.4}{unc} (start {:.4})", p.key, found.fit.values[k], found.start[k]));
     }
     for t in &found.fit.terms {

@@ -123,10 +123,10 @@ pub struct ColonyParams {
     pub start_inner: f64,
     /// See `start_inner`; the annulus grows if the robots do not fit.
     pub start_outer: f64,
-    /// Seed of the pool's traits, when it is not the run's seed: a campaign sets it to its
-    /// master seed so that MindK is the same robot in every run.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub pool_seed: Option<u64>,
+    /// Seed of the pool's traits: MindK is the same robot in every run, whatever the run's
+    /// seed, until this changes. A campaign sets it from its master seed; a calibration
+    /// draws a fresh pool per trial and run.
+    pub pool_seed: u64,
 }
 
 impl Default for ColonyParams {
@@ -137,7 +137,7 @@ impl Default for ColonyParams {
             start: Start::Rest,
             start_inner: 0.2,
             start_outer: 0.3,
-            pool_seed: None,
+            pool_seed: 1,
         }
     }
 }
@@ -154,7 +154,12 @@ impl Params for ColonyParams {
             "outer radius of that annulus (it grows if the robots do not fit)",
             Provenance::Choice,
         ),
-        Param::new("pool_seed", "", "seed of the pool's traits when it is not the run's seed", Provenance::Choice),
+        Param::new(
+            "pool_seed",
+            "",
+            "seed of the pool's traits: the same robots in every run, whatever its seed, until it changes",
+            Provenance::Choice,
+        ),
     ];
 
     fn check(&self, c: &Check) -> Result<(), RangeError> {
@@ -258,18 +263,35 @@ pub enum ConfigError {
     UnknownPreset(String),
 }
 
+/// `text` as an error echoes it: whole if short, else its start and its length, so that a
+/// huge key or value never floods the terminal.
+pub fn shorten(text: &str) -> std::borrow::Cow<'_, str> {
+    const KEEP: usize = 120;
+    if text.len() <= 2 * KEEP {
+        return text.into();
+    }
+    let mut end = KEEP;
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}… ({} bytes in all)", &text[..end], text.len()).into()
+}
+
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = shorten;
         match self {
-            ConfigError::Io { file, message } => write!(f, "{file}: cannot read: {message}"),
-            ConfigError::Syntax { file, message } => write!(f, "{file}: not valid TOML: {}", message.trim_end()),
-            ConfigError::BadSet { arg, message } => write!(f, "--set {arg}: {message}"),
-            ConfigError::Key { file, key, message } => write!(f, "{file}: key `{key}`: {message}"),
+            ConfigError::Io { file, message } => write!(f, "{}: cannot read: {}", s(file), s(message)),
+            ConfigError::Syntax { file, message } => {
+                write!(f, "{}: not valid TOML: {}", s(file), s(message.trim_end()))
+            }
+            ConfigError::BadSet { arg, message } => write!(f, "--set {}: {}", s(arg), s(message)),
+            ConfigError::Key { file, key, message } => write!(f, "{}: key `{}`: {}", s(file), s(key), s(message)),
             ConfigError::Range { file, key, value, allowed } => {
-                write!(f, "{file}: key `{key}` = {value} is out of range: {allowed}")
+                write!(f, "{}: key `{}` = {} is out of range: {allowed}", s(file), s(key), s(value))
             }
             ConfigError::UnknownPreset(n) => {
-                write!(f, "no preset named `{n}`; the presets are: {}", crate::presets::names().join(", "))
+                write!(f, "no preset named `{}`; the presets are: {}", s(n), crate::presets::names().join(", "))
             }
         }
     }
@@ -349,21 +371,35 @@ pub struct Loaded {
     pub overrides: Vec<String>,
 }
 
-/// Parses a `--set` value: a TOML value if it is one (number, boolean, string in quotes,
-/// array, inline table), otherwise the bare word as a string.
-fn parse_value(text: &str) -> toml::Value {
+/// Parses a `--set` value: one TOML value if it is one (number, boolean, string in quotes,
+/// array, inline table), otherwise a bare word as a string. Anything else (a second key
+/// after a newline, a table header) is refused, never spliced into the configuration.
+fn parse_value(text: &str) -> Result<toml::Value, &'static str> {
     let doc = format!("v = {text}");
     match doc.parse::<toml::Table>() {
-        Ok(mut t) => t.remove("v").unwrap_or_else(|| toml::Value::String(text.to_string())),
-        Err(_) => toml::Value::String(text.to_string()),
+        Ok(mut t) if t.len() == 1 => t.remove("v").ok_or("the value must be one TOML value"),
+        Ok(_) => Err("the value must be one TOML value, not several lines of keys"),
+        Err(_) if text.chars().any(|c| c.is_control()) => {
+            Err("the value has a control character (a newline, say): give one TOML value")
+        }
+        Err(_) if text.starts_with(['[', '{', '"', '\'']) => {
+            Err("the value is not valid TOML (a string in quotes, an array or an inline table)")
+        }
+        Err(_) => Ok(toml::Value::String(text.to_string())),
     }
 }
+
+/// The most parts a `--set` key path may have (the deepest key has four).
+pub const MAX_KEY_PARTS: usize = 8;
 
 /// Applies one `key.path=value` override to a TOML table.
 pub fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> {
     let bad = |message: &str| ConfigError::BadSet { arg: arg.to_string(), message: message.to_string() };
     let (key, value) = arg.split_once('=').ok_or_else(|| bad("expected key.path=value"))?;
     let key = key.trim();
+    if key.split('.').nth(MAX_KEY_PARTS).is_some() {
+        return Err(bad(&format!("a key path has at most {MAX_KEY_PARTS} parts")));
+    }
     let parts: Vec<&str> = key.split('.').collect();
     if key.is_empty() || parts.iter().any(|p| p.is_empty()) {
         return Err(bad("the key must be a dotted path such as colony.robots"));
@@ -376,7 +412,8 @@ pub fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> 
             _ => return Err(bad(&format!("`{part}` is a value, not a section"))),
         };
     }
-    t.insert(parts[parts.len() - 1].to_string(), parse_value(value.trim()));
+    let value = parse_value(value.trim()).map_err(bad)?;
+    t.insert(parts[parts.len() - 1].to_string(), value);
     Ok(())
 }
 
@@ -519,8 +556,7 @@ impl Config {
     }
 
     /// Each key's value as written in TOML (`2400.0`, `"vdr"`, `{ dist = "normal", ... }`),
-    /// by full dotted key; a key left out of the file (`colony.pool_seed` when unset) is
-    /// absent.
+    /// by full dotted key; a key left out of the file is absent.
     pub fn values(&self) -> std::collections::BTreeMap<String, String> {
         let table = toml::Table::try_from(self).expect("a configuration always serialises");
         let mut out = std::collections::BTreeMap::new();

@@ -75,8 +75,7 @@ impl Sim {
         let n = members.len();
         let poses = nest_poses(&wp, n, config.colony.start_inner, config.colony.start_outer)
             .ok_or(RunError::NoRoom { robots: n })?;
-        let pool_seed = config.colony.pool_seed.unwrap_or(seed);
-        let traits: Vec<Traits> = members.iter().map(|&id| config.traits.draw(pool_seed, id)).collect();
+        let traits: Vec<Traits> = members.iter().map(|&id| config.traits.draw(config.colony.pool_seed, id)).collect();
         let bodies: Vec<_> = traits.iter().zip(&poses).map(|(&t, &(pos, heading))| (t, pos, heading)).collect();
         let seconds = config.run.duration.ceil() as u32;
         let schedule = PreySchedule::generate(&wp.prey, seconds, seed);

@@ -17,12 +17,14 @@ use serde::{Deserialize, Serialize};
 pub struct UplinkParams {
     /// Upload the logs over the simulated link; when false, logs are taken directly.
     pub enabled: bool,
-    /// Chance that a data packet is lost.
+    /// Chance that a packet is lost: a data packet, and an acknowledgement too unless
+    /// `ack_loss` says otherwise.
     pub loss: f64,
     /// Chance that a data packet that arrives is corrupted.
     pub corruption: f64,
-    /// Chance that an acknowledgement is lost.
-    pub ack_loss: f64,
+    /// Chance that an acknowledgement is lost, if not `loss`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ack_loss: Option<f64>,
     /// Chance that an acknowledgement that arrives is corrupted.
     pub ack_corruption: f64,
     /// How long the robot waits for an acknowledgement, in seconds.
@@ -39,7 +41,7 @@ impl Default for UplinkParams {
             enabled: true,
             loss: 0.05,
             corruption: 0.02,
-            ack_loss: 0.05,
+            ack_loss: None,
             ack_corruption: 0.02,
             timeout: 1.0,
             tries: 10,
@@ -56,9 +58,14 @@ impl Params for UplinkParams {
             "upload the logs over the simulated link (false: take them directly)",
             Provenance::Choice,
         ),
-        Param::new("loss", "", "chance that a data packet is lost", Provenance::Choice),
+        Param::new(
+            "loss",
+            "",
+            "chance that a packet is lost: data, and acknowledgements unless ack_loss is set",
+            Provenance::Choice,
+        ),
         Param::new("corruption", "", "chance that a data packet that arrives is corrupted", Provenance::Choice),
-        Param::new("ack_loss", "", "chance that an acknowledgement is lost", Provenance::Choice),
+        Param::new("ack_loss", "", "chance that an acknowledgement is lost (unset: loss)", Provenance::Choice),
         Param::new(
             "ack_corruption",
             "",
@@ -73,7 +80,9 @@ impl Params for UplinkParams {
     fn check(&self, c: &Check) -> Result<(), RangeError> {
         c.probability("loss", self.loss)?;
         c.probability("corruption", self.corruption)?;
-        c.probability("ack_loss", self.ack_loss)?;
+        if let Some(l) = self.ack_loss {
+            c.probability("ack_loss", l)?;
+        }
         c.probability("ack_corruption", self.ack_corruption)?;
         c.within("timeout", self.timeout, 0.001, 3600.0, "must be in [0.001, 3600] s")?;
         let half = self.timeout / 2.0;
@@ -125,7 +134,7 @@ impl<R: rand::Rng> Channel<R> {
 
     /// An acknowledgement crosses the link (or not).
     pub fn ack(&mut self, p: Packet) -> Option<Packet> {
-        let (l, c) = (self.params.ack_loss, self.params.ack_corruption);
+        let (l, c) = (self.params.ack_loss.unwrap_or(self.params.loss), self.params.ack_corruption);
         self.carry(p, l, c)
     }
 }
@@ -217,7 +226,7 @@ pub fn link_table(base: &UplinkParams, losses: &[f64], trials: u32, records: u32
         .iter()
         .enumerate()
         .map(|(k, &loss)| {
-            let params = UplinkParams { loss, ack_loss: loss, ..*base };
+            let params = UplinkParams { loss, ack_loss: None, ..*base };
             let mut row =
                 LinkRow { loss, trials, whole: 0, lost: 0, altered: 0, mean_time_s: 0.0, mean_packets_sent: 0.0 };
             for t in 0..trials {

@@ -127,6 +127,34 @@ fn malformed_text_and_set_arguments_are_reported() {
 }
 
 #[test]
+fn a_set_value_is_one_toml_value_and_nothing_is_spliced_in() {
+    // A newline would once have added a key that then vanished.
+    let e = err("", &["run.duration=10\nrobotz = 5"]);
+    assert!(e.contains("one TOML value"), "{e}");
+    let e = err("", &["run.duration=10\n[colony]\nrobots = 9"]);
+    assert!(e.contains("one TOML value"), "{e}");
+    let e = err("", &["leaving.rule=fdr\u{1b}"]);
+    assert!(e.contains("control character"), "{e}");
+    let e = err("", &["colony.members=[1, 2"]);
+    assert!(e.contains("not valid TOML"), "{e}");
+    // A bare word is still a string, a value in quotes too, and arrays span lines.
+    let sets = |s: &[&str]| s.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    let l =
+        Loaded::preset("thesis-efficiency", &sets(&["leaving.rule=fdr", "colony.robots=2", "colony.members=[1,\n 3]"]))
+            .unwrap();
+    assert_eq!(l.config.leaving.rule.name(), "fdr");
+    assert_eq!(l.config.colony.members, [1, 3]);
+    // A key path deeper than any key is refused before anything is built from it.
+    let deep = format!("{}=1", vec!["a"; 50_000].join("."));
+    let e = err("", &[&deep]);
+    assert!(e.contains("at most 8 parts"), "{}", &e[..200.min(e.len())]);
+    // And a huge key is echoed shortened.
+    let huge = format!("{}=1", "k".repeat(10_000_000));
+    let e = err("", &[&huge]);
+    assert!(e.len() < 1000 && e.contains("bytes in all"), "{} bytes", e.len());
+}
+
+#[test]
 fn a_configuration_built_in_code_is_checked_before_it_can_run() {
     let mut c = Loaded::preset("thesis-efficiency", &[]).unwrap().config.into_inner();
     c.arena.radius = 0.0;
@@ -161,6 +189,7 @@ fn the_registry_names_every_key_of_the_configuration_once_with_a_unit_meaning_an
     let registry: Vec<String> = preyswarm_sim::Config::registry().into_iter().map(|(k, _)| k).collect();
     let mut c = Loaded::preset("thesis-efficiency", &["colony.pool_seed=3".into()]).unwrap().config.into_inner();
     c.colony.members = vec![1, 2, 3, 4];
+    c.uplink.ack_loss = Some(0.1);
     let table = toml::Table::try_from(&c).unwrap();
     let mut found = Vec::new();
     leaves(&table, "", &registry, &mut found);

@@ -199,7 +199,8 @@ proptest! {
         tries in 1u32..12,
         seed in any::<u64>(),
     ) {
-        let params = UplinkParams { loss, corruption, ack_loss, ack_corruption, tries, ..UplinkParams::default() };
+        let params =
+            UplinkParams { loss, corruption, ack_loss: Some(ack_loss), ack_corruption, tries, ..UplinkParams::default() };
         let h = header(log.last().map_or(0, |e| e.cycle));
         let mut channel = Channel::new(params, stream(seed, Stream::Uplink, 0));
         let report = upload(&h, &log, &params, &mut channel);

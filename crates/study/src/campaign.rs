@@ -132,8 +132,37 @@ impl Campaign {
     }
 }
 
+/// The keys a campaign sets itself, with why: a `--set` of one of them (or of a table
+/// holding one) is refused rather than recorded and ignored.
+pub const CONTROLLED: [(&str, &str); 7] = [
+    ("colony.robots", "each run has the campaign's team (4 robots, 1 in E0)"),
+    ("colony.members", "the campaign draws each pair's team from the pool"),
+    ("colony.pool_seed", "the campaign's pool comes from its master seed (--seed)"),
+    ("colony.start", "E0 starts searching, the other experiments resting"),
+    ("leaving.rule", "each experiment has its own rule (VDR, FDR, constant)"),
+    ("run.stop", "E0 stops when the prey is found, the others at run.duration"),
+    ("run.seed", "every run's seed comes from the master seed (--seed)"),
+];
+
+/// Refuses a `--set` the campaign would override: the key, why, and what to do instead.
+pub fn check_sets(o: &ReproduceOptions) -> Result<(), ReproduceError> {
+    for s in &o.sets {
+        let key = s.split_once('=').map_or(s.as_str(), |(k, _)| k).trim();
+        let hit = |c: &str| c == key || c.strip_prefix(key).is_some_and(|rest| rest.starts_with('.'));
+        let t_l = o.t_l_from_e0.then_some(("controller.t_l", "--t-l-from-e0 sets T_L from E0"));
+        if let Some((c, why)) = CONTROLLED.iter().copied().chain(t_l).find(|(c, _)| hit(c)) {
+            return Err(ReproduceError::Invalid(format!(
+                "--set {}: the campaign sets {c} itself ({why}); run single experiments with `preyswarm run` to change it",
+                preyswarm_sim::config::shorten(s)
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Runs a campaign's E0, E1 (when `with_e1`) and E2 in parallel.
 pub fn run_campaign(o: &ReproduceOptions, with_e1: bool) -> Result<Campaign, ReproduceError> {
+    check_sets(o)?;
     if o.pairs == 0 || o.e0_trials == 0 {
         return Err(ReproduceError::Invalid("--pairs and the number of E0 trials must be at least 1".into()));
     }

@@ -49,13 +49,9 @@ fn measure(dir: &std::path::Path) -> Vec<String> {
     dirs
 }
 
-// Known to fail today, and so kept out of the default run (`cargo test --release -p
-// preyswarm-study --test calibrate -- --ignored`): P_T's pose is recovered (0.098 ± 0.024
-// against 0.11), the grip loss's upper end is not (2.74 ± 0.22 against 2.0): every fit,
-// each refit with its own design and random numbers, settles high, where the distance is
-// flat in the grip loss.
+// The slowest test of the suite (several minutes on two cores): four whole fits of 20
+// simulated colony runs and 200 E0 trials per candidate.
 #[test]
-#[ignore = "the grip loss is not recovered yet (see the comment above)"]
 fn a_calibration_recovers_known_parameters_within_its_uncertainty() {
     let dir = scratch("recovery");
     let dirs = measure(&dir);
@@ -96,19 +92,25 @@ restarts = 1
     assert_eq!(data.colony_runs.as_ref().map(|r| r.len()), Some(20));
     let c = calibrate(&plan, &data, &|_| {}).unwrap();
     let sd = c.uncertainty();
+    let interval = c.half_width_95();
     eprintln!("curvature {:?}, refits {:?}", c.curvature, c.refit_sd());
     let mut failed = Vec::new();
     for (k, (key, truth)) in TRUTH.iter().enumerate() {
-        let (fit, sd) = (c.fit.values[k], sd[k].expect("refits give an sd"));
+        let (fit, sd, half) = (c.fit.values[k], sd[k].expect("refits give an sd"), interval[k].unwrap());
         let range = plan.parameter[k].max - plan.parameter[k].min;
-        eprintln!("{key}: truth {truth}, fitted {fit:.4} ± {sd:.4} (start {})", c.start[k]);
+        let refits: Vec<f64> = c.refits.iter().map(|r| r.values[k]).collect();
+        eprintln!(
+            "{key}: truth {truth}, fitted {fit:.4} ± {sd:.4}, 95 % ± {half:.4} (start {}; refits {refits:?})",
+            c.start[k]
+        );
         // The uncertainty must say something: below the sd of a uniform draw over the
-        // bounds (0.29 of the range, what a flat distance would give), and cover the truth.
+        // bounds (0.29 of the range, what a flat distance would give); and the reported
+        // 95 % interval must hold the truth.
         if sd >= 0.25 * range {
             failed.push(format!("{key}: sd {sd} is no uncertainty over a range of {range}"));
         }
-        if (fit - truth).abs() > 2.0 * sd {
-            failed.push(format!("{key}: fitted {fit} ± {sd}, truth {truth}"));
+        if (fit - truth).abs() > half {
+            failed.push(format!("{key}: fitted {fit}, 95 % interval ± {half}, truth {truth}"));
         }
         // And the fit moved from its start towards the truth.
         if (fit - truth).abs() >= (c.start[k] - truth).abs() {

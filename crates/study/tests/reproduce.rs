@@ -269,3 +269,26 @@ fn measured_e0_trials_are_read_with_their_censoring_and_fitted_like_simulated_on
         assert!(e.starts_with("e0.csv:") && e.contains(why), "{bad:?}: {e}");
     }
 }
+
+#[test]
+fn a_set_of_a_key_the_campaign_controls_is_refused_not_ignored() {
+    let with = |sets: &[&str], t_l_from_e0: bool| ReproduceOptions {
+        sets: sets.iter().map(|s| s.to_string()).collect(),
+        t_l_from_e0,
+        ..Default::default()
+    };
+    let refused = |sets: &[&str], t_l: bool, key: &str| {
+        let e = preyswarm_study::campaign::check_sets(&with(sets, t_l)).unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains("itself"), "{sets:?}: {e}");
+    };
+    refused(&["colony.robots=10"], false, "colony.robots");
+    refused(&["prey.rate=0.01", " colony = { robots = 10 }"], false, "colony.robots");
+    refused(&["leaving.rule=fdr"], false, "leaving.rule");
+    refused(&["controller.t_l=100"], true, "controller.t_l");
+    // What the campaign leaves alone passes, T_L too without the flag.
+    for ok in [&["prey.rate=0.01", "controller.t_l=100", "colony.start_outer=0.4"][..], &["uplink.loss=0.3"]] {
+        assert!(preyswarm_study::campaign::check_sets(&with(ok, false)).is_ok(), "{ok:?}");
+    }
+    // And the campaign itself refuses before running anything.
+    assert!(reproduce(&with(&["colony.members=[1]"], false)).is_err());
+}

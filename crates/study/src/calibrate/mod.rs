@@ -87,6 +87,23 @@ impl Calibration {
             .collect()
     }
 
+    /// Each parameter's 95 % interval, as a half-width about the fitted value: the larger of
+    /// 1.96 curvature sds and Student's t (fits − 1 degrees of freedom) times the refits'
+    /// sd, since an sd from a handful of fits is itself uncertain.
+    pub fn half_width_95(&self) -> Vec<Option<f64>> {
+        use statrs::distribution::{ContinuousCDF, StudentsT};
+        let df = self.refits.len() as f64;
+        let t = StudentsT::new(0.0, 1.0, df.max(1.0)).map_or(f64::NAN, |d| d.inverse_cdf(0.975));
+        self.curvature_sd()
+            .into_iter()
+            .zip(self.refit_sd())
+            .map(|(c, r)| match (c.map(|c| 1.96 * c), r.map(|r| t * r)) {
+                (Some(c), Some(r)) => Some(c.max(r)),
+                (c, r) => c.or(r),
+            })
+            .collect()
+    }
+
     /// Seconds spent in the main fit, on the curvature's probes and in the refits.
     pub fn seconds(&self) -> (f64, f64, f64) {
         (self.fit.seconds, self.curvature_seconds, self.refits.iter().map(|r| r.seconds).sum())

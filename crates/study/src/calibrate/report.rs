@@ -41,11 +41,24 @@ impl Calibration {
     fn fit_table(&self, plan: &Plan) -> Table {
         let mut t = Table::new(
             "calibration_fit",
-            "Each parameter: its bounds, the start, the fitted value and its uncertainty sd, the larger of sd_curvature (from the distance's curvature at the fit, 2·H⁻¹; `undetermined`: near the fit the distance is too flat or too noisy to show one) and sd_refits (the standard deviation over the fit and the refits, each refit on new random numbers with the targets redrawn within their sampling errors), and each refit's value.",
-            &["key", "min", "max", "start", "fitted", "sd", "sd_curvature", "sd_refits", "refits"],
+            "Each parameter: its bounds, the start, the fitted value and its uncertainty sd, the larger of sd_curvature (from the distance's curvature at the fit, 2·H⁻¹; `undetermined`: near the fit the distance is too flat or too noisy to show one) and sd_refits (the standard deviation over the fit and the refits, each refit on new random numbers with the targets redrawn within their sampling errors), the 95 % interval (the larger of 1.96 curvature sds and Student's t for the number of refits times the refits' sd), and each refit's value.",
+            &[
+                "key",
+                "min",
+                "max",
+                "start",
+                "fitted",
+                "sd",
+                "ci95_low",
+                "ci95_high",
+                "sd_curvature",
+                "sd_refits",
+                "refits",
+            ],
             true,
         );
         let sd = self.uncertainty();
+        let half = self.half_width_95();
         let by_refits = self.refit_sd();
         for (k, p) in plan.parameter.iter().enumerate() {
             let refits: Vec<String> = self.refits.iter().map(|r| format!("{:.4}", r.values[k])).collect();
@@ -56,6 +69,8 @@ impl Calibration {
                 format!("{:.4}", self.start[k]),
                 format!("{:.4}", self.fit.values[k]),
                 sd[k].map_or("—".into(), |s| format!("{s:.4}")),
+                half[k].map_or("—".into(), |h| format!("{:.4}", self.fit.values[k] - h)),
+                half[k].map_or("—".into(), |h| format!("{:.4}", self.fit.values[k] + h)),
                 match self.curvature.as_ref().map(|c| c[k]) {
                     Some(super::curvature::Spread::Sd(s)) => format!("{s:.4}"),
                     Some(super::curvature::Spread::Undetermined) => "undetermined".into(),
@@ -164,7 +179,7 @@ impl Calibration {
             figures: self.cdf_figure().into_iter().collect(),
         };
         let hash = crate::sensitivity::plan::fnv1a(plan_text.as_bytes());
-        let (by_curvature, by_refits) = (self.curvature_sd(), self.refit_sd());
+        let (by_curvature, by_refits, half) = (self.curvature_sd(), self.refit_sd(), self.half_width_95());
         Report {
             title: "preyswarm — calibration".into(),
             intro: vec![format!("preyswarm {}.", crate::VERSION)],
@@ -176,7 +191,7 @@ impl Calibration {
                 "seed": plan.seed,
                 "parameters": plan.parameter.iter().enumerate().map(|(k, p)| json!({
                     "key": p.key, "fitted": self.fit.values[k], "sd": sd[k], "start": self.start[k],
-                    "sd_curvature": by_curvature[k], "sd_refits": by_refits[k],
+                    "sd_curvature": by_curvature[k], "sd_refits": by_refits[k], "ci95_half_width": half[k],
                 })).collect::<Vec<_>>(),
                 "distance": self.fit.cost,
                 "evaluations": self.fit.evaluations,
