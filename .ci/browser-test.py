@@ -8,6 +8,7 @@ README's docs/viewer.png.
 """
 import base64
 import json
+import re
 import os
 import socket
 import subprocess
@@ -39,8 +40,8 @@ def free_port():
     return p
 
 
-def http(method, url, body=None, timeout=10):
-    req = urllib.request.Request(url, data=body, method=method)
+def http(method, url, body=None, timeout=10, headers=None):
+    req = urllib.request.Request(url, data=body, method=method, headers=headers or {})
     try:
         with urllib.request.urlopen(req, timeout=timeout) as r:
             return r.status, r.read()
@@ -69,6 +70,15 @@ class Viewer:
         if "http://127.0.0.1:" not in line:
             raise RuntimeError("viewer did not start: " + line + self.proc.stderr.read())
         self.url = f"http://127.0.0.1:{self.port}/"
+        page = http("GET", self.url)[1].decode()
+        m = re.search(r'name="preyswarm-token" content="([0-9a-f]+)"', page)
+        self.token = m.group(1) if m else ""
+
+    def control(self, body, headers=None):
+        """A control as the viewer's own page sends it (unless headers say otherwise)."""
+        h = {"Content-Type": "application/json", "X-Preyswarm-Token": self.token}
+        h.update(headers or {})
+        return http("POST", self.url + "api/control", body, headers={k: v for k, v in h.items() if v is not None})
 
     def stop(self):
         self.proc.kill()
@@ -164,9 +174,17 @@ def live_tests(b):
         # The server itself: bad requests get errors, files outside the assets are never served,
         # many pages at once are served, and a stalled client does not stop the simulation.
         check("server: path traversal is refused", http("GET", v.url + "../../etc/passwd")[0] == 404 and http("GET", v.url + "%2e%2e/Cargo.toml")[0] == 404)
-        check("server: a malformed control gets 400", http("POST", v.url + "api/control", b"{not json")[0] == 400)
-        check("server: an unknown action gets 400", http("POST", v.url + "api/control", b'{"action":"fly"}')[0] == 400)
-        check("server: an oversized body gets 413", http("POST", v.url + "api/control", b"x" * 10000)[0] == 413)
+        check("server: a malformed control gets 400", v.control(b"{not json")[0] == 400)
+        check("server: an unknown action gets 400", v.control(b'{"action":"fly"}')[0] == 400)
+        check("server: an oversized body gets 413", v.control(b"x" * 10000)[0] == 413)
+        pause = b'{"action":"pause"}'
+        check("security: a control without the page's token gets 403", v.control(pause, {"X-Preyswarm-Token": None})[0] == 403)
+        check("security: a text/plain control from another origin gets 403",
+              v.control(pause, {"Content-Type": "text/plain", "Origin": "http://evil.example", "X-Preyswarm-Token": None})[0] == 403)
+        check("security: another origin gets 403 even with JSON and the token", v.control(pause, {"Origin": "http://evil.example"})[0] == 403)
+        check("security: a foreign Host (DNS rebinding) gets 403",
+              http("GET", v.url + "api/state", headers={"Host": f"evil.example:{v.port}"})[0] == 403
+              and http("GET", v.url, headers={"Host": f"evil.example:{v.port}"})[0] == 403)
         check("server: a bad robot index gets 400", http("GET", v.url + "api/robot?i=abc")[0] == 400)
         codes = []
         threads = [threading.Thread(target=lambda: codes.append(http("GET", v.url + "api/state")[0])) for _ in range(30)]
@@ -182,6 +200,68 @@ def live_tests(b):
         stalled.close()
     finally:
         v.stop()
+
+
+def foreign_page_test(b):
+    """A page of another origin, open in the same browser, cannot drive the viewer."""
+    v = Viewer("--preset", "thesis-efficiency")
+    d = tempfile.mkdtemp(prefix="preyswarm-foreign-")
+    with open(os.path.join(d, "index.html"), "w") as f:
+        f.write(f"""<!doctype html><script>
+window.tries = [];
+for (const type of ["text/plain", "application/json"]) {{
+  fetch("{v.url}api/control", {{ method: "POST", mode: "no-cors", headers: {{ "Content-Type": type }},
+    body: JSON.stringify({{ action: "pause" }}) }}).then(r => tries.push(type + " " + r.type), e => tries.push(type + " " + e));
+}}
+const form = document.createElement("form");
+form.method = "POST"; form.action = "{v.url}api/control"; form.enctype = "text/plain"; form.target = "sink";
+const i = document.createElement("input"); i.name = '{{"action":"pause","x":"'; i.value = '"}}'; form.appendChild(i);
+const frame = document.createElement("iframe"); frame.name = "sink"; document.body.appendChild(frame);
+document.body.appendChild(form); form.submit();
+</script>""")
+    port = free_port()
+    site = subprocess.Popen([sys.executable, "-m", "http.server", str(port), "--bind", "127.0.0.1", "--directory", d],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        wait_for(lambda: http("GET", f"http://127.0.0.1:{port}/")[0] == 200)
+        before = json.loads(http("GET", v.url + "api/state")[1])
+        b.get(f"http://127.0.0.1:{port}/")
+        n = wait_for(lambda: len(b.js("return window.tries || [];")) == 2 and 2)
+        time.sleep(1.0)
+        after = json.loads(http("GET", v.url + "api/state")[1])
+        check("security: a page of another origin cannot pause the viewer",
+              n == 2 and before["playing"] and after["playing"] and after["time"] > before["time"],
+              f"tries {b.js('return window.tries;')}, playing {after['playing']}")
+    finally:
+        site.kill()
+        site.wait()
+        v.stop()
+
+
+def busy_server_test(b):
+    """One request for a huge amount of work does not take the server."""
+    v = Viewer("--preset", "thesis-efficiency", "--set", "colony.robots=2000", "--set", "arena.radius=12",
+               "--set", "prey.outer_radius=11.5", "--set", "prey.rate=0.1")
+    try:
+        check("server: a step of 100000 cycles on 2000 robots is taken", v.control(b'{"action":"step","cycles":100000}')[0] == 200)
+        time.sleep(0.5)
+        t0 = time.time()
+        codes = [http("GET", v.url + p, timeout=5)[0] for p in ("", "api/state", "api/history?since=0", "api/robot?i=0")]
+        dt = time.time() - t0
+        check("server: while it works, the page and the API answer at once", codes == [200] * 4 and dt < 2.0, f"{codes} in {dt:.2f} s")
+    finally:
+        v.stop()
+
+
+def symlink_replay_test(b):
+    """A replay directory with a link in it is refused, and the link's target never served."""
+    d = tempfile.mkdtemp(prefix="preyswarm-link-")
+    subprocess.run([BIN, "run", "--preset", "thesis-control", "--set", "run.duration=60", "--record", "-q", "--out", d], check=True)
+    os.remove(os.path.join(d, "events.csv"))
+    os.symlink("/etc/passwd", os.path.join(d, "events.csv"))
+    p = subprocess.run([BIN, "view", "--replay", d, "--port", str(free_port())], capture_output=True, text=True, timeout=20)
+    check("security: a symlink in a replay directory is refused", p.returncode != 0 and "refused" in p.stderr and "root:" not in p.stdout + p.stderr,
+          p.stderr.strip()[:120])
 
 
 def fps_test(b):
@@ -274,7 +354,7 @@ def main():
         print("wrote docs/viewer.png")
         return 0
     try:
-        for t in (live_tests, replay_tests, fps_test):
+        for t in (live_tests, replay_tests, foreign_page_test, busy_server_test, symlink_replay_test, fps_test):
             try:
                 t(b)
             except Exception as e:  # a broken test is a failure, not a crash of the suite

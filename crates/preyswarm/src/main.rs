@@ -27,6 +27,28 @@ macro_rules! out {
 }
 pub(crate) use out;
 
+/// `--threads`: 1 to 1024.
+fn threads(s: &str) -> std::result::Result<usize, String> {
+    let n: usize = s.parse().map_err(|_| format!("`{}` is not a whole number", preyswarm_sim::config::shorten(s)))?;
+    if (1..=1024).contains(&n) { Ok(n) } else { Err(format!("{n} threads: give 1 to 1024")) }
+}
+
+/// A count flag bounded to `1..=max`.
+fn bounded(s: &str, max: u32) -> std::result::Result<u32, String> {
+    let n: u32 = s.parse().map_err(|_| format!("`{}` is not a whole number", preyswarm_sim::config::shorten(s)))?;
+    if (1..=max).contains(&n) { Ok(n) } else { Err(format!("{n}: give 1 to {max}")) }
+}
+
+/// A number of seconds bounded to `(0, max]`, finite.
+fn seconds(s: &str, max: f64) -> std::result::Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("`{}` is not a number", preyswarm_sim::config::shorten(s)))?;
+    if v.is_finite() && v > 0.0 && v <= max {
+        Ok(v)
+    } else {
+        Err(format!("{v} s: give a number of seconds in (0, {max}]"))
+    }
+}
+
 /// Whether a write to standard output has failed.
 static STDOUT_FAILED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 static STDOUT_ERROR: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
@@ -126,8 +148,8 @@ struct CalibrateArgs {
     /// Refits for the uncertainty, instead of the plan's number.
     #[arg(long)]
     refits: Option<u32>,
-    /// Threads (default: all cores); the results do not depend on it.
-    #[arg(long)]
+    /// Threads (default: all cores, at most 1024); the results do not depend on it.
+    #[arg(long, value_parser = threads)]
     threads: Option<usize>,
     /// No progress line.
     #[arg(long, short)]
@@ -149,8 +171,8 @@ struct SensitivityArgs {
     /// Replace the output directory whole if it already holds other outputs.
     #[arg(long)]
     force: bool,
-    /// Threads (default: all cores); the results do not depend on it.
-    #[arg(long)]
+    /// Threads (default: all cores, at most 1024); the results do not depend on it.
+    #[arg(long, value_parser = threads)]
     threads: Option<usize>,
     /// No progress line.
     #[arg(long, short)]
@@ -199,8 +221,8 @@ struct ReproduceArgs {
     /// Replace the output directory whole if it already holds other outputs.
     #[arg(long)]
     force: bool,
-    /// Threads (default: all cores); the results do not depend on it.
-    #[arg(long)]
+    /// Threads (default: all cores, at most 1024); the results do not depend on it.
+    #[arg(long, value_parser = threads)]
     threads: Option<usize>,
     /// Override a key in every run of the campaign, e.g. `--set uplink.loss=0.2`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -256,11 +278,11 @@ struct ModelArgs {
 
 #[derive(Args)]
 struct UplinkArgs {
-    /// Uploads per loss rate.
-    #[arg(long, default_value_t = 2000)]
+    /// Uploads per loss rate (at most 1000000).
+    #[arg(long, default_value_t = 2000, value_parser = |s: &str| bounded(s, 1_000_000))]
     trials: u32,
-    /// Records per log (a 2400 s thesis run logs about 20 per robot).
-    #[arg(long, default_value_t = 30)]
+    /// Records per log (a 2400 s thesis run logs about 20 per robot; at most 100000).
+    #[arg(long, default_value_t = 30, value_parser = |s: &str| bounded(s, 100_000))]
     records: u32,
     /// Seed of the logs and the channel.
     #[arg(long, default_value_t = 1)]
@@ -326,11 +348,11 @@ struct BenchArgs {
     /// Robot counts to measure at the thesis's density, besides the thesis-efficiency preset.
     #[arg(long, num_args = 1.., value_delimiter = ',', default_values_t = vec![100u32, 1000, 10000])]
     robots: Vec<u32>,
-    /// Simulated seconds per run of the scaled configurations.
-    #[arg(long, default_value_t = 60.0)]
+    /// Simulated seconds per run of the scaled configurations (at most 100000).
+    #[arg(long, default_value_t = 60.0, value_parser = |s: &str| seconds(s, 100_000.0))]
     seconds: f64,
-    /// Least wall time per measurement, in seconds.
-    #[arg(long, default_value_t = 2.0)]
+    /// Least wall time per measurement, in seconds (at most 3600).
+    #[arg(long, default_value_t = 2.0, value_parser = |s: &str| seconds(s, 3600.0))]
     min_wall: f64,
 }
 

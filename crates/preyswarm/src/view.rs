@@ -2,9 +2,14 @@
 //!
 //! The simulation runs in a thread of its own and publishes a snapshot after each slice
 //! of work; requests only copy the latest snapshot, so a closed, slow or stalled page never
-//! holds up the simulation, and any number of pages can watch. Every asset is compiled into
-//! the binary; the only files ever read are the replay directory's `trajectory.bin`,
-//! `events.csv` and `summary.json`, under fixed names.
+//! holds up the simulation, and any number of pages can watch. The simulation works in
+//! slices of about 20 ms, so no request waits longer for the lock. Every asset is compiled
+//! into the binary; the only files ever read are the replay directory's `manifest.json`,
+//! `trajectory.bin`, `events.csv` and `summary.json`, under fixed names, regular files only.
+//!
+//! Only its own page and its own user may use it: a request whose `Host` is not the
+//! loopback address it serves is refused (DNS rebinding), and a control must be JSON, come
+//! from no other origin, and carry the session's token, which only the served page holds.
 
 use anyhow::{Context, Result};
 use preyswarm_robot::EventKind;
@@ -22,6 +27,8 @@ use std::time::{Duration, Instant};
 use tiny_http::{Header, Method, Request, Response, Server};
 
 const PAGE: &str = include_str!("view.html");
+/// The most cycles waiting to be simulated.
+const MAX_PENDING: u64 = 1_000_000;
 const MAX_BODY: usize = 4096;
 /// The most robots the page draws.
 const MAX_ROBOTS: u32 = 2000;
@@ -209,9 +216,18 @@ fn simulate(shared: Arc<Shared>) {
             } else {
                 owed = 0.0;
             }
-            for _ in 0..steps.min(1_000_000) {
+            // A slice of about 20 ms; what is left waits for the next one, so no request
+            // waits long for the lock.
+            let deadline = started + Duration::from_millis(20);
+            let mut done = 0;
+            while done < steps {
                 live.step();
+                done += 1;
+                if done % 8 == 0 && Instant::now() >= deadline {
+                    break;
+                }
             }
+            live.pending_steps = (live.pending_steps + steps - done).min(MAX_PENDING);
             publish(&shared, &live);
         }
         std::thread::sleep(Duration::from_millis(15));
@@ -262,7 +278,7 @@ fn control(shared: &Shared, body: &Value) -> Result<Value, String> {
         "step" => {
             let n = body["cycles"].as_u64().unwrap_or(1).clamp(1, 100_000);
             live.playing = false;
-            live.pending_steps += n;
+            live.pending_steps = (live.pending_steps + n).min(MAX_PENDING);
         }
         "speed" => {
             live.speed = match &body["value"] {
@@ -314,13 +330,69 @@ enum Mode {
     },
 }
 
-fn handle(mode: &Mode, mut req: Request) {
+/// Who may use the server: its port, and the session's token.
+struct Guard {
+    port: u16,
+    token: String,
+}
+
+impl Guard {
+    fn new(port: u16) -> Guard {
+        use std::hash::{BuildHasher, Hasher};
+        // Two keys of the standard library's randomly seeded hasher: 128 unguessable bits.
+        let part = |k: u64| {
+            let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+            h.write_u64(k ^ std::process::id() as u64);
+            h.finish()
+        };
+        Guard { port, token: format!("{:016x}{:016x}", part(1), part(2)) }
+    }
+
+    fn value<'r>(req: &'r Request, name: &'static str) -> Option<&'r str> {
+        req.headers().iter().find(|h| h.field.equiv(name)).map(|h| h.value.as_str())
+    }
+
+    /// Why `req` is refused, if it is.
+    fn refuse(&self, req: &Request) -> Option<&'static str> {
+        let p = self.port;
+        let loopback = [format!("127.0.0.1:{p}"), format!("localhost:{p}"), format!("[::1]:{p}")];
+        match Guard::value(req, "Host") {
+            Some(h) if loopback.iter().any(|l| l.eq_ignore_ascii_case(h.trim())) => {}
+            _ => return Some("this server answers only to its loopback address (Host)"),
+        }
+        if *req.method() != Method::Post {
+            return None;
+        }
+        let origins = [format!("http://127.0.0.1:{p}"), format!("http://localhost:{p}"), format!("http://[::1]:{p}")];
+        if let Some(o) = Guard::value(req, "Origin")
+            && !origins.iter().any(|x| x.eq_ignore_ascii_case(o.trim()))
+        {
+            return Some("controls are taken only from the viewer's own page (Origin)");
+        }
+        let json = Guard::value(req, "Content-Type").is_some_and(|c| c.trim().starts_with("application/json"));
+        if !json {
+            return Some("a control is JSON (Content-Type: application/json)");
+        }
+        if Guard::value(req, "X-Preyswarm-Token") != Some(self.token.as_str()) {
+            return Some("a control must carry the session's token, which the viewer's page holds");
+        }
+        None
+    }
+}
+
+fn handle(mode: &Mode, guard: &Guard, mut req: Request) {
+    if let Some(why) = guard.refuse(&req) {
+        let _ = req.respond(error(403, why));
+        return;
+    }
     let url = req.url().to_string();
     let path = url.split('?').next().unwrap_or("").to_string();
     let method = req.method().clone();
     let response = match (&method, path.as_str(), mode) {
         (Method::Get, "/" | "/index.html", _) => {
-            Response::from_string(PAGE).with_header(header("Content-Type", "text/html; charset=utf-8"))
+            Response::from_string(PAGE.replace("__PREYSWARM_TOKEN__", &guard.token))
+                .with_header(header("Content-Type", "text/html; charset=utf-8"))
+                .with_header(header("Cache-Control", "no-store"))
         }
         (Method::Get, "/api/mode", Mode::Live(_)) => {
             json_response(200, &json!({ "mode": "live", "cycles_per_s": CYCLES_PER_S }))
@@ -399,12 +471,13 @@ pub fn serve(what: Watch, port: u16) -> Result<()> {
     let _ = std::io::stdout().flush();
     let server = Arc::new(server);
     let mode = Arc::new(mode);
+    let guard = Arc::new(Guard::new(addr));
     let workers: Vec<_> = (0..4)
         .map(|_| {
-            let (s, m) = (server.clone(), mode.clone());
+            let (s, m, g) = (server.clone(), mode.clone(), guard.clone());
             std::thread::spawn(move || {
                 for req in s.incoming_requests() {
-                    handle(&m, req);
+                    handle(&m, &g, req);
                 }
             })
         })
@@ -510,10 +583,10 @@ mod tests {
 
     #[test]
     fn the_live_tally_fed_step_by_step_equals_a_tally_of_the_whole_logs() {
-        let loaded = Loaded::preset("thesis-control", &["run.duration=600".into()]).unwrap();
+        let loaded = Loaded::preset("thesis-control", &["run.duration=1200".into()]).unwrap();
         let mut live = Live::new(loaded.config, 3, 0).unwrap();
         let mut checked = 0;
-        for step in 1..=6000u32 {
+        for step in 1..=12000u32 {
             live.step();
             if step % 500 == 0 {
                 let mut whole = Trips::new(live.sim.controllers.len());
@@ -527,7 +600,7 @@ mod tests {
             }
         }
         assert!(checked > 5, "the control colony searches from the first second");
-        assert!(live.trips.retrievals() > 0, "and retrieves within 600 s");
+        assert!(live.trips.retrievals() > 0, "and retrieves within 1200 s");
     }
 
     #[test]

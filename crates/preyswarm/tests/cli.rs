@@ -183,13 +183,13 @@ fn reproduce_writes_the_report_and_analyse_reads_run_directories() {
 #[test]
 fn bench_takes_robot_counts_either_way_and_refuses_nonsense_without_a_panic() {
     for args in [["--robots", "0", "--seconds", "1"], ["--robots", "8", "--seconds", "NaN"]] {
-        let o = preyswarm(&[&["bench", "--min-wall", "0"], &args[..]].concat());
+        let o = preyswarm(&[&["bench", "--min-wall", "0.001"], &args[..]].concat());
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success() && !err.contains("panicked"), "{err}");
-        assert!(err.contains("--robots") || err.contains("run.duration"), "{err}");
+        assert!(err.contains("--robots") || err.contains("--seconds"), "{err}");
     }
     for counts in [&["8", "16"][..], &["8,16"][..]] {
-        let o = preyswarm(&[&["bench", "--min-wall", "0", "--seconds", "1", "--robots"], counts].concat());
+        let o = preyswarm(&[&["bench", "--min-wall", "0.001", "--seconds", "1", "--robots"], counts].concat());
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let s = String::from_utf8_lossy(&o.stdout);
         let rows: Vec<&str> = s.lines().filter(|l| l.starts_with("density-matched")).collect();
@@ -197,4 +197,27 @@ fn bench_takes_robot_counts_either_way_and_refuses_nonsense_without_a_panic() {
         assert!(rows[0].split_whitespace().nth(3) == Some("8") && rows[1].split_whitespace().nth(3) == Some("16"));
         assert!(s.contains("cost per robot-second"), "{s}");
     }
+}
+
+#[test]
+fn flags_that_would_take_unbounded_resources_are_refused_with_their_bound() {
+    let refused = |args: &[&str], says: &str| {
+        let o = preyswarm(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(says), "{args:?}: {e}");
+        assert!(!e.contains("panicked"), "{e}");
+    };
+    refused(&["reproduce", "--threads", "5000"], "1 to 1024");
+    refused(&["calibrate", "--preset", "thesis", "--threads", "0"], "1 to 1024");
+    refused(&["uplink", "--records", "1000000000"], "1 to 100000");
+    refused(&["uplink", "--trials", "0"], "1 to 1000000");
+    refused(&["bench", "--seconds", "NaN"], "(0, 100000]");
+    refused(&["bench", "--min-wall", "inf"], "(0, 3600]");
+    // The longest run that fits in memory, named with the colony's size.
+    refused(&["run", "--preset", "thesis-efficiency", "--set", "run.duration=1e8"], "at most");
+    refused(
+        &["run", "--preset", "thesis-efficiency", "--set", "colony.robots=1000", "--set", "run.duration=2e6"],
+        "1000 robots",
+    );
 }

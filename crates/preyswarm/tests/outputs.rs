@@ -85,14 +85,17 @@ fn a_full_standard_output_fails_the_command_but_its_files_land() {
 #[test]
 fn analyse_refuses_an_incomplete_run_directory() {
     let d = tmp("incomplete");
-    let o = preyswarm_in(&d, &["run", "--preset", "thesis-control", "--set", "run.duration=300", "--out", "c"]);
-    assert!(o.status.success());
+    for (preset, out) in [("thesis-efficiency", "b"), ("thesis-control", "c")] {
+        let o = preyswarm_in(&d, &["run", "--preset", preset, "--set", "run.duration=300", "--out", out]);
+        assert!(o.status.success());
+    }
+    assert!(preyswarm_in(&d, &["analyse", "--base", "b", "--control", "c", "--out", "a"]).status.success());
     std::fs::remove_file(d.join("c/manifest.json")).unwrap();
-    let o = preyswarm_in(&d, &["analyse", "--base", "c", "--control", "c", "--out", "a"]);
+    let o = preyswarm_in(&d, &["analyse", "--base", "b", "--control", "c", "--out", "a2"]);
     assert_eq!(o.status.code(), Some(2));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("manifest.json") && e.contains("incomplete"), "{e}");
-    assert!(!d.join("a").exists());
+    assert!(!d.join("a2").exists());
 }
 
 /// A run killed at random moments while it replaces a directory leaves the old run or the

@@ -152,10 +152,11 @@ impl RunLogs {
             }
             if let Some(l) = v.pointer("/config/leaving") {
                 leaving = serde_json::from_value(l.clone()).map_err(|e| LogError {
-                    file,
+                    file: file.clone(),
                     line: None,
                     message: format!("config.leaving: {e}"),
                 })?;
+                checked_leaving(&leaving, "config.leaving", &file)?;
             }
         }
         for r in &mut robots {
@@ -178,7 +179,14 @@ impl RunLogs {
                 .as_array()
                 .map(|a| a.iter().filter_map(|x| x.as_str().map(String::from)).collect())
                 .unwrap_or_default();
-            prey_appeared = v["prey_appeared"].as_u64().map(|x| x as u32);
+            prey_appeared = match &v["prey_appeared"] {
+                serde_json::Value::Null => None,
+                x => Some(x.as_u64().and_then(|n| u32::try_from(n).ok()).ok_or_else(|| LogError {
+                    file: file.clone(),
+                    line: None,
+                    message: format!("prey_appeared = {x} is not a count (a whole number up to {})", u32::MAX),
+                })?),
+            };
             first_grasp_s = v["first_grasp_s"].as_f64();
             for r in v["robots"].as_array().into_iter().flatten() {
                 let Some(name) = r["name"].as_str() else { continue };
@@ -193,18 +201,37 @@ impl RunLogs {
                         line: None,
                         message: format!("robots[].header of {name}: {e}"),
                     })?;
+                    checked_leaving(&header.leaving(), &format!("robots[].header of {name}"), &file)?;
                     if let Some(log) = robots.iter_mut().find(|x| x.name == name) {
                         log.leaving = header.leaving();
                     }
                 }
             }
         }
+        // A robot named lost whose log is here contradicts itself.
+        if let Some(name) = lost.iter().find(|l| robots.iter().any(|r| &r.name == *l && !r.events.is_empty())) {
+            return Err(LogError {
+                file: dir.join("summary.json").display().to_string(),
+                line: None,
+                message: format!("logs_lost names {name}, but events.csv has its events"),
+            });
+        }
         let prey_in_arena = read_prey_column(&dir.join("timeseries.csv"))?;
         let last_event = robots.iter().flat_map(|r| r.events.last()).map(|e| e.time_s()).fold(0.0, f64::max);
         robots.sort_by_key(|r| natural(&r.name));
+        let duration_s = duration_s.unwrap_or(last_event.ceil());
+        if !(duration_s > 0.0 && duration_s <= MAX_DURATION_S && duration_s >= last_event) {
+            return Err(LogError {
+                file: dir.display().to_string(),
+                line: None,
+                message: format!(
+                    "the run's duration {duration_s} s must be above 0, at most {MAX_DURATION_S} s and not before its last event ({last_event} s)"
+                ),
+            });
+        }
         Ok(RunLogs {
             label: dir.display().to_string(),
-            duration_s: duration_s.unwrap_or(last_event.ceil()),
+            duration_s,
             robots,
             lost,
             leaving,
@@ -289,6 +316,13 @@ pub fn parse_trials(text: &str, file: &str) -> Result<Vec<Trial>, LogError> {
     Ok(out)
 }
 
+/// Checks leaving constants read from a manifest or a robot's header as a configuration's
+/// are checked.
+fn checked_leaving(l: &LeavingParams, what: &str, file: &str) -> Result<(), LogError> {
+    use preyswarm_params::{Check, Params};
+    l.check(&Check::new(what)).map_err(|e| LogError { file: file.into(), line: None, message: e.to_string() })
+}
+
 /// Parses `events.csv`.
 pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
     let err = |line: usize, message: String| LogError { file: file.to_string(), line: Some(line), message };
@@ -315,6 +349,9 @@ pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
         if f[1].is_empty() {
             return Err(err(n, "empty robot name".into()));
         }
+        if f[1].chars().any(|c| c.is_control()) || f[1].len() > 64 {
+            return Err(err(n, "a robot name must be at most 64 characters, none of them a control character".into()));
+        }
         let kind = EventKind::from_name(f[2])
             .ok_or_else(|| err(n, format!("unknown event `{}`: expected exit, retrieval or timeout", f[2])))?;
         let cycle = (t * CYCLES_PER_S as f64).round() as u32;
@@ -327,6 +364,9 @@ pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
         };
         if robot.events.last().is_some_and(|e| e.cycle > cycle) {
             return Err(err(n, format!("{}'s events go back in time (to {t} s)", f[1])));
+        }
+        if robot.events.iter().rev().take_while(|e| e.cycle == cycle).any(|e| e.kind == kind) {
+            return Err(err(n, format!("a repeated row: {} logged {} at {t} s already", f[1], f[2])));
         }
         robot.events.push(Event { cycle, kind });
     }

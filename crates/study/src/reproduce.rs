@@ -93,6 +93,21 @@ pub fn analyse_dirs(base: &[PathBuf], control: &[PathBuf], seed: u64) -> Result<
             control.len()
         )));
     }
+    // One directory in two places would pair a run with itself or count it twice.
+    let all: Vec<&PathBuf> = base.iter().chain(control).collect();
+    for (i, a) in all.iter().enumerate() {
+        let same = |b: &PathBuf| match (a.canonicalize(), b.canonicalize()) {
+            (Ok(x), Ok(y)) => x == y,
+            _ => *a == b,
+        };
+        if let Some(b) = all[i + 1..].iter().find(|b| same(b)) {
+            return Err(ReproduceError::Invalid(format!(
+                "{} and {} are the same run directory; every base and control run must be a run of its own",
+                a.display(),
+                b.display()
+            )));
+        }
+    }
     let read = |d: &PathBuf| RunLogs::read_dir(d);
     let b: Vec<RunLogs> = base.iter().map(read).collect::<Result<_, _>>()?;
     let c: Vec<RunLogs> = control.iter().map(read).collect::<Result<_, _>>()?;

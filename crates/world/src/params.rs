@@ -198,7 +198,7 @@ impl Default for FrontSensorParams {
             half_distance: 0.12,
             half_angle: 22.0,
             range: 0.35,
-            robot_darkness: 0.993,
+            robot_darkness: 0.885,
         }
     }
 }
@@ -220,7 +220,7 @@ pub struct CalibrationPoses {
 
 impl Default for CalibrationPoses {
     fn default() -> Self {
-        CalibrationPoses { front_distance: 0.8, prey_ahead: 0.0714, nest_distance: 0.33, samples: 20 }
+        CalibrationPoses { front_distance: 0.8, prey_ahead: 0.07, nest_distance: 0.33, samples: 20 }
     }
 }
 

@@ -121,7 +121,7 @@ impl Default for TraitDists {
             back_gain: Dist::Normal { mean: 1.0, sd: 0.05 },
             back_noise: Dist::Uniform { min: 3.0, max: 7.0 },
             speed: Dist::Normal { mean: 1.0, sd: 0.05 },
-            grip_loss: Dist::Uniform { min: 0.05, max: 2.765 },
+            grip_loss: Dist::Uniform { min: 0.05, max: 2.43 },
         }
     }
 }
@@ -240,7 +240,7 @@ mod tests {
             let t = d.draw(1, id);
             assert!((0.85..=1.15).contains(&t.front_gain));
             assert!((3.0..=7.0).contains(&t.front_noise));
-            assert!((0.05..=2.765).contains(&t.grip_loss));
+            assert!((0.05..=2.43).contains(&t.grip_loss));
         }
     }
 }

@@ -334,11 +334,14 @@ fn a_nest_mate_looks_like_a_prey_only_if_it_is_dark_enough() {
     // Half as dark, it shades the sensor but reads as no prey, even touching.
     let touching = reading(0.5, 0.001);
     assert!(touching < floor && touching > t.p_t, "floor {floor}, touching {touching}, P_T {}", t.p_t);
-    // At the calibrated darkness, touching, it reads like a prey in the gripper, and a robot
-    // tries to grasp it, as the thesis's robots did.
+    // At the calibrated darkness a nest-mate a few centimetres ahead reads as a prey, so
+    // robots turn to each other and approach, as the thesis's robots did; but touching, it
+    // never reads as a prey between the jaws, so they bump rather than try to grasp.
     let d = WorldParams::default().front_sensor.robot_darkness;
-    assert!(reading(d, 0.001) <= t.b_t, "{} > B_T {}", reading(d, 0.001), t.b_t);
-    assert!(touching > t.b_t);
+    assert!(reading(d, 0.05) <= t.p_t, "{} > P_T {}", reading(d, 0.05), t.p_t);
+    assert!(reading(d, 0.001) > t.b_t, "{} <= B_T {}", reading(d, 0.001), t.b_t);
+    // Fully dark, touching, it would read as a prey between the jaws.
+    assert!(reading(1.0, 0.001) <= t.b_t && touching > t.b_t);
 }
 
 #[test]
