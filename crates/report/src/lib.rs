@@ -71,18 +71,15 @@ impl Table {
 
     /// The table as CSV.
     pub fn csv(&self) -> String {
-        let mut s = self.header.join(",");
-        s.push('\n');
-        for r in &self.rows {
-            s.push_str(
-                &r.iter()
-                    .map(|c| if c.contains(',') { format!("\"{c}\"") } else { c.clone() })
-                    .collect::<Vec<_>>()
-                    .join(","),
-            );
-            s.push('\n');
+        // The csv crate quotes what needs it (commas, quotes, line ends) and nothing else.
+        let mut w =
+            csv::WriterBuilder::new().flexible(true).terminator(csv::Terminator::Any(b'\n')).from_writer(Vec::new());
+        let rows = std::iter::once(&self.header).chain(&self.rows);
+        for r in rows {
+            w.write_record(r).expect("writing to memory cannot fail");
         }
-        s
+        let bytes = w.into_inner().expect("writing to memory cannot fail");
+        String::from_utf8(bytes).expect("the cells are text")
     }
 }
 

@@ -283,20 +283,17 @@ pub struct Trial {
 /// `yes`/`no`), and optionally `robot`; other columns (a trial number, notes) are ignored.
 pub fn parse_trials(text: &str, file: &str) -> Result<Vec<Trial>, LogError> {
     let err = |line: usize, message: String| LogError { file: file.to_string(), line: Some(line), message };
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let Some((_, header)) = lines.next() else {
+    let (cols, rows) = csv_rows(text, file)?;
+    if cols.is_empty() {
         return Err(err(1, "empty file: expected a header with time_s and found".into()));
-    };
-    let cols: Vec<&str> = header.trim_start_matches('\u{feff}').split(',').map(str::trim).collect();
-    let col = |name: &str| cols.iter().position(|c| *c == name);
+    }
+    let col = |name: &str| cols.iter().position(|c| c == name);
     let (Some(t_col), Some(f_col)) = (col("time_s"), col("found")) else {
-        return Err(err(1, format!("the header `{}` must name the columns time_s and found", header.trim())));
+        return Err(err(1, format!("the header `{}` must name the columns time_s and found", cols.join(","))));
     };
     let r_col = col("robot");
     let mut out = Vec::new();
-    for (i, line) in lines {
-        let n = i + 1;
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+    for (n, cells) in rows {
         if cells.len() != cols.len() {
             return Err(err(n, format!("expected {} fields, found {}", cols.len(), cells.len())));
         }
@@ -310,10 +307,41 @@ pub fn parse_trials(text: &str, file: &str) -> Result<Vec<Trial>, LogError> {
             "false" | "0" | "no" => false,
             other => return Err(err(n, format!("found `{other}`: expected true or false"))),
         };
-        let robot = r_col.map(|k| cells[k].to_string()).unwrap_or_default();
+        let robot = r_col.map(|k| cells[k].clone()).unwrap_or_default();
         out.push(Trial { robot, time_s, found });
     }
     Ok(out)
+}
+
+/// One row of a CSV file: its line number and its cells.
+pub type CsvRow = (usize, Vec<String>);
+
+/// A CSV text as the `csv` crate reads it, the way a spreadsheet may have saved it
+/// (quoted fields, CRLF line ends, a byte-order mark): the header's cells and each
+/// non-blank row's cells, trimmed, with the row's line number.
+pub fn csv_rows(text: &str, file: &str) -> Result<(Vec<String>, Vec<CsvRow>), LogError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut r =
+        csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
+    let mut header = None;
+    let mut rows = Vec::new();
+    for rec in r.records() {
+        let rec = rec.map_err(|e| LogError {
+            file: file.to_string(),
+            line: e.position().map(|p| p.line() as usize),
+            message: format!("not CSV: {e}"),
+        })?;
+        let line = rec.position().map_or(0, |p| p.line() as usize);
+        let cells: Vec<String> = rec.iter().map(str::to_string).collect();
+        if cells.iter().all(|c| c.is_empty()) {
+            continue;
+        }
+        match header {
+            None => header = Some(cells),
+            Some(_) => rows.push((line, cells)),
+        }
+    }
+    Ok((header.unwrap_or_default(), rows))
 }
 
 /// Checks leaving constants read from a manifest or a robot's header as a configuration's
@@ -326,19 +354,14 @@ fn checked_leaving(l: &LeavingParams, what: &str, file: &str) -> Result<(), LogE
 /// Parses `events.csv`.
 pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
     let err = |line: usize, message: String| LogError { file: file.to_string(), line: Some(line), message };
-    let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, h)) if h.trim() == "time_s,robot,event" => {}
-        Some((_, h)) => return Err(err(1, format!("expected the header `time_s,robot,event`, found `{}`", h.trim()))),
-        None => return Err(err(1, "empty file: expected the header `time_s,robot,event`".into())),
+    let (header, rows) = csv_rows(text, file)?;
+    match header.join(",").as_str() {
+        "time_s,robot,event" => {}
+        "" => return Err(err(1, "empty file: expected the header `time_s,robot,event`".into())),
+        h => return Err(err(1, format!("expected the header `time_s,robot,event`, found `{h}`"))),
     }
     let mut robots: Vec<RobotLog> = Vec::new();
-    for (i, line) in lines {
-        let n = i + 1;
-        if line.trim().is_empty() {
-            continue;
-        }
-        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+    for (n, f) in rows {
         if f.len() != 3 {
             return Err(err(n, format!("expected 3 fields (time_s,robot,event), found {}", f.len())));
         }
@@ -352,13 +375,13 @@ pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
         if f[1].chars().any(|c| c.is_control()) || f[1].len() > 64 {
             return Err(err(n, "a robot name must be at most 64 characters, none of them a control character".into()));
         }
-        let kind = EventKind::from_name(f[2])
+        let kind = EventKind::from_name(&f[2])
             .ok_or_else(|| err(n, format!("unknown event `{}`: expected exit, retrieval or timeout", f[2])))?;
         let cycle = (t * CYCLES_PER_S as f64).round() as u32;
         let robot = match robots.iter_mut().position(|r| r.name == f[1]) {
             Some(k) => &mut robots[k],
             None => {
-                robots.push(RobotLog::new(f[1], Vec::new()));
+                robots.push(RobotLog::new(&f[1], Vec::new()));
                 robots.last_mut().expect("just pushed")
             }
         };
@@ -376,14 +399,13 @@ pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
 fn read_prey_column(path: &Path) -> Result<Option<Vec<u32>>, LogError> {
     let Ok(text) = std::fs::read_to_string(path) else { return Ok(None) };
     let file = path.display().to_string();
-    let mut lines = text.lines();
-    let Some(header) = lines.next() else { return Ok(None) };
-    let Some(col) = header.split(',').position(|h| h == "prey_in_arena") else { return Ok(None) };
+    let (header, rows) = csv_rows(&text, &file)?;
+    let Some(col) = header.iter().position(|h| h == "prey_in_arena") else { return Ok(None) };
     let mut out = Vec::new();
-    for (i, l) in lines.enumerate() {
-        let v = l.split(',').nth(col).and_then(|x| x.parse().ok()).ok_or_else(|| LogError {
+    for (line, cells) in rows {
+        let v = cells.get(col).and_then(|x| x.parse().ok()).ok_or_else(|| LogError {
             file: file.clone(),
-            line: Some(i + 2),
+            line: Some(line),
             message: "prey_in_arena is not a whole number".into(),
         })?;
         out.push(v);

@@ -84,3 +84,32 @@ fn a_directory_given_twice_is_refused() {
     let e = analyse_dirs(&[b.clone(), c.clone()], &[c.clone(), other], 1).unwrap_err().to_string();
     assert!(e.contains("same run directory"), "{e}");
 }
+
+#[test]
+fn csv_saved_by_a_spreadsheet_reads_as_the_plain_file() {
+    let plain = "time_s,robot,event\n1.0,Mind1,exit\n230.5,Mind1,timeout\n2.0,Mind2,exit\n";
+    let spreadsheet = "\u{feff}\"time_s\",\"robot\",\"event\"\r\n\"1.0\",\"Mind1\",\"exit\"\r\n230.5, Mind1 ,timeout\r\n\r\n2.0,\"Mind2\",exit\r\n";
+    assert_eq!(parse_events(spreadsheet, "e.csv").unwrap(), parse_events(plain, "e.csv").unwrap());
+    let trials = preyswarm_study::logs::parse_trials("\u{feff}time_s;x\r\n", "t.csv");
+    assert!(trials.unwrap_err().to_string().contains("time_s and found"));
+    let a = preyswarm_study::logs::parse_trials(
+        "\u{feff}\"time_s\",\"found\",robot\r\n\"12.5\",TRUE,\"Mind, the 1st\"\r\n",
+        "t",
+    )
+    .unwrap();
+    assert_eq!((a[0].time_s, a[0].found, a[0].robot.as_str()), (12.5, true, "Mind, the 1st"));
+    // A field with a comma inside quotes is one field, not two; an unclosed quote is named.
+    let e = parse_events("time_s,robot,event\n1.0,\"Mind,1\",exit,extra\n", "e.csv").unwrap_err();
+    assert_eq!(e.line, Some(2));
+}
+
+#[test]
+fn tables_written_as_csv_read_back_cell_for_cell() {
+    let mut t = preyswarm_report::Table::new("t", "a table", &["name", "value"], true);
+    t.push(vec!["a, b".into(), "say \"hi\"".into()]);
+    t.push(vec!["two\nlines".into(), "1.5".into()]);
+    let text = t.csv();
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    let rows: Vec<Vec<String>> = r.records().map(|x| x.unwrap().iter().map(String::from).collect()).collect();
+    assert_eq!(rows, vec![vec!["a, b".to_string(), "say \"hi\"".into()], vec!["two\nlines".into(), "1.5".into()]]);
+}
