@@ -18,7 +18,8 @@ pub const MANIFEST: &str = "manifest.json";
 pub enum Existing<'a> {
     /// Refuse it: the user named a directory that holds other outputs.
     Refuse,
-    /// Replace it whole (`--force`).
+    /// Replace it whole (`--force`), if it is an output directory (it has a manifest):
+    /// a directory of other files is never deleted.
     Replace,
     /// Replace it if its manifest passes the test (a default-named directory of the same
     /// configuration and seed, so that the same command can be run twice); refuse it
@@ -31,6 +32,8 @@ pub enum Existing<'a> {
 pub enum OutDirError {
     /// The target holds other outputs and may not be replaced.
     Occupied(PathBuf),
+    /// The target holds files that are not an output directory's (no manifest).
+    Foreign(PathBuf),
     /// The target exists and is not a directory.
     NotADirectory(PathBuf),
     /// A file could not be written or the directory not moved into place.
@@ -43,6 +46,11 @@ impl fmt::Display for OutDirError {
             OutDirError::Occupied(p) => write!(
                 f,
                 "{} already holds other outputs; choose another --out, or give --force to replace it whole",
+                p.display()
+            ),
+            OutDirError::Foreign(p) => write!(
+                f,
+                "{} holds files that are not a preyswarm output (no {MANIFEST}); it is not replaced, even with --force: choose another --out",
                 p.display()
             ),
             OutDirError::NotADirectory(p) => write!(f, "{} exists and is not a directory", p.display()),
@@ -70,6 +78,7 @@ pub fn write_dir<'a>(
     if occupied {
         let allowed = match existing {
             Existing::Refuse => false,
+            Existing::Replace if !target.join(MANIFEST).is_file() => return Err(OutDirError::Foreign(target.into())),
             Existing::Replace => true,
             Existing::ReplaceIf(same) => std::fs::read(target.join(MANIFEST))
                 .ok()
@@ -241,6 +250,15 @@ mod tests {
         std::fs::write(t.join(MANIFEST), b"{\"seed\":1}").unwrap();
         write_dir(&t, Existing::ReplaceIf(&same), [(MANIFEST, &b"{\"seed\":1}"[..])]).unwrap();
         assert_eq!(listing(&t), [MANIFEST]);
+        // Not even --force replaces a directory that is not an output.
+        let e = write_dir(&root.join("out2"), Existing::Refuse, [(MANIFEST, &b"{}"[..])]).map(|()| ());
+        assert!(e.is_ok());
+        let home = root.join("home");
+        std::fs::create_dir_all(&home).unwrap();
+        std::fs::write(home.join("thesis.tex"), b"precious").unwrap();
+        let e = write_dir(&home, Existing::Replace, [(MANIFEST, &b"{}"[..])]).unwrap_err();
+        assert!(matches!(e, OutDirError::Foreign(_)), "{e}");
+        assert_eq!(std::fs::read(home.join("thesis.tex")).unwrap(), b"precious");
         // An empty directory is no obstacle, a file in the way is named.
         let empty = root.join("empty");
         std::fs::create_dir(&empty).unwrap();
