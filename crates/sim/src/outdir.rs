@@ -251,8 +251,7 @@ mod tests {
         write_dir(&t, Existing::ReplaceIf(&same), [(MANIFEST, &b"{\"seed\":1}"[..])]).unwrap();
         assert_eq!(listing(&t), [MANIFEST]);
         // Not even --force replaces a directory that is not an output.
-        let e = write_dir(&root.join("out2"), Existing::Refuse, [(MANIFEST, &b"{}"[..])]).map(|()| ());
-        assert!(e.is_ok());
+        assert!(write_dir(&root.join("out2"), Existing::Refuse, [(MANIFEST, &b"{}"[..])]).is_ok());
         let home = root.join("home");
         std::fs::create_dir_all(&home).unwrap();
         std::fs::write(home.join("thesis.tex"), b"precious").unwrap();
