@@ -2,8 +2,8 @@
 //!
 //! Each parameter section (a struct that is one table of the configuration file, such as
 //! `[body]`) implements [`Params`] beside its definition: [`Params::PARAMS`] lists each key
-//! with its unit, meaning and [`Provenance`], and [`Params::check`] checks the section's own
-//! ranges. Checks that relate two sections (a robot must fit in the arena) belong to
+//! with its unit, meaning, [`Bounds`] and [`Provenance`], and [`Params::check`] checks the
+//! section's own ranges. Checks that relate two sections (a robot must fit in the arena) belong to
 //! whoever holds both, the configuration. The registry generates `preyswarm config
 //! --explain` and the parameter table of `docs/model.md`.
 //!
@@ -12,13 +12,13 @@
 //! struct Wheel { radius: f64 }
 //! impl Params for Wheel {
 //!     const PARAMS: &'static [Param] =
-//!         &[Param::new("radius", "m", "radius of the wheel", Provenance::Choice)];
+//!         &[Param::new("radius", "m", "radius of the wheel", Provenance::Choice).above(0.0, 1.0)];
 //!     fn check(&self, c: &Check) -> Result<(), RangeError> {
-//!         c.positive("radius", self.radius)
+//!         Self::PARAMS[0].check(c, self.radius)
 //!     }
 //! }
 //! let e = Wheel { radius: -1.0 }.check(&Check::new("wheel")).unwrap_err();
-//! assert_eq!(e.to_string(), "key `wheel.radius` = -1 is out of range: must be greater than 0");
+//! assert_eq!(e.to_string(), "key `wheel.radius` = -1 is out of range: must be above 0 and at most 1 m");
 //! ```
 
 #![warn(missing_docs)]
@@ -57,7 +57,7 @@ impl fmt::Display for Provenance {
 }
 
 /// One key of a parameter section.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Param {
     /// The key within its section, as in the file (`top_speed`).
     pub key: &'static str,
@@ -67,12 +67,77 @@ pub struct Param {
     pub meaning: &'static str,
     /// Where its default comes from.
     pub provenance: Provenance,
+    /// The values a numeric key allows, in its unit; `None` for a name, a flag or a list of
+    /// names. Every number of the configuration has bounds, and they are checked before
+    /// anything else.
+    pub bounds: Option<Bounds>,
 }
 
 impl Param {
-    /// A key with its unit, meaning and provenance.
+    /// A key with its unit, meaning and provenance, and no bounds (a name or a flag).
     pub const fn new(key: &'static str, unit: &'static str, meaning: &'static str, provenance: Provenance) -> Param {
-        Param { key, unit, meaning, provenance }
+        Param { key, unit, meaning, provenance, bounds: None }
+    }
+
+    /// This key, allowing the numbers from `min` to `max`, both included.
+    pub const fn range(self, min: f64, max: f64) -> Param {
+        Param { bounds: Some(Bounds { min, max, min_open: false }), ..self }
+    }
+
+    /// This key, allowing the numbers above `min` (excluded) up to `max` (included).
+    pub const fn above(self, min: f64, max: f64) -> Param {
+        Param { bounds: Some(Bounds { min, max, min_open: true }), ..self }
+    }
+
+    /// Checks `v` against the key's bounds (a key without bounds only has to be finite);
+    /// `c` names the section.
+    pub fn check(&self, c: &Check, v: f64) -> Result<(), RangeError> {
+        c.finite(self.key, v)?;
+        match self.bounds {
+            Some(b) if !b.contains(v) => Err(c.fail(self.key, compact(v), &b.describe(self.unit))),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// `v` as written in messages: plainly (`0.12`, `2400`), or in scientific notation when
+/// that is much shorter (`1e300`, `1e-12`).
+pub fn compact(v: f64) -> String {
+    let plain = v.to_string();
+    let sci = format!("{v:e}");
+    if sci.len() + 4 < plain.len() { sci } else { plain }
+}
+
+/// The numbers a key allows: from `min` (excluded if `min_open`) to `max`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    /// The smallest value.
+    pub min: f64,
+    /// The largest value.
+    pub max: f64,
+    /// Whether `min` itself is refused (a length that must be above 0).
+    pub min_open: bool,
+}
+
+impl Bounds {
+    /// Whether `v` is allowed.
+    pub fn contains(&self, v: f64) -> bool {
+        v <= self.max && (v > self.min || (!self.min_open && v == self.min))
+    }
+
+    /// What is allowed, for messages and tables: `from 0 to 2 m/s`, `above 0, at most 10 m`.
+    pub fn describe(&self, unit: &str) -> String {
+        let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+        if self.min_open {
+            format!("must be above {} and at most {}{unit}", self.min, self.max)
+        } else {
+            format!("must be from {} to {}{unit}", self.min, self.max)
+        }
+    }
+
+    /// The interval in mathematical notation, for tables: `(0, 2]`, `[0, 1]`.
+    pub fn interval(&self) -> String {
+        format!("{}{}, {}]", if self.min_open { "(" } else { "[" }, self.min, self.max)
     }
 }
 
@@ -82,6 +147,18 @@ pub trait Params {
     const PARAMS: &'static [Param];
     /// Checks every value of the section against its allowed range; `c` names the section.
     fn check(&self, c: &Check) -> Result<(), RangeError>;
+
+    /// Checks `v`, the value of `key`, against the key's bounds in [`Self::PARAMS`] (a key
+    /// the registry does not list only has to be finite).
+    fn check_key(c: &Check, key: &str, v: f64) -> Result<(), RangeError>
+    where
+        Self: Sized,
+    {
+        match Self::PARAMS.iter().find(|p| p.key == key) {
+            Some(p) => p.check(c, v),
+            None => c.finite(key, v),
+        }
+    }
 }
 
 /// A value outside its allowed range.

@@ -33,6 +33,13 @@ fn threads(s: &str) -> std::result::Result<usize, String> {
     if (1..=1024).contains(&n) { Ok(n) } else { Err(format!("{n} threads: give 1 to 1024")) }
 }
 
+/// `--seed`: 0 to 2⁶³ − 1, the whole numbers a configuration file can hold (TOML's), so
+/// that every seed given on the command line can also be written in a file and a manifest.
+fn seed(s: &str) -> std::result::Result<u64, String> {
+    let n: u64 = s.parse().map_err(|_| format!("`{}` is not a whole number", preyswarm_sim::config::shorten(s)))?;
+    if n <= i64::MAX as u64 { Ok(n) } else { Err(format!("{n}: give 0 to {}", i64::MAX)) }
+}
+
 /// A count flag bounded to `1..=max`.
 fn bounded(s: &str, max: u32) -> std::result::Result<u32, String> {
     let n: u32 = s.parse().map_err(|_| format!("`{}` is not a whole number", preyswarm_sim::config::shorten(s)))?;
@@ -197,7 +204,7 @@ struct ViewArgs {
     #[command(flatten)]
     source: Source,
     /// The seed of the first run.
-    #[arg(long)]
+    #[arg(long, value_parser = seed)]
     seed: Option<u64>,
     /// Play back a run directory written by `preyswarm run --record`.
     #[arg(long, conflicts_with_all = ["preset", "file"])]
@@ -213,7 +220,7 @@ struct ReproduceArgs {
     #[arg(long, default_value_t = 10)]
     pairs: u32,
     /// The master seed.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_parser = seed, default_value_t = 1)]
     seed: u64,
     /// Report directory (default: report).
     #[arg(long)]
@@ -259,7 +266,7 @@ struct AnalyseArgs {
     #[arg(long)]
     force: bool,
     /// Seed of the Monte Carlo permutation test (used beyond 20 pairs).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_parser = seed, default_value_t = 1)]
     seed: u64,
 }
 
@@ -285,7 +292,7 @@ struct UplinkArgs {
     #[arg(long, default_value_t = 30, value_parser = |s: &str| bounded(s, 100_000))]
     records: u32,
     /// Seed of the logs and the channel.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_parser = seed, default_value_t = 1)]
     seed: u64,
     /// Loss rates to measure, for data packets and acknowledgements alike.
     #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 0.1, 0.2, 0.3, 0.4, 0.5])]
@@ -326,7 +333,7 @@ struct RunArgs {
     #[command(flatten)]
     source: Source,
     /// The seed (default: run.seed of the configuration).
-    #[arg(long)]
+    #[arg(long, value_parser = seed)]
     seed: Option<u64>,
     /// Output directory (default: runs/NAME-sSEED-HASH, HASH naming the resolved
     /// configuration).

@@ -276,7 +276,13 @@ fn control(shared: &Shared, body: &Value) -> Result<Value, String> {
         "play" => live.playing = true,
         "pause" => live.playing = false,
         "step" => {
-            let n = body["cycles"].as_u64().unwrap_or(1).clamp(1, 100_000);
+            let n = match &body["cycles"] {
+                Value::Null => 1,
+                v => v
+                    .as_u64()
+                    .filter(|n| (1..=100_000).contains(n))
+                    .ok_or("cycles is a whole number from 1 to 100000")?,
+            };
             live.playing = false;
             live.pending_steps = (live.pending_steps + n).min(MAX_PENDING);
         }
@@ -296,7 +302,7 @@ fn control(shared: &Shared, body: &Value) -> Result<Value, String> {
                     RuleKind::from_name(r).ok_or_else(|| format!("unknown rule `{r}`: vdr, fdr or constant"))?;
             }
             if let Some(n) = body["robots"].as_u64() {
-                c.colony.robots = n.min(u32::MAX as u64) as u32;
+                c.colony.robots = u32::try_from(n).map_err(|_| format!("{n} robots: at most {}", u32::MAX))?;
                 c.colony.members.clear();
             }
             if let Some(r) = body["rate"].as_f64() {

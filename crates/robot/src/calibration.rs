@@ -7,6 +7,7 @@
 //! deviations of the samples, with a floor, so a single noisy reading does not flip a
 //! predicate in the very pose that defines it.
 
+use crate::LIGHT_MAX;
 use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -39,13 +40,14 @@ impl Params for CalibrationParams {
             "sd",
             "each threshold's margin from its pose's mean, in standard deviations of the samples",
             Provenance::Choice,
-        ),
-        Param::new("min_margin", "reading", "the smallest margin", Provenance::Choice),
+        )
+        .range(0.0, 100.0),
+        Param::new("min_margin", "reading", "the smallest margin", Provenance::Choice).range(0.0, LIGHT_MAX as f64),
     ];
 
-    fn check(&self, c: &Check) -> Result<(), RangeError> {
-        c.non_negative("margin_sd", self.margin_sd)?;
-        c.non_negative("min_margin", self.min_margin)
+    /// Both keys have only their bounds (checked by the configuration).
+    fn check(&self, _: &Check) -> Result<(), RangeError> {
+        Ok(())
     }
 }
 
@@ -75,6 +77,18 @@ pub struct Thresholds {
 pub enum CalibrationError {
     /// A pose produced no samples.
     NoSamples(&'static str),
+    /// A pose's samples reach the end of the sensor's scale (0 or [`crate::LIGHT_MAX`]): the
+    /// sensor is saturated there, so a threshold computed from them would hold far beyond
+    /// the pose (a robot would believe itself in the nest anywhere near it, and log
+    /// retrievals it never made).
+    Saturated {
+        /// The pose.
+        pose: &'static str,
+        /// The sensor read in it.
+        sensor: &'static str,
+        /// The reading at the end of the scale.
+        reading: u16,
+    },
     /// The thresholds do not separate a prey in the gripper from one 20 cm ahead.
     NotSeparated {
         /// The B_T that was computed.
@@ -88,6 +102,10 @@ impl fmt::Display for CalibrationError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             CalibrationError::NoSamples(pose) => write!(f, "no calibration samples for the {pose} pose"),
+            CalibrationError::Saturated { pose, sensor, reading } => write!(
+                f,
+                "calibration failed: the {sensor} sensor reads {reading}, the end of its scale, in the {pose} pose; it is saturated there and its threshold would not mark the pose (lower the robot's gain or the light: traits.{sensor}_gain, light.{sensor}_intensity)"
+            ),
             CalibrationError::NotSeparated { b_t, p_t } => write!(
                 f,
                 "calibration failed: P_T ({p_t}) must exceed B_T ({b_t}); the front sensor cannot tell a prey ahead from one in the gripper"
@@ -98,9 +116,13 @@ impl fmt::Display for CalibrationError {
 
 impl std::error::Error for CalibrationError {}
 
-fn mean_sd(samples: &[u16], pose: &'static str) -> Result<(f64, f64), CalibrationError> {
+/// The mean and sample standard deviation of a pose's readings of `sensor`.
+fn mean_sd(samples: &[u16], pose: &'static str, sensor: &'static str) -> Result<(f64, f64), CalibrationError> {
     if samples.is_empty() {
         return Err(CalibrationError::NoSamples(pose));
+    }
+    if let Some(&reading) = samples.iter().find(|&&s| s == 0 || s == crate::LIGHT_MAX) {
+        return Err(CalibrationError::Saturated { pose, sensor, reading });
     }
     let n = samples.len() as f64;
     let mean = samples.iter().map(|&s| s as f64).sum::<f64>() / n;
@@ -122,9 +144,9 @@ impl Thresholds {
         samples: &CalibrationSamples<'_>,
         params: &CalibrationParams,
     ) -> Result<Thresholds, CalibrationError> {
-        let (grip_mean, grip_sd) = mean_sd(samples.prey_in_gripper, "prey-in-gripper")?;
-        let (ahead_mean, ahead_sd) = mean_sd(samples.prey_ahead, "prey-ahead")?;
-        let (nest_mean, nest_sd) = mean_sd(samples.in_nest, "in-nest")?;
+        let (grip_mean, grip_sd) = mean_sd(samples.prey_in_gripper, "prey-in-gripper", "front")?;
+        let (ahead_mean, ahead_sd) = mean_sd(samples.prey_ahead, "prey-ahead", "front")?;
+        let (nest_mean, nest_sd) = mean_sd(samples.in_nest, "in-nest", "back")?;
         let margin = |sd: f64| (params.margin_sd * sd).max(params.min_margin);
         let b_t = to_reading(grip_mean + margin(grip_sd));
         let p_t = to_reading(ahead_mean + margin(ahead_sd));
@@ -175,5 +197,22 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(err, CalibrationError::NoSamples("prey-in-gripper"));
+    }
+
+    #[test]
+    fn calibration_fails_on_a_saturated_pose_instead_of_marking_the_whole_scale() {
+        let (grip, ahead) = ([50, 52], [500, 505]);
+        let nest = [990, 1000, 995];
+        let samples = CalibrationSamples { prey_in_gripper: &grip, prey_ahead: &ahead, in_nest: &nest };
+        let err = Thresholds::calibrate(&samples, &CalibrationParams::default()).unwrap_err();
+        assert_eq!(err, CalibrationError::Saturated { pose: "in-nest", sensor: "back", reading: 1000 });
+        assert!(err.to_string().contains("traits.back_gain"), "{err}");
+        let grip = [0, 3];
+        let samples = CalibrationSamples { prey_in_gripper: &grip, prey_ahead: &ahead, in_nest: &[990, 995] };
+        let err = Thresholds::calibrate(&samples, &CalibrationParams::default()).unwrap_err();
+        assert_eq!(err, CalibrationError::Saturated { pose: "prey-in-gripper", sensor: "front", reading: 0 });
+        let nest = [990, 999];
+        let samples = CalibrationSamples { prey_in_gripper: &[50, 52], prey_ahead: &ahead, in_nest: &nest };
+        assert!(Thresholds::calibrate(&samples, &CalibrationParams::default()).is_ok());
     }
 }

@@ -6,12 +6,12 @@
 //! the 9 s gripper moves, LeavePrey's turn) are *latched*: once started they run to the end
 //! of their sequence unless a behaviour of higher priority fires.
 
-use crate::MAX_DURATION_S;
 use crate::calibration::CalibrationParams;
 use crate::leaving::{LeavingRule, Rule};
 use crate::log::{Event, EventKind};
 use crate::uplink::UploadHeader;
 use crate::{CYCLE_S, Command, GripperMotor, Predicates, Readings, Thresholds, cycles};
+use crate::{LIGHT_MAX, MAX_DURATION_S};
 use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -151,59 +151,62 @@ impl Default for ControllerParams {
     }
 }
 
+/// The longest of the program's own timings (a turn, a phase, a period), in seconds.
+const HOUR_S: f64 = 3600.0;
+
 impl Params for ControllerParams {
     /// Its subsection `[controller.calibration]` is [`CalibrationParams`]'s.
     const PARAMS: &'static [Param] = &[
-        Param::new("t_l", "s", "T_L, the longest search before giving up", Provenance::Thesis),
-        Param::new("walk_turn_min", "s", "randomWalk's shortest random turn", Provenance::Thesis),
-        Param::new("walk_turn_max", "s", "randomWalk's longest random turn", Provenance::Thesis),
+        Param::new("t_l", "s", "T_L, the longest search before giving up", Provenance::Thesis).above(0.0, MAX_DURATION_S),
+        Param::new("walk_turn_min", "s", "randomWalk's shortest random turn", Provenance::Thesis).range(CYCLE_S, HOUR_S),
+        Param::new("walk_turn_max", "s", "randomWalk's longest random turn", Provenance::Thesis).range(CYCLE_S, HOUR_S),
         Param::new(
             "switch_distance",
             "m",
             "expected distance driven straight before randomWalk switches to searchNear (3/4 of the arena's diameter)",
             Provenance::Thesis,
-        ),
+        ).above(0.0, 1000.0),
         Param::new(
             "nominal_speed",
             "m/s",
             "the speed the program assumes to turn switch_distance into a per-cycle probability",
             Provenance::Thesis,
-        ),
-        Param::new("search_near_time", "s", "how long searchNear turns without seeing a prey", Provenance::Thesis),
-        Param::new("avoid_phase", "s", "length of each AvoidObstacle phase", Provenance::Thesis),
-        Param::new("gripper_time", "s", "how long the gripper motor runs to open or close", Provenance::Thesis),
-        Param::new("leave_turn_time", "s", "how long LeavePrey turns clockwise before opening", Provenance::Thesis),
-        Param::new("exit_period", "s", "period of ExitFromNest's draw against P_l", Provenance::Thesis),
+        ).above(0.0, 10.0),
+        Param::new("search_near_time", "s", "how long searchNear turns without seeing a prey", Provenance::Thesis).range(CYCLE_S, HOUR_S),
+        Param::new("avoid_phase", "s", "length of each AvoidObstacle phase", Provenance::Thesis).range(CYCLE_S, HOUR_S),
+        Param::new("gripper_time", "s", "how long the gripper motor runs to open or close", Provenance::Thesis).range(CYCLE_S, HOUR_S),
+        Param::new("leave_turn_time", "s", "how long LeavePrey turns clockwise before opening", Provenance::Thesis).range(CYCLE_S, HOUR_S),
+        Param::new("exit_period", "s", "period of ExitFromNest's draw against P_l", Provenance::Thesis).range(CYCLE_S, HOUR_S),
         Param::new(
             "lost_cycles",
             "cycles",
             "consecutive readings without the prey before it counts as lost",
             Provenance::Choice,
-        ),
+        ).range(1.0, 1000.0),
         Param::new(
             "nest_hysteresis",
             "reading",
             "SearchNest: fall of the smoothed back reading below its best that ends a drive or a scan",
             Provenance::Choice,
-        ),
+        ).range(0.0, LIGHT_MAX as f64),
         Param::new(
             "nest_rise",
             "",
             "SearchNest: rise above a scan's lowest reading, as a fraction of it, before a fall counts as having passed the light",
             Provenance::Choice,
-        ),
+        ).range(0.0, 10.0),
         Param::new(
             "nest_scan_timeout",
             "s",
             "SearchNest: the longest scan on the spot before driving anyway",
             Provenance::Choice,
-        ),
+        ).range(CYCLE_S, HOUR_S),
         Param::new(
             "centre_time",
             "s",
             "gotoPrey: the longest turn to centre a prey before driving",
             Provenance::Choice,
-        ),
+        ).range(CYCLE_S, HOUR_S),
         Param::new(
             "wedged_turn",
             "",
@@ -213,25 +216,17 @@ impl Params for ControllerParams {
     ];
 
     fn check(&self, c: &Check) -> Result<(), RangeError> {
-        for (key, v) in [
-            ("t_l", self.t_l),
-            ("walk_turn_min", self.walk_turn_min),
-            ("walk_turn_max", self.walk_turn_max),
-            ("switch_distance", self.switch_distance),
-            ("nominal_speed", self.nominal_speed),
-            ("search_near_time", self.search_near_time),
-            ("avoid_phase", self.avoid_phase),
-            ("gripper_time", self.gripper_time),
-            ("leave_turn_time", self.leave_turn_time),
-            ("exit_period", self.exit_period),
-            ("nest_scan_timeout", self.nest_scan_timeout),
-            ("centre_time", self.centre_time),
-        ] {
-            c.positive(key, v)?;
-            // Ten times the longest run: a timing beyond it could never elapse.
-            if v > MAX_DURATION_S * 10.0 {
-                return Err(c.fail(key, v, "is too large"));
-            }
+        // The switch is drawn once a cycle, with probability nominal_speed × cycle / distance.
+        let shortest = self.nominal_speed * CYCLE_S;
+        if self.switch_distance < shortest {
+            return Err(c.fail(
+                "switch_distance",
+                self.switch_distance,
+                &format!(
+                    "must be at least {} × the {CYCLE_S} s cycle = {shortest} m, or the switch's chance per cycle would exceed 1",
+                    c.key("nominal_speed")
+                ),
+            ));
         }
         if self.walk_turn_min > self.walk_turn_max {
             return Err(c.fail(
@@ -240,12 +235,7 @@ impl Params for ControllerParams {
                 &format!("must not exceed {} ({})", c.key("walk_turn_max"), self.walk_turn_max),
             ));
         }
-        if self.lost_cycles == 0 {
-            return Err(c.fail("lost_cycles", 0, "must be at least 1"));
-        }
-        c.non_negative("nest_hysteresis", self.nest_hysteresis)?;
-        c.within("nest_rise", self.nest_rise, 0.0, 10.0, "must be in [0, 10]")?;
-        self.calibration.check(&c.sub("calibration"))
+        Ok(())
     }
 }
 
@@ -253,7 +243,8 @@ impl ControllerParams {
     /// Per-cycle probability that randomWalk's straight phase switches to searchNear, so
     /// that the expected distance driven before the switch is `switch_distance`.
     pub fn switch_probability(&self) -> f64 {
-        (self.nominal_speed * CYCLE_S / self.switch_distance).clamp(0.0, 1.0)
+        // At most 1: the configuration's check keeps switch_distance ≥ nominal_speed × cycle.
+        (self.nominal_speed * CYCLE_S / self.switch_distance).min(1.0)
     }
 }
 

@@ -84,21 +84,23 @@ impl Params for LeavingParams {
             "per s",
             "P_init, the leaving probability at the start (a mean rest of 30 s)",
             Provenance::Thesis,
-        ),
+        )
+        .range(0.0, 1.0),
         Param::new(
             "p_min",
             "per s",
             "P_min, its lower bound (a mean rest of about 667 s; never 0)",
             Provenance::Thesis,
-        ),
-        Param::new("p_max", "per s", "P_max, its upper bound (a mean rest of 20 s)", Provenance::Thesis),
-        Param::new("delta", "per s", "Δ, the step of VDR and FDR", Provenance::Thesis),
-        Param::new("constant_p", "per s", "P_l of the constant rule (1 in the control colony)", Provenance::Thesis),
+        )
+        .above(0.0, 1.0),
+        Param::new("p_max", "per s", "P_max, its upper bound (a mean rest of 20 s)", Provenance::Thesis)
+            .range(0.0, 1.0),
+        Param::new("delta", "per s", "Δ, the step of VDR and FDR", Provenance::Thesis).range(0.0, 1.0),
+        Param::new("constant_p", "per s", "P_l of the constant rule (1 in the control colony)", Provenance::Thesis)
+            .range(0.0, 1.0),
     ];
 
     fn check(&self, c: &Check) -> Result<(), RangeError> {
-        c.within("p_min", self.p_min, f64::MIN_POSITIVE, 1.0, "must be in (0, 1]: at 0 a colony could stop for good")?;
-        c.probability("p_max", self.p_max)?;
         if self.p_min > self.p_max {
             return Err(c.fail("p_min", self.p_min, &format!("must not exceed {} ({})", c.key("p_max"), self.p_max)));
         }
@@ -109,7 +111,6 @@ impl Params for LeavingParams {
             self.p_max,
             &format!("must be within [{}, {}] = [{}, {}]", c.key("p_min"), c.key("p_max"), self.p_min, self.p_max),
         )?;
-        c.within("delta", self.delta, 0.0, 1.0, "must be in [0, 1]")?;
         if self.rule == RuleKind::Constant || self.constant_p != 1.0 {
             c.within("constant_p", self.constant_p, f64::MIN_POSITIVE, 1.0, "must be in (0, 1]")?;
         }

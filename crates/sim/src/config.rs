@@ -82,16 +82,13 @@ impl Default for RunParams {
 
 impl Params for RunParams {
     const PARAMS: &'static [Param] = &[
-        Param::new("duration", "s", "length of the run (the longest, with another stop condition)", Provenance::Thesis),
+        Param::new("duration", "s", "length of the run (the longest, with another stop condition)", Provenance::Thesis)
+            .above(0.0, MAX_DURATION_S),
         Param::new("stop", "", "when the run stops: duration, prey-found (E0) or all-retrieved", Provenance::Choice),
         Param::new("seed", "", "the seed when none is given on the command line", Provenance::Choice),
     ];
 
-    fn check(&self, c: &Check) -> Result<(), RangeError> {
-        c.positive("duration", self.duration)?;
-        if self.duration > MAX_DURATION_S {
-            return Err(c.fail("duration", self.duration, &format!("at most {MAX_DURATION_S} s")));
-        }
+    fn check(&self, _: &Check) -> Result<(), RangeError> {
         Ok(())
     }
 }
@@ -144,16 +141,19 @@ impl Default for ColonyParams {
 
 impl Params for ColonyParams {
     const PARAMS: &'static [Param] = &[
-        Param::new("robots", "", "number of robots", Provenance::Thesis),
-        Param::new("members", "", "pool numbers of the robots taking part (empty: 1 to robots)", Provenance::Choice),
+        Param::new("robots", "", "number of robots", Provenance::Thesis).range(1.0, MAX_ROBOTS as f64),
+        Param::new("members", "", "pool numbers of the robots taking part (empty: 1 to robots)", Provenance::Choice)
+            .range(1.0, u32::MAX as f64),
         Param::new("start", "", "how robots start: rest (in the nest) or search (E0)", Provenance::Thesis),
-        Param::new("start_inner", "m", "inner radius of the annulus the robots start spread over", Provenance::Choice),
+        Param::new("start_inner", "m", "inner radius of the annulus the robots start spread over", Provenance::Choice)
+            .range(0.0, 1000.0),
         Param::new(
             "start_outer",
             "m",
             "outer radius of that annulus (it grows if the robots do not fit)",
             Provenance::Choice,
-        ),
+        )
+        .range(0.0, 1000.0),
         Param::new(
             "pool_seed",
             "",
@@ -163,9 +163,6 @@ impl Params for ColonyParams {
     ];
 
     fn check(&self, c: &Check) -> Result<(), RangeError> {
-        if self.robots == 0 || self.robots > MAX_ROBOTS {
-            return Err(c.fail("robots", self.robots, &format!("from 1 to {MAX_ROBOTS}")));
-        }
         if !self.members.is_empty() {
             let members = format!("{:?}", self.members);
             if self.members.len() != self.robots as usize {
@@ -180,8 +177,6 @@ impl Params for ColonyParams {
                 return Err(c.fail("members", members, "pool numbers are distinct and start at 1"));
             }
         }
-        c.non_negative("start_inner", self.start_inner)?;
-        c.non_negative("start_outer", self.start_outer)?;
         if self.start_inner > self.start_outer {
             return Err(c.fail(
                 "start_inner",
@@ -314,22 +309,22 @@ impl ConfigError {
 /// How [`Config::validate`] checks one section.
 type SectionCheck = fn(&Config, &Check) -> Result<(), RangeError>;
 
-/// Every section of the file, in file order: its name, its registry, and its own range
-/// check (`None` for a subsection its parent checks).
-const SECTIONS: [(&str, &[Param], Option<SectionCheck>); 13] = [
-    ("run", RunParams::PARAMS, Some(|c, k| c.run.check(k))),
-    ("colony", ColonyParams::PARAMS, Some(|c, k| c.colony.check(k))),
-    ("leaving", LeavingParams::PARAMS, Some(|c, k| c.leaving.check(k))),
-    ("controller", ControllerParams::PARAMS, Some(|c, k| c.controller.check(k))),
-    ("controller.calibration", CalibrationParams::PARAMS, None),
-    ("arena", ArenaParams::PARAMS, Some(|c, k| c.arena.check(k))),
-    ("light", LightParams::PARAMS, Some(|c, k| c.light.check(k))),
-    ("prey", PreyParams::PARAMS, Some(|c, k| c.prey.check(k))),
-    ("body", BodyParams::PARAMS, Some(|c, k| c.body.check(k))),
-    ("front_sensor", FrontSensorParams::PARAMS, Some(|c, k| c.front_sensor.check(k))),
-    ("calibration", CalibrationPoses::PARAMS, Some(|c, k| c.calibration.check(k))),
-    ("traits", TraitDists::PARAMS, Some(|c, k| c.traits.check(k))),
-    ("uplink", UplinkParams::PARAMS, Some(|c, k| c.uplink.check(k))),
+/// Every section of the file, in file order: its name, its registry, and its check
+/// ([`check_section`]).
+const SECTIONS: [(&str, &[Param], SectionCheck); 13] = [
+    ("run", RunParams::PARAMS, |c, k| check_section(&c.run, k)),
+    ("colony", ColonyParams::PARAMS, |c, k| check_section(&c.colony, k)),
+    ("leaving", LeavingParams::PARAMS, |c, k| check_section(&c.leaving, k)),
+    ("controller", ControllerParams::PARAMS, |c, k| check_section(&c.controller, k)),
+    ("controller.calibration", CalibrationParams::PARAMS, |c, k| check_section(&c.controller.calibration, k)),
+    ("arena", ArenaParams::PARAMS, |c, k| check_section(&c.arena, k)),
+    ("light", LightParams::PARAMS, |c, k| check_section(&c.light, k)),
+    ("prey", PreyParams::PARAMS, |c, k| check_section(&c.prey, k)),
+    ("body", BodyParams::PARAMS, |c, k| check_section(&c.body, k)),
+    ("front_sensor", FrontSensorParams::PARAMS, |c, k| check_section(&c.front_sensor, k)),
+    ("calibration", CalibrationPoses::PARAMS, |c, k| check_section(&c.calibration, k)),
+    ("traits", TraitDists::PARAMS, |c, k| check_section(&c.traits, k)),
+    ("uplink", UplinkParams::PARAMS, |c, k| check_section(&c.uplink, k)),
 ];
 
 /// A configuration whose every value has been checked ([`Config::validate`]): the only
@@ -477,6 +472,63 @@ impl Loaded {
     }
 }
 
+/// Checks a section: every number against its key's bounds in the registry
+/// ([`Param::bounds`]), then the section's own checks ([`Params::check`]). A number, each
+/// number of a list, and each value a trait's distribution can give (its `value`, `min`,
+/// `max`, or `mean` ± 3 `sd`) are checked; `c` names the section.
+pub fn check_section<T: Params + Serialize>(section: &T, c: &Check) -> Result<(), RangeError> {
+    let table = toml::Table::try_from(section).expect("a section always serialises");
+    for p in T::PARAMS {
+        let Some(b) = p.bounds else { continue };
+        match table.get(p.key) {
+            Some(toml::Value::Integer(v)) => p.check(c, *v as f64)?,
+            Some(toml::Value::Float(v)) => p.check(c, *v)?,
+            Some(toml::Value::Array(vs)) => {
+                for v in vs.iter().filter_map(number) {
+                    p.check(c, v)?;
+                }
+            }
+            Some(toml::Value::Table(t)) => {
+                let c = c.sub(p.key);
+                let field = |k: &str| t.get(k).and_then(number);
+                for key in ["value", "min", "max", "mean"] {
+                    if let Some(v) = field(key) {
+                        Param { key, ..*p }.check(&c, v)?;
+                    }
+                }
+                if let (Some(mean), Some(sd)) = (field("mean"), field("sd")) {
+                    c.finite("sd", sd)?;
+                    if sd < 0.0 || !b.contains(mean - 3.0 * sd) || !b.contains(mean + 3.0 * sd) {
+                        let unit = if p.unit.is_empty() { String::new() } else { format!(" {}", p.unit) };
+                        let allowed = format!(
+                            "must be 0 or more, with mean ± 3 sd (where the normal is cut) within {}{unit}",
+                            b.interval()
+                        );
+                        return Err(c.fail("sd", sd, &allowed));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    section.check(c)
+}
+
+/// A TOML number as an `f64`.
+fn number(v: &toml::Value) -> Option<f64> {
+    v.as_float().or(v.as_integer().map(|i| i as f64))
+}
+
+/// The value at a dotted `key` of a TOML table, if it is there.
+fn lookup<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+    let mut parts = key.split('.');
+    let mut v = table.get(parts.next()?)?;
+    for part in parts {
+        v = v.as_table()?.get(part)?;
+    }
+    Some(v)
+}
+
 pub use preyswarm_robot::MAX_DURATION_S;
 
 /// The most memory a run's time series may take, in bytes.
@@ -510,11 +562,14 @@ impl Config {
         let in_file = |e: RangeError| ConfigError::range(file, e);
         let top = Check::new("");
         for (name, _, check) in SECTIONS {
-            if let Some(check) = check {
-                check(self, &top.sub(name)).map_err(in_file)?;
-            }
+            check(self, &top.sub(name)).map_err(in_file)?;
         }
         self.check_across(&top).map_err(in_file)
+    }
+
+    /// The configuration as a TOML table.
+    fn as_table(&self) -> toml::Table {
+        toml::Table::try_from(self).expect("a configuration always serialises")
     }
 
     /// The checks that relate two sections.
@@ -548,6 +603,38 @@ impl Config {
         if p.rate * self.run.duration > 10_000_000.0 {
             return Err(top.fail("prey.rate", p.rate, "prey.rate × run.duration must stay below 10 million prey"));
         }
+        // Robots start at least 1 cm from the wall (world::nest_poses); the annulus may only
+        // grow, as documented, when they do not fit in it.
+        let start_limit = a.radius - b.radius - 0.01;
+        for (key, v) in
+            [("colony.start_inner", self.colony.start_inner), ("colony.start_outer", self.colony.start_outer)]
+        {
+            if v > start_limit {
+                return Err(top.fail(
+                    key,
+                    v,
+                    &format!(
+                        "robots start inside the arena: at most arena.radius − body.radius − 0.01 m = {start_limit} m"
+                    ),
+                ));
+            }
+        }
+        // Contacts are resolved once a cycle: a robot must not move farther than its own
+        // radius in one, or it could pass through a nest-mate or a prey.
+        let fastest = b.top_speed * self.traits.speed.support().1;
+        if fastest * preyswarm_robot::CYCLE_S > b.radius {
+            return Err(top.fail(
+                "body.top_speed",
+                b.top_speed,
+                &format!(
+                    "body.top_speed × the largest traits.speed factor ({}) × the {} s cycle must not exceed body.radius = {} m: at most {} m/s",
+                    self.traits.speed.support().1,
+                    preyswarm_robot::CYCLE_S,
+                    b.radius,
+                    b.radius / preyswarm_robot::CYCLE_S / self.traits.speed.support().1
+                ),
+            ));
+        }
         let reach = a.radius - b.radius;
         if cal.front_distance > reach {
             return Err(top.fail(
@@ -575,50 +662,43 @@ impl Config {
     /// Each key's value as written in TOML (`2400.0`, `"vdr"`, `{ dist = "normal", ... }`),
     /// by full dotted key; a key left out of the file is absent.
     pub fn values(&self) -> std::collections::BTreeMap<String, String> {
-        let table = toml::Table::try_from(self).expect("a configuration always serialises");
+        let table = self.as_table();
         let mut out = std::collections::BTreeMap::new();
         for (key, _) in Config::registry() {
-            let mut v: Option<&toml::Value> = None;
-            for part in key.split('.') {
-                v = match v {
-                    None => table.get(part),
-                    Some(toml::Value::Table(t)) => t.get(part),
-                    Some(_) => None,
-                };
-            }
-            if let Some(v) = v {
+            if let Some(v) = lookup(&table, &key) {
                 out.insert(key, v.to_string());
             }
         }
         out
     }
 
-    /// Every key with its value, unit, provenance and meaning, one per line (for `preyswarm
+    /// Every key with its value, unit, allowed values, provenance and meaning, one per line (for `preyswarm
     /// config --explain`); `markdown` gives a Markdown table instead of aligned columns.
     pub fn explain(&self, markdown: bool) -> String {
         let values = self.values();
-        let rows: Vec<[String; 5]> = Config::registry()
+        let rows: Vec<[String; 6]> = Config::registry()
             .into_iter()
             .map(|(key, p)| {
                 let value = values.get(&key).cloned().unwrap_or_else(|| "(unset)".into());
-                [key, value, p.unit.to_string(), p.provenance.to_string(), p.meaning.to_string()]
+                let allowed = p.bounds.map(|b| b.interval()).unwrap_or_default();
+                [key, value, p.unit.to_string(), allowed, p.provenance.to_string(), p.meaning.to_string()]
             })
             .collect();
-        let header = ["key", "value", "unit", "provenance", "meaning"].map(String::from);
+        let header = ["key", "value", "unit", "allowed", "provenance", "meaning"].map(String::from);
         let mut s = String::new();
         if markdown {
-            let line = |r: &[String; 5]| format!("| {} |\n", r.each_ref().map(|c| c.replace('|', "\\|")).join(" | "));
+            let line = |r: &[String; 6]| format!("| {} |\n", r.each_ref().map(|c| c.replace('|', "\\|")).join(" | "));
             s.push_str(&line(&header));
-            s.push_str("|---|---|---|---|---|\n");
+            s.push_str("|---|---|---|---|---|---|\n");
             for r in &rows {
                 s.push_str(&line(r));
             }
         } else {
             let width = |k: usize| rows.iter().chain([&header]).map(|r| r[k].chars().count()).max().unwrap_or(0);
-            let w: Vec<usize> = (0..4).map(width).collect();
+            let w: Vec<usize> = (0..5).map(width).collect();
             for r in std::iter::once(&header).chain(&rows) {
                 let pad = |k: usize| format!("{}{}", r[k], " ".repeat(w[k] - r[k].chars().count()));
-                s.push_str(&format!("{}  {}  {}  {}  {}\n", pad(0), pad(1), pad(2), pad(3), r[4]));
+                s.push_str(&format!("{}  {}  {}  {}  {}  {}\n", pad(0), pad(1), pad(2), pad(3), pad(4), r[5]));
             }
         }
         s

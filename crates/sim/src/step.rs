@@ -40,14 +40,9 @@ impl fmt::Display for RunError {
     }
 }
 
-impl std::error::Error for RunError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            RunError::NoRoom { .. } => None,
-            RunError::Calibration { cause, .. } => Some(cause),
-        }
-    }
-}
+/// The message names the cause already, so no error has a separate source (a chain
+/// printed whole would repeat it).
+impl std::error::Error for RunError {}
 
 /// The robot's name for a pool number.
 pub fn robot_name(pool_id: u32) -> String {

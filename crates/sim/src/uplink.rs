@@ -63,28 +63,27 @@ impl Params for UplinkParams {
             "",
             "chance that a packet is lost: data, and acknowledgements unless ack_loss is set",
             Provenance::Choice,
-        ),
-        Param::new("corruption", "", "chance that a data packet that arrives is corrupted", Provenance::Choice),
-        Param::new("ack_loss", "", "chance that an acknowledgement is lost (unset: loss)", Provenance::Choice),
+        )
+        .range(0.0, 1.0),
+        Param::new("corruption", "", "chance that a data packet that arrives is corrupted", Provenance::Choice)
+            .range(0.0, 1.0),
+        Param::new("ack_loss", "", "chance that an acknowledgement is lost (unset: loss)", Provenance::Choice)
+            .range(0.0, 1.0),
         Param::new(
             "ack_corruption",
             "",
             "chance that an acknowledgement that arrives is corrupted",
             Provenance::Choice,
-        ),
-        Param::new("timeout", "s", "how long the robot waits for an acknowledgement", Provenance::Thesis),
-        Param::new("tries", "", "how many times the robot sends a packet at most", Provenance::Thesis),
-        Param::new("airtime", "s", "time to carry one packet across the link", Provenance::Choice),
+        )
+        .range(0.0, 1.0),
+        Param::new("timeout", "s", "how long the robot waits for an acknowledgement", Provenance::Thesis)
+            .range(0.001, 3600.0),
+        Param::new("tries", "", "how many times the robot sends a packet at most", Provenance::Thesis)
+            .range(1.0, 1000.0),
+        Param::new("airtime", "s", "time to carry one packet across the link", Provenance::Choice).above(0.0, 1800.0),
     ];
 
     fn check(&self, c: &Check) -> Result<(), RangeError> {
-        c.probability("loss", self.loss)?;
-        c.probability("corruption", self.corruption)?;
-        if let Some(l) = self.ack_loss {
-            c.probability("ack_loss", l)?;
-        }
-        c.probability("ack_corruption", self.ack_corruption)?;
-        c.within("timeout", self.timeout, 0.001, 3600.0, "must be in [0.001, 3600] s")?;
         let half = self.timeout / 2.0;
         c.within(
             "airtime",
@@ -92,8 +91,7 @@ impl Params for UplinkParams {
             0.0,
             half,
             &format!("must be in [0, {} / 2 = {half}] s, or no acknowledgement arrives in time", c.key("timeout")),
-        )?;
-        c.count("tries", self.tries as u64, 1, 1000)
+        )
     }
 }
 

@@ -87,20 +87,28 @@ fn a_wrong_type_names_the_key_and_what_was_expected() {
 #[test]
 fn out_of_range_values_are_rejected_with_what_is_allowed() {
     let cases: &[(&str, &str, &str)] = &[
-        ("leaving.p_max=1.5", "`leaving.p_max` = 1.5", "[0, 1]"),
-        ("leaving.constant_p=-0.2", "`leaving.constant_p` = -0.2", "(0, 1]"),
+        ("leaving.p_max=1.5", "`leaving.p_max` = 1.5", "must be from 0 to 1 per s"),
+        ("leaving.constant_p=-0.2", "`leaving.constant_p` = -0.2", "must be from 0 to 1 per s"),
         ("leaving.p_min=0.2", "`leaving.p_min` = 0.2", "must not exceed leaving.p_max (0.05)"),
-        ("leaving.p_min=0", "`leaving.p_min` = 0", "(0, 1]"),
-        ("run.duration=-5", "`run.duration` = -5", "greater than 0"),
-        ("controller.t_l=-1", "`controller.t_l` = -1", "greater than 0"),
-        ("colony.robots=0", "`colony.robots` = 0", "from 1 to"),
+        ("leaving.p_min=0", "`leaving.p_min` = 0", "must be above 0 and at most 1 per s"),
+        ("run.duration=-5", "`run.duration` = -5", "must be above 0 and at most 100000000 s"),
+        ("controller.t_l=-1", "`controller.t_l` = -1", "must be above 0"),
+        ("colony.robots=0", "`colony.robots` = 0", "must be from 1 to 1000000"),
         ("prey.outer_radius=1.5", "`prey.outer_radius` = 1.5", "inside the arena"),
         ("prey.inner_radius=1.2", "`prey.inner_radius` = 1.2", "less than prey.outer_radius"),
         ("arena.nest_radius=3", "`arena.nest_radius` = 3", "arena.radius"),
         ("colony.members=[1,1,2,3]", "`colony.members`", "distinct"),
         ("colony.members=[1,2]", "`colony.members`", "exactly colony.robots (4)"),
-        ("traits.front_noise={dist=\"uniform\", min=-1.0, max=2.0}", "`traits.front_noise.min` = -1", "0 or more"),
+        (
+            "traits.front_noise={dist=\"uniform\", min=-1.0, max=2.0}",
+            "`traits.front_noise.min` = -1",
+            "must be from 0 to 1000 reading",
+        ),
         ("run.duration=nan", "`run.duration` = NaN", "finite"),
+        ("body.top_speed=1e300", "`body.top_speed` = 1e300", "must be above 0 and at most 2 m/s"),
+        ("body.top_speed=1.0", "`body.top_speed` = 1", "must not exceed body.radius = 0.09 m"),
+        ("colony.start_outer=1.5", "`colony.start_outer` = 1.5", "robots start inside the arena"),
+        ("traits.speed={dist=\"normal\", mean=1.0, sd=4.0}", "`traits.speed.sd` = 4", "mean ± 3 sd"),
     ];
     for (set, key, allowed) in cases {
         let e = Loaded::preset("thesis-efficiency", &[set.to_string()]).unwrap_err();
@@ -233,4 +241,81 @@ fn the_parameter_tables_of_the_model_and_the_readme_are_the_registry_s() {
             "{file}: regenerate with `preyswarm config --preset thesis-efficiency --explain --markdown`"
         );
     }
+}
+
+/// The configuration of `preset` as a TOML table.
+fn preset_table(preset: &str) -> toml::Table {
+    Loaded::preset(preset, &[]).unwrap().config.to_toml().parse().unwrap()
+}
+
+/// The value at a dotted key.
+fn at<'a>(t: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+    let (section, leaf) = key.rsplit_once('.').unwrap();
+    let mut v = t;
+    for part in section.split('.') {
+        v = v.get(part)?.as_table()?;
+    }
+    v.get(leaf)
+}
+
+#[test]
+fn every_number_of_every_preset_has_finite_bounds_except_the_seeds() {
+    for name in presets::names() {
+        let table = preset_table(name);
+        for (key, p) in preyswarm_sim::Config::registry() {
+            let numeric = match at(&table, &key) {
+                Some(toml::Value::Integer(_) | toml::Value::Float(_)) => true,
+                Some(toml::Value::Table(t)) => t.values().any(|v| v.is_float() || v.is_integer()),
+                Some(toml::Value::Array(_)) => true,
+                _ => false,
+            };
+            if key.ends_with("seed") {
+                assert!(p.bounds.is_none(), "{key}: a seed is any whole number a file can hold");
+            } else if numeric {
+                let b = p.bounds.unwrap_or_else(|| panic!("{name}: the number {key} has no bounds"));
+                assert!(b.min.is_finite() && b.max.is_finite() && b.min < b.max, "{key}: {b:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn every_bound_is_enforced_with_the_key_and_its_unit_named() {
+    let table = preset_table("thesis-efficiency");
+    let mut checked = 0;
+    for (key, p) in preyswarm_sim::Config::registry() {
+        let Some(b) = p.bounds else { continue };
+        let default = at(&table, &key).cloned();
+        let whole = matches!(default, Some(toml::Value::Integer(_)) | Some(toml::Value::Array(_)));
+        let step = |v: f64| if whole { 1.0 } else { (v.abs() * 1e-6).max(1e-9) };
+        let mut outside = vec![b.max + step(b.max), f64::INFINITY, f64::NAN];
+        outside.push(if b.min_open { b.min } else { b.min - step(b.min) });
+        for v in outside {
+            let (text, named) = match (&default, whole) {
+                (Some(toml::Value::Table(_)), _) => {
+                    (format!("{{ dist = \"constant\", value = {} }}", toml::Value::Float(v)), format!("{key}.value"))
+                }
+                (Some(toml::Value::Array(_)), _) => (format!("[{}]", v as i64), key.clone()),
+                (_, true) if v.is_finite() => (format!("{}", v as i64), key.clone()),
+                (_, true) => continue,
+                _ => (toml::Value::Float(v).to_string(), key.clone()),
+            };
+            let set = format!("{key}={text}");
+            let e = Loaded::preset("thesis-efficiency", std::slice::from_ref(&set)).expect_err(&set);
+            let m = e.to_string();
+            match &e {
+                ConfigError::Range { key: k, allowed, .. } => {
+                    assert_eq!(k, &named, "{set}: {m}");
+                    if v.is_finite() && !p.unit.is_empty() {
+                        assert!(allowed.ends_with(&format!(" {}", p.unit)), "{set}: the unit is named: {m}");
+                    }
+                }
+                // A whole number beyond its type (a pool number above 2³² − 1) is refused by type.
+                ConfigError::Key { key: k, .. } => assert!(k.starts_with(&key), "{set}: {m}"),
+                _ => panic!("{set}: {m}"),
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 200, "{checked} values checked");
 }

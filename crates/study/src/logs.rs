@@ -347,8 +347,11 @@ pub fn csv_rows(text: &str, file: &str) -> Result<(Vec<String>, Vec<CsvRow>), Lo
 /// Checks leaving constants read from a manifest or a robot's header as a configuration's
 /// are checked.
 fn checked_leaving(l: &LeavingParams, what: &str, file: &str) -> Result<(), LogError> {
-    use preyswarm_params::{Check, Params};
-    l.check(&Check::new(what)).map_err(|e| LogError { file: file.into(), line: None, message: e.to_string() })
+    preyswarm_sim::config::check_section(l, &preyswarm_params::Check::new(what)).map_err(|e| LogError {
+        file: file.into(),
+        line: None,
+        message: e.to_string(),
+    })
 }
 
 /// Parses `events.csv`.

@@ -58,32 +58,19 @@ struct ModelFile {
 
 impl Params for ModelParams {
     const PARAMS: &'static [Param] = &[
-        Param::new("n", "robots", "N, robots in the colony", Provenance::Thesis),
-        Param::new("phi", "1/s", "φ, prey appearing per second", Provenance::Thesis),
-        Param::new("alpha", "1/s", "α, rate at which one forager finds a given prey", Provenance::Choice),
-        Param::new("beta", "1/s", "β, rate at which a prey disappears by itself", Provenance::Choice),
-        Param::new("gain", "cost", "g, the value of a retrieved prey", Provenance::Choice),
-        Param::new("delta", "cost/s", "δ, the upkeep of each robot", Provenance::Choice),
-        Param::new("epsilon", "cost/s", "ε, the cost of each forager", Provenance::Choice),
-        Param::new("gamma", "cost/s", "γ, the interference cost per forager squared", Provenance::Choice),
+        Param::new("n", "robots", "N, robots in the colony", Provenance::Thesis).range(0.0, 1e6),
+        Param::new("phi", "1/s", "φ, prey appearing per second", Provenance::Thesis).range(0.0, 1e6),
+        Param::new("alpha", "1/s", "α, rate at which one forager finds a given prey", Provenance::Choice)
+            .range(0.0, 1e6),
+        Param::new("beta", "1/s", "β, rate at which a prey disappears by itself", Provenance::Choice).range(0.0, 1e6),
+        Param::new("gain", "cost", "g, the value of a retrieved prey", Provenance::Choice).range(0.0, 1e12),
+        Param::new("delta", "cost/s", "δ, the upkeep of each robot", Provenance::Choice).range(0.0, 1e12),
+        Param::new("epsilon", "cost/s", "ε, the cost of each forager", Provenance::Choice).range(0.0, 1e12),
+        Param::new("gamma", "cost/s", "γ, the interference cost per forager squared", Provenance::Choice)
+            .range(0.0, 1e12),
     ];
 
     fn check(&self, c: &Check) -> Result<(), RangeError> {
-        for (k, v) in [
-            ("n", self.n),
-            ("phi", self.phi),
-            ("alpha", self.alpha),
-            ("beta", self.beta),
-            ("gain", self.gain),
-            ("delta", self.delta),
-            ("epsilon", self.epsilon),
-            ("gamma", self.gamma),
-        ] {
-            c.non_negative(k, v)?;
-        }
-        if self.n > 1e6 {
-            return Err(c.fail("n", self.n, "at most 1000000"));
-        }
         if self.alpha == 0.0 && self.beta == 0.0 {
             return Err(c.fail("beta", 0, "α and β cannot both be 0 (P* would be infinite)"));
         }
@@ -99,7 +86,8 @@ impl ModelParams {
             apply_set(&mut t, s)?;
         }
         let m: ModelFile = from_table(t, "--set")?;
-        m.model.check(&Check::new("model")).map_err(|e| ConfigError::range("--set", e))?;
+        preyswarm_sim::config::check_section(&m.model, &Check::new("model"))
+            .map_err(|e| ConfigError::range("--set", e))?;
         Ok(m.model)
     }
 

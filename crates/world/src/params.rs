@@ -8,6 +8,9 @@
 use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use serde::{Deserialize, Serialize};
 
+/// The largest sensor reading, as a number: the bound of every key given in reading units.
+pub const READING_MAX: f64 = preyswarm_robot::LIGHT_MAX as f64;
+
 /// Everything physical, grouped as in the configuration file.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -228,15 +231,12 @@ use Provenance::{CalibratedColony, CalibratedE0, Choice, Thesis};
 
 impl Params for ArenaParams {
     const PARAMS: &'static [Param] = &[
-        Param::new("radius", "m", "radius of the circular arena (2.40 m across)", Thesis),
-        Param::new("nest_radius", "m", "a prey released with its centre this close to the centre is retrieved", Choice),
+        Param::new("radius", "m", "radius of the circular arena (2.40 m across)", Thesis).above(0.0, 1000.0),
+        Param::new("nest_radius", "m", "a prey released with its centre this close to the centre is retrieved", Choice)
+            .above(0.0, 1000.0),
     ];
 
     fn check(&self, c: &Check) -> Result<(), RangeError> {
-        c.positive("radius", self.radius)?;
-        if self.radius > 1_000.0 {
-            return Err(c.fail("radius", self.radius, "at most 1000 m"));
-        }
         c.within(
             "nest_radius",
             self.nest_radius,
@@ -249,60 +249,58 @@ impl Params for ArenaParams {
 
 impl Params for LightParams {
     const PARAMS: &'static [Param] = &[
-        Param::new("back_ambient", "reading", "back sensor reading with no light at all", Choice),
-        Param::new("back_intensity", "reading", "back reading added by the bulb at the centre, facing it", Choice),
-        Param::new("back_falloff", "m", "distance at which the bulb's light on the back sensor halves", Choice),
-        Param::new("back_omni", "", "share of the bulb's light the back sensor sees when facing away", Choice),
-        Param::new("front_intensity", "reading", "front reading added by the light pool at the centre", Choice),
-        Param::new("front_falloff", "m", "distance at which the light pool halves", Choice),
-        Param::new("front_exponent", "", "how sharply the light pool ends", Choice),
+        Param::new("back_ambient", "reading", "back sensor reading with no light at all", Choice)
+            .range(0.0, READING_MAX),
+        Param::new("back_intensity", "reading", "back reading added by the bulb at the centre, facing it", Choice)
+            .range(0.0, 10.0 * READING_MAX),
+        Param::new("back_falloff", "m", "distance at which the bulb's light on the back sensor halves", Choice)
+            .above(0.0, 1000.0),
+        Param::new("back_omni", "", "share of the bulb's light the back sensor sees when facing away", Choice)
+            .range(0.0, 1.0),
+        Param::new("front_intensity", "reading", "front reading added by the light pool at the centre", Choice)
+            .range(0.0, 10.0 * READING_MAX),
+        Param::new("front_falloff", "m", "distance at which the light pool halves", Choice).above(0.0, 1000.0),
+        Param::new("front_exponent", "", "how sharply the light pool ends", Choice).above(0.0, 100.0),
     ];
 
-    fn check(&self, c: &Check) -> Result<(), RangeError> {
-        c.non_negative("back_ambient", self.back_ambient)?;
-        c.non_negative("back_intensity", self.back_intensity)?;
-        c.positive("back_falloff", self.back_falloff)?;
-        c.probability("back_omni", self.back_omni)?;
-        c.non_negative("front_intensity", self.front_intensity)?;
-        c.positive("front_falloff", self.front_falloff)?;
-        c.positive("front_exponent", self.front_exponent)
+    fn check(&self, _: &Check) -> Result<(), RangeError> {
+        Ok(())
     }
 }
 
 impl Params for PreyParams {
     const PARAMS: &'static [Param] = &[
-        Param::new("rate", "1/s", "expected new prey per second", Thesis),
-        Param::new("initial", "prey", "prey placed at the start (8 in E1)", Thesis),
-        Param::new("inner_radius", "m", "inner radius of the annulus where prey appear", Thesis),
-        Param::new("outer_radius", "m", "outer radius of that annulus", Thesis),
-        Param::new("radius", "m", "radius of a prey", Choice),
+        Param::new("rate", "1/s", "expected new prey per second", Thesis).range(0.0, 100.0),
+        Param::new("initial", "prey", "prey placed at the start (8 in E1)", Thesis).range(0.0, 100000.0),
+        Param::new("inner_radius", "m", "inner radius of the annulus where prey appear", Thesis).range(0.0, 1000.0),
+        Param::new("outer_radius", "m", "outer radius of that annulus", Thesis).above(0.0, 1000.0),
+        Param::new("radius", "m", "radius of a prey", Choice).above(0.0, 10.0),
         Param::new(
             "contest_slip_rate",
             "1/s",
             "hazard that a prey gripped by two robots slips from one of them while either pulls",
             Choice,
-        ),
+        )
+        .range(0.0, 100.0),
         Param::new(
             "grip_radius",
             "m",
             "farthest from the centre a prey can be gripped (beyond, it lies against the wall)",
             Thesis,
-        ),
+        )
+        .above(0.0, 1000.0),
         Param::new(
             "shove",
             "",
             "fraction of a body's move, along the line of contact, that pushes a free prey it runs into",
             Choice,
-        ),
+        )
+        .range(0.0, 1.0),
     ];
 
     /// The annulus against the arena and the number of prey against the run's length
     /// are the configuration's checks.
     fn check(&self, c: &Check) -> Result<(), RangeError> {
-        c.within("rate", self.rate, 0.0, 10_000.0, "must be in [0, 10000] prey per second")?;
-        c.positive("radius", self.radius)?;
-        c.non_negative("inner_radius", self.inner_radius)?;
-        c.positive("outer_radius", self.outer_radius)?;
         if self.inner_radius >= self.outer_radius {
             return Err(c.fail(
                 "inner_radius",
@@ -310,100 +308,85 @@ impl Params for PreyParams {
                 &format!("must be less than {} ({})", c.key("outer_radius"), self.outer_radius),
             ));
         }
-        if self.initial > 100_000 {
-            return Err(c.fail("initial", self.initial, "at most 100000"));
-        }
-        c.non_negative("contest_slip_rate", self.contest_slip_rate)?;
-        c.positive("grip_radius", self.grip_radius)?;
-        c.within("shove", self.shove, 0.0, 1.0, "must be in [0, 1]")
+        Ok(())
     }
 }
 
 impl Params for BodyParams {
     const PARAMS: &'static [Param] = &[
-        Param::new("radius", "m", "contact radius of the body (an 18 cm robot)", Thesis),
-        Param::new("top_speed", "m/s", "top speed of the tracks", Thesis),
-        Param::new("turn_rate", "°/s", "turning rate on the spot at full speed (180° in 3 s)", Thesis),
+        Param::new("radius", "m", "contact radius of the body (an 18 cm robot)", Thesis).above(0.0, 10.0),
+        Param::new("top_speed", "m/s", "top speed of the tracks", Thesis).above(0.0, 2.0),
+        Param::new("turn_rate", "°/s", "turning rate on the spot at full speed (180° in 3 s)", Thesis).above(0.0, 3600.0),
         Param::new(
             "drag_turn_factor",
             "",
             "turning rate while dragging a prey, as a fraction of turn_rate (LeavePrey's 8.75 s turn ends at about 90°)",
             Thesis,
-        ),
-        Param::new("gripper_time", "s", "time for the gripper to go from fully open to fully closed", Thesis),
-        Param::new("grip_depth", "m", "how far in front of the body a prey may be and still be gripped", Choice),
-        Param::new("grip_half_width", "m", "how far off the robot's axis a prey may be and still be gripped", Choice),
-        Param::new("motion_noise", "", "standard deviation of the per-step relative error of the track speeds", Choice),
+        ).above(0.0, 1.0),
+        Param::new("gripper_time", "s", "time for the gripper to go from fully open to fully closed", Thesis).range(0.1, 3600.0),
+        Param::new("grip_depth", "m", "how far in front of the body a prey may be and still be gripped", Choice).range(0.0, 1.0),
+        Param::new("grip_half_width", "m", "how far off the robot's axis a prey may be and still be gripped", Choice).above(0.0, 1.0),
+        Param::new("motion_noise", "", "standard deviation of the per-step relative error of the track speeds", Choice).range(0.0, 0.5),
     ];
 
-    fn check(&self, c: &Check) -> Result<(), RangeError> {
-        c.positive("radius", self.radius)?;
-        c.positive("top_speed", self.top_speed)?;
-        c.positive("turn_rate", self.turn_rate)?;
-        c.within("drag_turn_factor", self.drag_turn_factor, f64::MIN_POSITIVE, 1.0, "must be in (0, 1]")?;
-        c.positive("gripper_time", self.gripper_time)?;
-        c.non_negative("grip_depth", self.grip_depth)?;
-        c.positive("grip_half_width", self.grip_half_width)?;
-        c.within("motion_noise", self.motion_noise, 0.0, 0.5, "must be in [0, 0.5]")
+    fn check(&self, _: &Check) -> Result<(), RangeError> {
+        Ok(())
     }
 }
 
 impl Params for FrontSensorParams {
     const PARAMS: &'static [Param] = &[
-        Param::new("white", "reading", "reading of the white floor and walls from the sensor's own LED", Choice),
-        Param::new("black", "reading", "reading with a black object covering the whole view", Choice),
-        Param::new("half_distance", "m", "distance at which a black object's coverage of the view halves", Choice),
-        Param::new("half_angle", "°", "bearing off the axis at which coverage halves", Choice),
+        Param::new("white", "reading", "reading of the white floor and walls from the sensor's own LED", Choice)
+            .range(0.0, READING_MAX),
+        Param::new("black", "reading", "reading with a black object covering the whole view", Choice)
+            .range(0.0, READING_MAX),
+        Param::new("half_distance", "m", "distance at which a black object's coverage of the view halves", Choice)
+            .above(0.0, 10.0),
+        Param::new("half_angle", "°", "bearing off the axis at which coverage halves", Choice).above(0.0, 90.0),
         Param::new(
             "range",
             "m",
             "objects farther than this are not seen at all (black is seen reliably 15–20 cm ahead)",
             Choice,
-        ),
+        )
+        .above(0.0, 10.0),
         Param::new(
             "robot_darkness",
             "",
             "how dark another robot's body and shadow look, relative to a black prey",
             CalibratedColony,
-        ),
+        )
+        .range(0.0, 1.0),
     ];
 
     fn check(&self, c: &Check) -> Result<(), RangeError> {
-        c.non_negative("black", self.black)?;
-        c.finite("white", self.white)?;
         if self.white <= self.black {
             return Err(c.fail("white", self.white, &format!("must exceed {} ({})", c.key("black"), self.black)));
         }
-        c.positive("half_distance", self.half_distance)?;
-        c.within("half_angle", self.half_angle, f64::MIN_POSITIVE, 90.0, "must be in (0, 90] degrees")?;
-        c.positive("range", self.range)?;
-        c.probability("robot_darkness", self.robot_darkness)
+        Ok(())
     }
 }
 
 impl Params for CalibrationPoses {
     const PARAMS: &'static [Param] = &[
-        Param::new("front_distance", "m", "distance of the robot from the centre in the B_T and P_T poses", Choice),
+        Param::new("front_distance", "m", "distance of the robot from the centre in the B_T and P_T poses", Choice).range(0.0, 1000.0),
         Param::new(
             "prey_ahead",
             "m",
             "distance of the prey ahead in the P_T pose, sensor to the prey's near side (the thesis's 20 cm, robot centre to prey centre)",
             CalibratedE0,
-        ),
+        ).above(0.0, 10.0),
         Param::new(
             "nest_distance",
             "m",
             "distance of the robot from the nest centre in the N_T pose, its back to the light",
             Choice,
-        ),
-        Param::new("samples", "", "samples averaged in each pose", Choice),
+        ).range(0.0, 1000.0),
+        Param::new("samples", "", "samples averaged in each pose", Choice).range(1.0, 10000.0),
     ];
 
     /// The poses against the arena and the nest are the configuration's checks.
-    fn check(&self, c: &Check) -> Result<(), RangeError> {
-        c.non_negative("front_distance", self.front_distance)?;
-        c.positive("prey_ahead", self.prey_ahead)?;
-        c.non_negative("nest_distance", self.nest_distance)?;
-        c.count("samples", self.samples as u64, 1, 10_000)
+    fn check(&self, _: &Check) -> Result<(), RangeError> {
+        Ok(())
     }
 }

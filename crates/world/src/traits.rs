@@ -4,6 +4,7 @@
 //! distributions and its own random stream (master seed, pool number), so robot MindK is
 //! the same robot in every run that uses the same seed, whatever else the run contains.
 
+use crate::params::READING_MAX;
 use crate::rng::{Stream, stream};
 use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use rand::RngExt;
@@ -50,36 +51,17 @@ impl Dist {
         }
     }
 
-    /// Checks that the distribution is well formed and gives no value below `lo`; `what`
-    /// says why in the error.
-    pub fn check(&self, c: &Check, key: &str, lo: f64, what: &str) -> Result<(), RangeError> {
+    /// Checks what relates the distribution's own numbers (a uniform's `min` not above
+    /// its `max`); the values it can give are checked against the key's bounds by the
+    /// configuration.
+    pub fn check(&self, c: &Check, key: &str) -> Result<(), RangeError> {
         let c = c.sub(key);
         match *self {
-            Dist::Constant { value } => {
-                c.finite("value", value)?;
-                if value < lo {
-                    return Err(c.fail("value", value, what));
-                }
+            Dist::Uniform { min, max } if min > max => {
+                Err(c.fail("min", min, &format!("must not exceed {} ({max})", c.key("max"))))
             }
-            Dist::Uniform { min, max } => {
-                c.finite("min", min)?;
-                c.finite("max", max)?;
-                if min > max {
-                    return Err(c.fail("min", min, &format!("must not exceed {} ({max})", c.key("max"))));
-                }
-                if min < lo {
-                    return Err(c.fail("min", min, what));
-                }
-            }
-            Dist::Normal { mean, sd } => {
-                c.finite("mean", mean)?;
-                c.non_negative("sd", sd)?;
-                if mean - 3.0 * sd < lo {
-                    return Err(c.fail("mean", mean, &format!("{what} (the normal is truncated at mean − 3 sd)")));
-                }
-            }
+            _ => Ok(()),
         }
-        Ok(())
     }
 
     /// The smallest and largest value this distribution can give.
@@ -133,43 +115,54 @@ impl Params for TraitDists {
             "",
             "distribution of the multiplier of the front sensor's reading",
             Provenance::Choice,
-        ),
+        )
+        .above(0.0, 10.0),
         Param::new(
             "front_offset",
             "reading",
             "distribution of the offset added to the front reading",
             Provenance::Choice,
-        ),
+        )
+        .range(-READING_MAX, READING_MAX),
         Param::new(
             "front_noise",
             "reading",
             "distribution of the standard deviation of the front reading's noise",
             Provenance::Choice,
-        ),
-        Param::new("back_gain", "", "distribution of the multiplier of the back sensor's reading", Provenance::Choice),
+        )
+        .range(0.0, READING_MAX),
+        Param::new("back_gain", "", "distribution of the multiplier of the back sensor's reading", Provenance::Choice)
+            .above(0.0, 10.0),
         Param::new(
             "back_noise",
             "reading",
             "distribution of the standard deviation of the back reading's noise",
             Provenance::Choice,
-        ),
-        Param::new("speed", "", "distribution of the multiplier of the robot's track speeds", Provenance::Choice),
+        )
+        .range(0.0, READING_MAX),
+        Param::new("speed", "", "distribution of the multiplier of the robot's track speeds", Provenance::Choice)
+            .above(0.0, 10.0),
         Param::new(
             "grip_loss",
             "1/m",
             "distribution of the hazard of losing a held prey per metre pulled (its upper end calibrated)",
             Provenance::CalibratedColony,
-        ),
+        )
+        .range(0.0, 1000.0),
     ];
 
     fn check(&self, c: &Check) -> Result<(), RangeError> {
-        self.front_gain.check(c, "front_gain", f64::MIN_POSITIVE, "gains must stay above 0")?;
-        self.back_gain.check(c, "back_gain", f64::MIN_POSITIVE, "gains must stay above 0")?;
-        self.speed.check(c, "speed", f64::MIN_POSITIVE, "speed factors must stay above 0")?;
-        self.front_offset.check(c, "front_offset", f64::NEG_INFINITY, "")?;
-        self.front_noise.check(c, "front_noise", 0.0, "noise must stay at 0 or more")?;
-        self.back_noise.check(c, "back_noise", 0.0, "noise must stay at 0 or more")?;
-        self.grip_loss.check(c, "grip_loss", 0.0, "a hazard rate must stay at 0 or more")
+        for (key, d) in [
+            ("front_gain", self.front_gain),
+            ("front_offset", self.front_offset),
+            ("front_noise", self.front_noise),
+            ("back_gain", self.back_gain),
+            ("back_noise", self.back_noise),
+            ("speed", self.speed),
+        ] {
+            d.check(c, key)?;
+        }
+        self.grip_loss.check(c, "grip_loss")
     }
 }
 
