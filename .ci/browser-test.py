@@ -10,6 +10,7 @@ import base64
 import json
 import re
 import os
+import select
 import socket
 import subprocess
 import sys
@@ -198,8 +199,38 @@ def live_tests(b):
         s2 = json.loads(http("GET", v.url + "api/state")[1])["time"]
         check("server: a stalled client does not stop the simulation", s2 > s1, f"{s1} -> {s2}")
         stalled.close()
+        check("server: a 300 MB header is refused (431) after its first 16 KiB", huge_header(v) == 431)
+        check("server: still serving after the huge header", http("GET", v.url + "api/state")[0] == 200)
     finally:
         v.stop()
+
+
+def huge_header(v):
+    """Sends a request whose header would be 300 MB, and returns the status the server
+    answers with once it stops reading (the server must not read it whole)."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 64 << 10)  # so sending waits on the server
+    s.settimeout(10)
+    s.connect(("127.0.0.1", v.port))
+    s.sendall(f"GET /api/state HTTP/1.1\r\nHost: 127.0.0.1:{v.port}\r\nX-Big: ".encode())
+    chunk, sent, reply = b"a" * (64 << 10), 0, b""
+    try:
+        while sent < 300 << 20 and b"\r\n" not in reply:
+            if select.select([s], [], [], 0)[0]:
+                reply += s.recv(4096)  # the server has answered: stop sending
+                continue
+            s.sendall(chunk)
+            sent += len(chunk)
+        while b"\r\n" not in reply:
+            more = s.recv(4096)
+            if not more:
+                break
+            reply += more
+    except OSError:
+        pass  # the server closed: the rest was never read
+    s.close()
+    print(f"    (sent {sent >> 20} MB of header before the server closed)")
+    return int(reply.split(b" ")[1]) if reply.startswith(b"HTTP/1.1 ") else None
 
 
 def foreign_page_test(b):

@@ -12,6 +12,7 @@
 //! from no other origin, and carry the session's token, which only the served page holds.
 
 use anyhow::{Context, Result};
+use preyswarm::http::{self, Guard, Request, Response};
 use preyswarm_robot::EventKind;
 use preyswarm_robot::{CYCLES_PER_S, RuleKind, State, seconds};
 use preyswarm_sim::config::{Checked, Config, Loaded};
@@ -20,16 +21,13 @@ use preyswarm_sim::tally::Trips;
 use preyswarm_sim::{Sim, robot_name};
 use preyswarm_study::logs::{RobotLog, parse_events};
 use serde_json::{Value, json};
-use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, RwLock};
 use std::time::{Duration, Instant};
-use tiny_http::{Header, Method, Request, Response, Server};
 
 const PAGE: &str = include_str!("view.html");
 /// The most cycles waiting to be simulated.
 const MAX_PENDING: u64 = 1_000_000;
-const MAX_BODY: usize = 4096;
 /// The most robots the page draws.
 const MAX_ROBOTS: u32 = 2000;
 
@@ -234,39 +232,17 @@ fn simulate(shared: Arc<Shared>) {
     }
 }
 
-fn json_response(status: u16, v: &Value) -> Response<std::io::Cursor<Vec<u8>>> {
+fn json_response(status: u16, v: &Value) -> Response {
     json_text(status, &v.to_string())
 }
 
 /// A response of JSON already serialised.
-fn json_text(status: u16, body: &str) -> Response<std::io::Cursor<Vec<u8>>> {
-    Response::from_string(body)
-        .with_status_code(status)
-        .with_header(header("Content-Type", "application/json"))
-        .with_header(header("Cache-Control", "no-store"))
+fn json_text(status: u16, body: &str) -> Response {
+    Response::new(status, "application/json", body)
 }
 
-fn header(k: &str, v: &str) -> Header {
-    Header::from_bytes(k.as_bytes(), v.as_bytes()).expect("valid header")
-}
-
-fn error(status: u16, message: &str) -> Response<std::io::Cursor<Vec<u8>>> {
-    json_response(status, &json!({ "error": message }))
-}
-
-fn query(url: &str, key: &str) -> Option<String> {
-    let q = url.split_once('?')?.1;
-    q.split('&').filter_map(|kv| kv.split_once('=')).find(|(k, _)| *k == key).map(|(_, v)| v.to_string())
-}
-
-fn read_body(req: &mut Request) -> Result<Value, Response<std::io::Cursor<Vec<u8>>>> {
-    let mut body = Vec::new();
-    let n =
-        req.as_reader().take(MAX_BODY as u64 + 1).read_to_end(&mut body).map_err(|_| error(400, "unreadable body"))?;
-    if n > MAX_BODY {
-        return Err(error(413, "body too large"));
-    }
-    serde_json::from_slice(&body).map_err(|e| error(400, &format!("body is not JSON: {e}")))
+fn error(status: u16, message: &str) -> Response {
+    Response::error(status, message)
 }
 
 fn control(shared: &Shared, body: &Value) -> Result<Value, String> {
@@ -336,116 +312,55 @@ enum Mode {
     },
 }
 
-/// Who may use the server: its port, and the session's token.
-struct Guard {
-    port: u16,
-    token: String,
-}
-
-impl Guard {
-    fn new(port: u16) -> Guard {
-        use std::hash::{BuildHasher, Hasher};
-        // Two keys of the standard library's randomly seeded hasher: 128 unguessable bits.
-        let part = |k: u64| {
-            let mut h = std::collections::hash_map::RandomState::new().build_hasher();
-            h.write_u64(k ^ std::process::id() as u64);
-            h.finish()
-        };
-        Guard { port, token: format!("{:016x}{:016x}", part(1), part(2)) }
-    }
-
-    fn value<'r>(req: &'r Request, name: &'static str) -> Option<&'r str> {
-        req.headers().iter().find(|h| h.field.equiv(name)).map(|h| h.value.as_str())
-    }
-
-    /// Why `req` is refused, if it is.
-    fn refuse(&self, req: &Request) -> Option<&'static str> {
-        let p = self.port;
-        let loopback = [format!("127.0.0.1:{p}"), format!("localhost:{p}"), format!("[::1]:{p}")];
-        match Guard::value(req, "Host") {
-            Some(h) if loopback.iter().any(|l| l.eq_ignore_ascii_case(h.trim())) => {}
-            _ => return Some("this server answers only to its loopback address (Host)"),
+/// The answer to a request the guard let in.
+fn handle(mode: &Mode, token: &str, req: &Request) -> Response {
+    let query = |key: &str| req.query(key);
+    match (req.method.as_str(), req.path(), mode) {
+        ("GET", "/" | "/index.html", _) => {
+            Response::new(200, "text/html; charset=utf-8", PAGE.replace("__PREYSWARM_TOKEN__", token))
         }
-        if *req.method() != Method::Post {
-            return None;
-        }
-        let origins = [format!("http://127.0.0.1:{p}"), format!("http://localhost:{p}"), format!("http://[::1]:{p}")];
-        if let Some(o) = Guard::value(req, "Origin")
-            && !origins.iter().any(|x| x.eq_ignore_ascii_case(o.trim()))
-        {
-            return Some("controls are taken only from the viewer's own page (Origin)");
-        }
-        let json = Guard::value(req, "Content-Type").is_some_and(|c| c.trim().starts_with("application/json"));
-        if !json {
-            return Some("a control is JSON (Content-Type: application/json)");
-        }
-        if Guard::value(req, "X-Preyswarm-Token") != Some(self.token.as_str()) {
-            return Some("a control must carry the session's token, which the viewer's page holds");
-        }
-        None
-    }
-}
-
-fn handle(mode: &Mode, guard: &Guard, mut req: Request) {
-    if let Some(why) = guard.refuse(&req) {
-        let _ = req.respond(error(403, why));
-        return;
-    }
-    let url = req.url().to_string();
-    let path = url.split('?').next().unwrap_or("").to_string();
-    let method = req.method().clone();
-    let response = match (&method, path.as_str(), mode) {
-        (Method::Get, "/" | "/index.html", _) => {
-            Response::from_string(PAGE.replace("__PREYSWARM_TOKEN__", &guard.token))
-                .with_header(header("Content-Type", "text/html; charset=utf-8"))
-                .with_header(header("Cache-Control", "no-store"))
-        }
-        (Method::Get, "/api/mode", Mode::Live(_)) => {
+        ("GET", "/api/mode", Mode::Live(_)) => {
             json_response(200, &json!({ "mode": "live", "cycles_per_s": CYCLES_PER_S }))
         }
-        (Method::Get, "/api/mode", Mode::Replay { name, nu, .. }) => json_response(
+        ("GET", "/api/mode", Mode::Replay { name, nu, .. }) => json_response(
             200,
             &json!({ "mode": "replay", "name": name, "cycles_per_s": CYCLES_PER_S, "nu": nu.as_slice() }),
         ),
-        (Method::Get, "/api/state", Mode::Live(s)) => {
+        ("GET", "/api/state", Mode::Live(s)) => {
             let snap = s.snapshot.read().expect("snapshot lock").clone();
             json_text(200, &snap)
         }
-        (Method::Get, "/api/history", Mode::Live(s)) => {
-            let since = query(&url, "since").and_then(|v| v.parse::<usize>().ok()).unwrap_or(0);
-            let version = query(&url, "version").and_then(|v| v.parse::<u64>().ok());
+        ("GET", "/api/history", Mode::Live(s)) => {
+            let since = query("since").and_then(|v| v.parse::<usize>().ok()).unwrap_or(0);
+            let version = query("version").and_then(|v| v.parse::<u64>().ok());
             let live = s.live.lock().expect("live lock");
             let from = if version == Some(live.version) { since.min(live.history.len()) } else { 0 };
             json_response(200, &json!({ "version": live.version, "from": from, "rows": &live.history[from..] }))
         }
-        (Method::Get, "/api/robot", Mode::Live(s)) => match query(&url, "i").and_then(|v| v.parse::<usize>().ok()) {
+        ("GET", "/api/robot", Mode::Live(s)) => match query("i").and_then(|v| v.parse::<usize>().ok()) {
             Some(i) => match s.live.lock().expect("live lock").robot(i) {
                 Some(v) => json_response(200, &v),
                 None => error(404, "no such robot"),
             },
             None => error(400, "give the robot as ?i=INDEX"),
         },
-        (Method::Post, "/api/control", Mode::Live(s)) => match read_body(&mut req) {
+        ("POST", "/api/control", Mode::Live(s)) => match serde_json::from_slice::<Value>(&req.body) {
             Ok(body) => match control(s, &body) {
                 Ok(v) => json_response(200, &v),
                 Err(m) => error(400, &m),
             },
-            Err(r) => r,
+            Err(e) => error(400, &format!("body is not JSON: {e}")),
         },
-        (Method::Get, "/replay/trajectory.bin", Mode::Replay { trajectory, .. }) => {
-            Response::from_data(trajectory.as_slice().to_vec())
-                .with_header(header("Content-Type", "application/octet-stream"))
+        ("GET", "/replay/trajectory.bin", Mode::Replay { trajectory, .. }) => {
+            Response::new(200, "application/octet-stream", trajectory.as_slice())
         }
-        (Method::Get, "/replay/events.csv", Mode::Replay { events, .. }) => {
-            Response::from_string(events.as_str()).with_header(header("Content-Type", "text/csv"))
+        ("GET", "/replay/events.csv", Mode::Replay { events, .. }) => Response::new(200, "text/csv", events.as_bytes()),
+        ("GET", "/replay/summary.json", Mode::Replay { summary, .. }) => {
+            Response::new(200, "application/json", summary.as_bytes())
         }
-        (Method::Get, "/replay/summary.json", Mode::Replay { summary, .. }) => {
-            Response::from_string(summary.as_str()).with_header(header("Content-Type", "application/json"))
-        }
-        (Method::Get | Method::Post, _, _) => error(404, "no such resource"),
+        ("GET" | "POST", _, _) => error(404, "no such resource"),
         _ => error(405, "method not allowed"),
-    };
-    let _ = req.respond(response);
+    }
 }
 
 /// What the viewer shows.
@@ -469,28 +384,15 @@ pub fn serve(what: Watch, port: u16) -> Result<()> {
         }
         Watch::Replay(dir) => load_replay(&dir)?,
     };
-    let server =
-        Server::http(("127.0.0.1", port)).map_err(|e| anyhow::anyhow!("cannot listen on 127.0.0.1:{port}: {e}"))?;
-    let addr = server.server_addr().to_ip().map(|a| a.port()).unwrap_or(port);
+    let listener = std::net::TcpListener::bind(("127.0.0.1", port))
+        .map_err(|e| anyhow::anyhow!("cannot listen on 127.0.0.1:{port}: {e}"))?;
+    let addr = listener.local_addr().map(|a| a.port()).unwrap_or(port);
     crate::out!("preyswarm viewer at http://127.0.0.1:{addr}/ (Ctrl-C to stop)");
     use std::io::Write as _;
     let _ = std::io::stdout().flush();
-    let server = Arc::new(server);
-    let mode = Arc::new(mode);
-    let guard = Arc::new(Guard::new(addr));
-    let workers: Vec<_> = (0..4)
-        .map(|_| {
-            let (s, m, g) = (server.clone(), mode.clone(), guard.clone());
-            std::thread::spawn(move || {
-                for req in s.incoming_requests() {
-                    handle(&m, &g, req);
-                }
-            })
-        })
-        .collect();
-    for w in workers {
-        let _ = w.join();
-    }
+    let guard = Guard::new(addr);
+    let token = guard.token.clone();
+    http::serve(listener, 8, guard, move |req| handle(&mode, &token, req))?;
     Ok(())
 }
 

@@ -78,6 +78,19 @@ impl fmt::Display for LogError {
 
 impl std::error::Error for LogError {}
 
+/// The texts of a run directory's files, as [`RunLogs::from_texts`] reads them.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct RunTexts {
+    /// `events.csv`, the robots' logs.
+    pub events: String,
+    /// `manifest.json`, if there is one.
+    pub manifest: Option<String>,
+    /// `summary.json`, if there is one.
+    pub summary: Option<String>,
+    /// `timeseries.csv`, if there is one.
+    pub timeseries: Option<String>,
+}
+
 impl RunLogs {
     /// The logs of a run simulated here (those that reached the base), as
     /// [`RunLogs::read_dir`] reads them from its run directory.
@@ -131,18 +144,34 @@ impl RunLogs {
             });
         }
         let events_path = dir.join("events.csv");
-        let file = events_path.display().to_string();
-        let text = std::fs::read_to_string(&events_path).map_err(|e| LogError {
-            file: file.clone(),
+        let events = std::fs::read_to_string(&events_path).map_err(|e| LogError {
+            file: events_path.display().to_string(),
             line: None,
             message: format!("cannot read: {e}"),
         })?;
-        let mut robots = parse_events(&text, &file)?;
+        let optional = |name: &str| std::fs::read_to_string(dir.join(name)).ok();
+        let texts = RunTexts {
+            events,
+            manifest: optional("manifest.json"),
+            summary: optional("summary.json"),
+            timeseries: optional("timeseries.csv"),
+        };
+        RunLogs::from_texts(dir, &texts)
+    }
+
+    /// A run from the texts of its files, as [`RunLogs::read_dir`] reads them from `dir`
+    /// (which names the files in errors). Every file is checked: the events' times and
+    /// names, the manifest's leaving constants, the summary's counts and lost logs
+    /// against the events, and the duration against the last event.
+    pub fn from_texts(dir: &Path, texts: &RunTexts) -> Result<RunLogs, LogError> {
+        let file = dir.join("events.csv").display().to_string();
+        let text = &texts.events;
+        let mut robots = parse_events(text, &file)?;
         let mut duration_s = None;
         let mut leaving = LeavingParams::default();
-        if let Ok(m) = std::fs::read_to_string(dir.join("manifest.json")) {
+        if let Some(m) = &texts.manifest {
             let file = dir.join("manifest.json").display().to_string();
-            let v: serde_json::Value = serde_json::from_str(&m).map_err(|e| LogError {
+            let v: serde_json::Value = serde_json::from_str(m).map_err(|e| LogError {
                 file: file.clone(),
                 line: Some(e.line()),
                 message: e.to_string(),
@@ -165,9 +194,9 @@ impl RunLogs {
         let mut lost = Vec::new();
         let mut prey_appeared = None;
         let mut first_grasp_s = None;
-        if let Ok(s) = std::fs::read_to_string(dir.join("summary.json")) {
+        if let Some(s) = &texts.summary {
             let file = dir.join("summary.json").display().to_string();
-            let v: serde_json::Value = serde_json::from_str(&s).map_err(|e| LogError {
+            let v: serde_json::Value = serde_json::from_str(s).map_err(|e| LogError {
                 file: file.clone(),
                 line: Some(e.line()),
                 message: e.to_string(),
@@ -216,7 +245,10 @@ impl RunLogs {
                 message: format!("logs_lost names {name}, but events.csv has its events"),
             });
         }
-        let prey_in_arena = read_prey_column(&dir.join("timeseries.csv"))?;
+        let prey_in_arena = match &texts.timeseries {
+            Some(t) => prey_column(t, &dir.join("timeseries.csv").display().to_string())?,
+            None => None,
+        };
         let last_event = robots.iter().flat_map(|r| r.events.last()).map(|e| e.time_s()).fold(0.0, f64::max);
         robots.sort_by_key(|r| natural(&r.name));
         let duration_s = duration_s.unwrap_or(last_event.ceil());
@@ -399,15 +431,14 @@ pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
     Ok(robots)
 }
 
-fn read_prey_column(path: &Path) -> Result<Option<Vec<u32>>, LogError> {
-    let Ok(text) = std::fs::read_to_string(path) else { return Ok(None) };
-    let file = path.display().to_string();
-    let (header, rows) = csv_rows(&text, &file)?;
+/// The `prey_in_arena` column of a time series, if it has one.
+fn prey_column(text: &str, file: &str) -> Result<Option<Vec<u32>>, LogError> {
+    let (header, rows) = csv_rows(text, file)?;
     let Some(col) = header.iter().position(|h| h == "prey_in_arena") else { return Ok(None) };
     let mut out = Vec::new();
     for (line, cells) in rows {
         let v = cells.get(col).and_then(|x| x.parse().ok()).ok_or_else(|| LogError {
-            file: file.clone(),
+            file: file.to_string(),
             line: Some(line),
             message: "prey_in_arena is not a whole number".into(),
         })?;
