@@ -10,7 +10,6 @@ use crate::run::RunResult;
 use crate::timeseries::timeseries_csv;
 use preyswarm_robot::CYCLES_PER_S;
 use serde_json::json;
-use std::fmt::Write as _;
 use std::path::Path;
 
 /// The files of a run directory, in the order they are written.
@@ -18,13 +17,15 @@ pub const RUN_FILES: [&str; 4] = ["events.csv", "timeseries.csv", "summary.json"
 
 /// `events.csv`: one row per logged event.
 pub fn events_csv(result: &RunResult) -> String {
-    let mut s = String::from("time_s,robot,event\n");
+    let mut w = crate::timeseries::csv_writer();
+    let _ = w.write_record(["time_s", "robot", "event"]);
     for e in result.events() {
         // Times are whole control cycles, tenths of a second: written exactly.
         let (whole, tenth) = (e.cycle / CYCLES_PER_S, e.cycle % CYCLES_PER_S);
-        let _ = writeln!(s, "{whole}.{tenth},{},{}", result.robots[e.robot].name, e.kind.name());
+        let time = format!("{whole}.{tenth}");
+        let _ = w.write_record([time.as_str(), &result.robots[e.robot].name, e.kind.name()]);
     }
-    s
+    crate::timeseries::csv_text(w)
 }
 
 /// `summary.json`: totals and per-robot results.

@@ -6,7 +6,6 @@
 
 use crate::step::Sim;
 use preyswarm_robot::State;
-use std::fmt::Write as _;
 
 /// One row of the time series, at a whole second.
 #[derive(Clone, Debug, PartialEq)]
@@ -63,36 +62,43 @@ pub fn state_names() -> [&'static str; 5] {
 
 /// `timeseries.csv` of `rows`, with a P_l column for each of the robots `names`.
 pub fn timeseries_csv<'a>(rows: &[Row], names: impl IntoIterator<Item = &'a str>) -> String {
-    let mut s = String::from("time_s");
-    for name in state_names() {
-        let _ = write!(s, ",{name}");
-    }
-    s.push_str(",prey_in_arena,prey_appeared,prey_retrieved,retrievals,duty_time_s,nu");
-    for name in names {
-        let _ = write!(s, ",pl_{name}");
-    }
-    s.push('\n');
+    let mut w = csv_writer();
+    let mut header: Vec<String> = vec!["time_s".into()];
+    header.extend(state_names().map(String::from));
+    let totals = ["prey_in_arena", "prey_appeared", "prey_retrieved", "retrievals", "duty_time_s", "nu"];
+    header.extend(totals.map(String::from));
+    header.extend(names.into_iter().map(|n| format!("pl_{n}")));
+    let _ = w.write_record(&header);
+    let mut record: Vec<String> = Vec::with_capacity(header.len());
     for row in rows {
-        let _ = write!(s, "{}", row.time_s);
-        for k in row.states {
-            let _ = write!(s, ",{k}");
-        }
-        let _ = write!(
-            s,
-            ",{},{},{},{},{},{}",
-            row.prey_in_arena,
-            row.prey_appeared,
-            row.prey_retrieved,
-            row.retrievals,
-            row.duty_time_s,
-            opt(row.nu())
-        );
-        for p in &row.p_leave {
-            let _ = write!(s, ",{p}");
-        }
-        s.push('\n');
+        record.clear();
+        record.push(row.time_s.to_string());
+        record.extend(row.states.iter().map(|k| k.to_string()));
+        record.extend([
+            row.prey_in_arena.to_string(),
+            row.prey_appeared.to_string(),
+            row.prey_retrieved.to_string(),
+            row.retrievals.to_string(),
+            row.duty_time_s.to_string(),
+            opt(row.nu()),
+        ]);
+        record.extend(row.p_leave.iter().map(|p| p.to_string()));
+        let _ = w.write_record(&record);
     }
-    s
+    csv_text(w)
+}
+
+/// A CSV writer into memory, with `\n` line ends (the crate's default for files that
+/// must compare byte for byte across machines).
+pub(crate) fn csv_writer() -> csv::Writer<Vec<u8>> {
+    csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(Vec::new())
+}
+
+/// The text a [`csv_writer`] holds. Writing to memory cannot fail, and every field is
+/// UTF-8.
+pub(crate) fn csv_text(w: csv::Writer<Vec<u8>>) -> String {
+    let bytes = w.into_inner().expect("writing to memory cannot fail");
+    String::from_utf8(bytes).expect("every field is UTF-8")
 }
 
 fn opt(v: Option<f64>) -> String {
