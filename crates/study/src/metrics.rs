@@ -78,7 +78,7 @@ impl Metrics {
                 "prey_in_arena_control" => e.activity.prey_in_arena.1,
                 "loafer_share" => some(e.loafer_share),
                 "sign_test_from_s" => e.significant_from_s,
-                "chi2_p" => some(e.chi2.p),
+                "chi2_p" => (e.chi2.df > 0).then_some(e.chi2.p).and_then(some),
                 "e1_all_p_min_vdr_s" => e1.0,
                 "e1_all_p_min_fdr_s" => e1.1,
                 other => unreachable!("metric {other} has no definition"),
