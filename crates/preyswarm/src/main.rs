@@ -79,15 +79,24 @@ fn write_out<'a>(
     same: &dyn Fn(&serde_json::Value) -> bool,
     files: impl IntoIterator<Item = (&'a str, &'a [u8])>,
 ) -> Result<PathBuf> {
-    use output::Existing;
     let dir = given.cloned().unwrap_or_else(|| PathBuf::from(default));
-    let existing = match (force, given) {
-        (true, _) => Existing::Replace,
-        (false, Some(_)) => Existing::Refuse,
-        (false, None) => Existing::ReplaceIf(same),
-    };
-    output::write_files(&dir, existing, files)?;
+    output::write_files(&dir, existing(force, given, same), files)?;
     Ok(dir)
+}
+
+/// What to do with an occupied output directory: replace it with `--force`, refuse a
+/// directory the user named, and replace a default-named one only if it holds the same
+/// work (`same` reads its manifest).
+fn existing<'a>(
+    force: bool,
+    given: Option<&PathBuf>,
+    same: &'a dyn Fn(&serde_json::Value) -> bool,
+) -> output::Existing<'a> {
+    match (force, given) {
+        (true, _) => output::Existing::Replace,
+        (false, Some(_)) => output::Existing::Refuse,
+        (false, None) => output::Existing::ReplaceIf(same),
+    }
 }
 
 mod view;
@@ -371,12 +380,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
     let options = preyswarm_sim::RunOptions { trajectory_every: if a.record { 5 } else { 0 }, ..Default::default() };
     let result = run(&loaded.config, seed, options)?;
     let same = output::same_run(&loaded, seed);
-    let existing = match (a.force, &a.out) {
-        (true, _) => output::Existing::Replace,
-        (false, Some(_)) => output::Existing::Refuse,
-        (false, None) => output::Existing::ReplaceIf(&same),
-    };
-    output::write_run(&out, existing, &loaded, &result)?;
+    output::write_run(&out, existing(a.force, a.out.as_ref(), &same), &loaded, &result)?;
     if !a.quiet {
         out!(
             "{} (seed {seed}): {:.0} s simulated, stopped by {}",

@@ -242,9 +242,10 @@ pub fn curvature(
     Ok(curvature::spread(&points, &unit, 2.0 * h).map(|s| {
         s.into_iter()
             .zip(&plan.parameter)
+            // From the unit cube back to the parameter's own scale.
             .map(|(s, p)| match s {
                 Spread::Sd(u) => Spread::Sd(u * (p.max - p.min)),
-                Spread::Undetermined => Spread::Undetermined,
+                undetermined => undetermined,
             })
             .collect()
     }))

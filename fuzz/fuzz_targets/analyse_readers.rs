@@ -1,0 +1,46 @@
+//! `analyse`'s readers against arbitrary run directories: the input is cut at NUL bytes
+//! into `events.csv`, `manifest.json`, `summary.json`, `timeseries.csv` and an E0 trials
+//! file. Whatever they hold, reading gives a run or an error, never a panic; a run that
+//! reads is analysed (as a pair with itself) and its report rendered, again without a
+//! panic.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+use preyswarm_study::analysis::{self, Pair};
+use preyswarm_study::logs::{RunLogs, RunTexts, parse_trials};
+use std::path::Path;
+
+fuzz_target!(|data: &[u8]| {
+    let text = String::from_utf8_lossy(data);
+    let mut parts = text.split('\0').map(str::to_string);
+    let events = parts.next().unwrap_or_default();
+    let texts = RunTexts { events, manifest: parts.next(), summary: parts.next(), timeseries: parts.next() };
+    if let Some(trials) = parts.next()
+        && let Ok(t) = parse_trials(&trials, "trials.csv")
+    {
+        let file = "trials.csv".to_string();
+        let _ = analysis::e0::e0_of(&t, &analysis::e0::Trials::Measured { file });
+    }
+    let Ok(run) = RunLogs::from_texts(Path::new("run"), &texts) else { return };
+    assert!(run.duration_s > 0.0 && run.duration_s.is_finite());
+    for r in &run.robots {
+        for (_, p) in run.replay_p_leave(r) {
+            assert!((0.0..=1.0).contains(&p), "P_l {p} of {}", r.name);
+        }
+    }
+    let pairs = [Pair { base: &run, control: &run }];
+    let (mut sections, findings) = analysis::e2(&pairs, 1);
+    sections.push(analysis::hypotheses(&findings));
+    let report = preyswarm_report::Report {
+        title: "fuzz".into(),
+        intro: Vec::new(),
+        sections,
+        manifest: serde_json::json!({}),
+    };
+    for f in report.files() {
+        if f.path.ends_with(".svg") {
+            let svg = std::str::from_utf8(&f.bytes).expect("an SVG is UTF-8");
+            assert!(!svg.chars().any(|c| c.is_control() && !"\n\t\r".contains(c)), "control character in {}", f.path);
+        }
+    }
+});
