@@ -4,7 +4,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use preyswarm_report::Report;
 use preyswarm_sim::config::{Checked, Loaded};
-use preyswarm_sim::{bench, output, presets, run};
+use preyswarm_sim::{bench, output, presets};
 use preyswarm_study::{model, reproduce};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -378,9 +378,8 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
     let default = format!("runs/{}-s{seed}-{}", loaded.name(), output::config_hash(&loaded));
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(&default));
     let options = preyswarm_sim::RunOptions { trajectory_every: if a.record { 5 } else { 0 }, ..Default::default() };
-    let result = run(&loaded.config, seed, options)?;
     let same = output::same_run(&loaded, seed);
-    output::write_run(&out, existing(a.force, a.out.as_ref(), &same), &loaded, &result)?;
+    let result = output::run_into(&out, existing(a.force, a.out.as_ref(), &same), &loaded, seed, options)?;
     if !a.quiet {
         out!(
             "{} (seed {seed}): {:.0} s simulated, stopped by {}",

@@ -531,9 +531,6 @@ fn lookup<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
 
 pub use preyswarm_robot::MAX_DURATION_S;
 
-/// The most memory a run's time series may take, in bytes.
-pub const MAX_TIMESERIES_BYTES: f64 = 1e9;
-
 /// The most robots in one run.
 pub const MAX_ROBOTS: u32 = 1_000_000;
 
@@ -584,20 +581,6 @@ impl Config {
                 "prey.outer_radius",
                 p.outer_radius,
                 &format!("the prey annulus must lie inside the arena: at most arena.radius − prey.radius = {limit}"),
-            ));
-        }
-        // The time series is kept whole until the run is written: one row per second.
-        let row_bytes = 88.0 + 8.0 * self.colony.robots as f64;
-        let longest = (MAX_TIMESERIES_BYTES / row_bytes).floor();
-        if self.run.duration > longest {
-            return Err(top.fail(
-                "run.duration",
-                self.run.duration,
-                &format!(
-                    "at most {longest} s for {} robots (a run keeps one time-series row per second, about {row_bytes} bytes, in at most {} MB)",
-                    self.colony.robots,
-                    MAX_TIMESERIES_BYTES / 1e6
-                ),
             ));
         }
         if p.rate * self.run.duration > 10_000_000.0 {

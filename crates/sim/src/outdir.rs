@@ -69,42 +69,80 @@ pub fn write_dir<'a>(
     existing: Existing<'_>,
     files: impl IntoIterator<Item = (&'a str, &'a [u8])>,
 ) -> Result<(), OutDirError> {
-    let occupied = match std::fs::read_dir(target) {
-        Ok(mut entries) => entries.next().is_some(),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => false,
-        Err(_) if target.exists() && !target.is_dir() => return Err(OutDirError::NotADirectory(target.into())),
-        Err(e) => return Err(OutDirError::Io(target.into(), e)),
-    };
-    if occupied {
-        let allowed = match existing {
-            Existing::Refuse => false,
-            Existing::Replace if !target.join(MANIFEST).is_file() => return Err(OutDirError::Foreign(target.into())),
-            Existing::Replace => true,
-            Existing::ReplaceIf(same) => std::fs::read(target.join(MANIFEST))
-                .ok()
-                .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-                .is_some_and(|m| same(&m)),
+    let staging = Staging::begin(target, existing)?;
+    staging.write(files)?;
+    staging.commit()
+}
+
+/// An output directory being built: a temporary sibling of its target, which
+/// [`Staging::commit`] swaps into place whole. Dropped without a commit (an error, a
+/// panic), it is removed and the target is left as it was.
+pub struct Staging {
+    tmp: PathBuf,
+    target: PathBuf,
+}
+
+impl Staging {
+    /// Starts building `target`: checks that it may be written (`existing`), clears any
+    /// temporary sibling a dead process left, and creates this one.
+    pub fn begin(target: &Path, existing: Existing<'_>) -> Result<Staging, OutDirError> {
+        let occupied = match std::fs::read_dir(target) {
+            Ok(mut entries) => entries.next().is_some(),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => false,
+            Err(_) if target.exists() && !target.is_dir() => return Err(OutDirError::NotADirectory(target.into())),
+            Err(e) => return Err(OutDirError::Io(target.into(), e)),
         };
-        if !allowed {
-            return Err(OutDirError::Occupied(target.into()));
+        if occupied {
+            let allowed = match existing {
+                Existing::Refuse => false,
+                Existing::Replace if !target.join(MANIFEST).is_file() => {
+                    return Err(OutDirError::Foreign(target.into()));
+                }
+                Existing::Replace => true,
+                Existing::ReplaceIf(same) => std::fs::read(target.join(MANIFEST))
+                    .ok()
+                    .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+                    .is_some_and(|m| same(&m)),
+            };
+            if !allowed {
+                return Err(OutDirError::Occupied(target.into()));
+            }
         }
+        let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+        let parent = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent).map_err(|e| OutDirError::Io(parent.clone(), e))?;
+        remove_stale(&parent, &name);
+        let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&tmp);
+        std::fs::create_dir_all(&tmp).map_err(|e| OutDirError::Io(tmp.clone(), e))?;
+        Ok(Staging { tmp, target: target.into() })
     }
-    let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    let parent = match target.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let io = |p: &Path| {
-        let p = p.to_path_buf();
-        move |e| OutDirError::Io(p, e)
-    };
-    std::fs::create_dir_all(&parent).map_err(io(&parent))?;
-    remove_stale(&parent, &name);
-    let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    let built = build(&tmp, files).and_then(|()| swap_into_place(&tmp, target).map_err(io(target)));
-    let _ = std::fs::remove_dir_all(&tmp);
-    built
+
+    /// The temporary directory, to write files into directly (a file streamed as it is
+    /// made); `manifest.json` must come through [`Staging::write`], last.
+    pub fn path(&self) -> &Path {
+        &self.tmp
+    }
+
+    /// Writes `files` into the temporary directory, the manifest last, each synced.
+    pub fn write<'a>(&self, files: impl IntoIterator<Item = (&'a str, &'a [u8])>) -> Result<(), OutDirError> {
+        build(&self.tmp, files)
+    }
+
+    /// Swaps the complete directory into place; what was there is removed.
+    pub fn commit(self) -> Result<(), OutDirError> {
+        swap_into_place(&self.tmp, &self.target).map_err(|e| OutDirError::Io(self.target.clone(), e))
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        // After a commit this is the previous directory; before one, the unfinished one.
+        let _ = std::fs::remove_dir_all(&self.tmp);
+    }
 }
 
 /// Writes the files into `dir`, the manifest last, each synced.

@@ -104,6 +104,87 @@ pub fn write_run(dir: &Path, existing: Existing<'_>, loaded: &Loaded, result: &R
     write_files(dir, existing, files)
 }
 
+/// Why [`run_into`] failed: the run itself, or its directory.
+#[derive(Debug)]
+pub enum RunIntoError {
+    /// The run could not start.
+    Run(crate::step::RunError),
+    /// The directory could not be written.
+    Out(OutDirError),
+}
+
+impl std::fmt::Display for RunIntoError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunIntoError::Run(e) => e.fmt(f),
+            RunIntoError::Out(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for RunIntoError {}
+
+/// Runs `loaded` with `seed` straight into the run directory `dir`, built whole as
+/// [`write_run`] builds it, but with the time series streamed to disk as the run makes
+/// it: memory does not grow with the run's length. The rows go to a scratch file in the
+/// unfinished directory, and once the logs have reached the base, into `timeseries.csv`
+/// with their retrievals and duty time. The result's [`RunResult::timeseries`] is empty.
+pub fn run_into(
+    dir: &Path,
+    existing: Existing<'_>,
+    loaded: &Loaded,
+    seed: u64,
+    options: crate::RunOptions,
+) -> Result<RunResult, RunIntoError> {
+    use crate::timeseries::{TimeseriesWriter, read_row, write_row};
+    use std::io::{BufReader, BufWriter, Write as _};
+    let staging = crate::outdir::Staging::begin(dir, existing).map_err(RunIntoError::Out)?;
+    let io = |p: &Path| {
+        let p = p.to_path_buf();
+        move |e| RunIntoError::Out(OutDirError::Io(p, e))
+    };
+    let scratch = staging.path().join(".timeseries.rows");
+    let mut rows = BufWriter::new(std::fs::File::create(&scratch).map_err(io(&scratch))?);
+    let mut failed: Option<std::io::Error> = None;
+    let result = crate::run::run_streaming(&loaded.config, seed, options, &mut |row| {
+        if failed.is_none()
+            && let Err(e) = write_row(&row, &mut rows)
+        {
+            failed = Some(e);
+        }
+    })
+    .map_err(RunIntoError::Run)?;
+    if let Some(e) = failed {
+        return Err(io(&scratch)(e));
+    }
+    rows.flush().map_err(io(&scratch))?;
+    drop(rows);
+    let path = staging.path().join(RUN_FILES[1]);
+    let file = std::fs::File::create(&path).map_err(io(&path))?;
+    let names = result.robots.iter().map(|r| r.name.as_str());
+    let mut out = TimeseriesWriter::new(BufWriter::new(file), names).map_err(io(&path))?;
+    let mut input = BufReader::new(std::fs::File::open(&scratch).map_err(io(&scratch))?);
+    let mut fill = crate::run::RowFiller::new(&result);
+    while let Some(mut row) = read_row(&mut input, result.robots.len()).map_err(io(&scratch))? {
+        fill.fill(&mut row);
+        out.row(&row).map_err(io(&path))?;
+    }
+    let file = out.finish().and_then(|w| w.into_inner().map_err(|e| e.into_error())).map_err(io(&path))?;
+    file.sync_all().map_err(io(&path))?;
+    std::fs::remove_file(&scratch).map_err(io(&scratch))?;
+    let events = events_csv(&result);
+    let summary = pretty(&summary_json(&result));
+    let manifest = pretty(&manifest_json(loaded, result.seed));
+    let mut files: Vec<(&str, &[u8])> =
+        vec![(RUN_FILES[0], events.as_bytes()), (RUN_FILES[2], &summary), (RUN_FILES[3], &manifest)];
+    if let Some(t) = &result.trajectory {
+        files.push(("trajectory.bin", t));
+    }
+    staging.write(files).map_err(RunIntoError::Out)?;
+    staging.commit().map_err(RunIntoError::Out)?;
+    Ok(result)
+}
+
 /// The test a default-named run directory passes to be replaced: its manifest records the
 /// same configuration (by hash) and seed.
 pub fn same_run(loaded: &Loaded, seed: u64) -> impl Fn(&serde_json::Value) -> bool {

@@ -171,22 +171,55 @@ impl RunResult {
     }
 }
 
+/// The most memory a run kept in memory ([`run`]) may give its time series, in bytes;
+/// [`run_streaming`] (what `preyswarm run` uses) keeps none.
+pub const MAX_TIMESERIES_BYTES: f64 = 1e9;
+
 /// Runs an experiment to its stop condition, then uploads every robot's log (or takes it
-/// directly, with the link switched off) and computes the outputs from what arrived.
+/// directly, with the link switched off) and computes the outputs from what arrived. The
+/// whole time series is kept in [`RunResult::timeseries`]: a run too long for that
+/// ([`MAX_TIMESERIES_BYTES`]) is refused, and [`run_streaming`] takes it instead.
 pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult, RunError> {
+    if options.timeseries {
+        // One row per second: its counts, and a P_l per robot.
+        let row_bytes = 88.0 + 8.0 * config.colony.robots as f64;
+        let longest = (MAX_TIMESERIES_BYTES / row_bytes).floor();
+        if config.run.duration > longest {
+            return Err(RunError::TooLongToHold { duration_s: config.run.duration, longest_s: longest });
+        }
+    }
+    // Reserve for ordinary runs; a very long one grows as it goes.
+    let mut rows =
+        Vec::with_capacity(if options.timeseries { (config.run.duration as usize + 1).min(100_000) } else { 0 });
+    let mut result = run_streaming(config, seed, options, &mut |row| rows.push(row))?;
+    let mut fill = RowFiller::new(&result);
+    for row in &mut rows {
+        fill.fill(row);
+    }
+    result.timeseries = rows;
+    Ok(result)
+}
+
+/// Runs an experiment as [`run`] does, but hands each time-series row to `sink` as it is
+/// made, and keeps none: memory does not grow with the run's length. The rows' retrievals
+/// and duty time come from the logs that reach the base after the run: fill them in with
+/// a [`RowFiller`] of the result, in order.
+pub fn run_streaming(
+    config: &Checked,
+    seed: u64,
+    options: RunOptions,
+    sink: &mut dyn FnMut(Row),
+) -> Result<RunResult, RunError> {
     let mut sim = Sim::new(config, seed)?;
     let n = sim.controllers.len();
     let total_cycles = (config.run.duration * CYCLES_PER_S as f64).round() as u64;
-    // Reserve for ordinary runs; a very long one grows as it goes.
-    let mut timeseries =
-        Vec::with_capacity(if options.timeseries { (config.run.duration as usize + 1).min(100_000) } else { 0 });
     let mut stopped = Stop::Duration;
     let scheduled = {
         let p = &config.prey;
         (p.rate == 0.0).then_some(p.initial)
     };
     if options.timeseries {
-        timeseries.push(Row::of(&sim, 0));
+        sink(Row::of(&sim, 0));
     }
     let mut recorder = (options.trajectory_every > 0).then(|| Recorder::new(&sim, options.trajectory_every));
     if let Some(r) = recorder.as_mut() {
@@ -202,7 +235,7 @@ pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult
             r.frame(&sim, cycle as u32);
         }
         if cycle.is_multiple_of(CYCLES_PER_S as u64) && options.timeseries {
-            timeseries.push(Row::of(&sim, (cycle / CYCLES_PER_S as u64) as u32));
+            sink(Row::of(&sim, (cycle / CYCLES_PER_S as u64) as u32));
         }
         let done = match config.run.stop {
             Stop::Duration => false,
@@ -265,7 +298,7 @@ pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult
         seed,
         duration_s: seconds(cycle),
         stopped_because: stopped,
-        timeseries,
+        timeseries: Vec::new(),
         duty_time_s: 0.0,
         robots,
         prey_appeared: sim.world.prey_appeared(),
@@ -278,21 +311,38 @@ pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult
     Ok(result)
 }
 
-/// Fills the time series' retrievals and duty time, each robot's duty time and the
-/// colony's, from the logs that reached the base, in one pass of one tally.
+/// Fills each robot's duty time and the colony's from the logs that reached the base.
 fn tally_logs(result: &mut RunResult, end: u32) {
     let events: Vec<(u32, usize, EventKind)> = result.events().iter().map(|e| (e.cycle, e.robot, e.kind)).collect();
     let mut trips = Trips::new(result.robots.len());
     let mut next = 0;
-    for row in &mut result.timeseries {
-        let now = row.time_s * CYCLES_PER_S;
-        trips.feed_until(&events, &mut next, now);
-        row.retrievals = trips.retrievals();
-        row.duty_time_s = trips.colony_duty_s(now);
-    }
     trips.feed_until(&events, &mut next, u32::MAX);
     for (i, r) in result.robots.iter_mut().enumerate() {
         r.duty_time_s = r.log.as_ref().map(|_| seconds(trips.duty(i, end)));
     }
     result.duty_time_s = trips.colony_duty_s(end);
+}
+
+/// Fills in the time series' retrievals and duty time from the logs that reached the
+/// base, one row after another in time order, in one pass of one tally.
+pub struct RowFiller {
+    events: Vec<(u32, usize, EventKind)>,
+    trips: Trips,
+    next: usize,
+}
+
+impl RowFiller {
+    /// A filler for the rows of `result`'s run.
+    pub fn new(result: &RunResult) -> RowFiller {
+        let events = result.events().iter().map(|e| (e.cycle, e.robot, e.kind)).collect();
+        RowFiller { events, trips: Trips::new(result.robots.len()), next: 0 }
+    }
+
+    /// Fills `row`, the next in time order.
+    pub fn fill(&mut self, row: &mut Row) {
+        let now = row.time_s * CYCLES_PER_S;
+        self.trips.feed_until(&self.events, &mut self.next, now);
+        row.retrievals = self.trips.retrievals();
+        row.duty_time_s = self.trips.colony_duty_s(now);
+    }
 }

@@ -20,6 +20,13 @@ pub enum RunError {
         /// How many robots were asked for.
         robots: usize,
     },
+    /// A run kept in memory would hold a time series larger than the limit.
+    TooLongToHold {
+        /// The run's duration, in seconds.
+        duration_s: f64,
+        /// The longest that fits, in seconds.
+        longest_s: f64,
+    },
     /// A robot's thresholds could not be calibrated.
     Calibration {
         /// The robot's name.
@@ -36,6 +43,10 @@ impl fmt::Display for RunError {
                 write!(f, "{robots} robots do not fit in the arena (raise arena.radius or lower colony.robots)")
             }
             RunError::Calibration { robot, cause } => write!(f, "{robot}: {cause}"),
+            RunError::TooLongToHold { duration_s, longest_s } => write!(
+                f,
+                "run.duration = {duration_s} s is too long to keep this run's time series in memory (at most {longest_s} s for its robots); `preyswarm run` streams it to disk and takes any duration"
+            ),
         }
     }
 }

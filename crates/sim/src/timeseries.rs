@@ -62,19 +62,40 @@ pub fn state_names() -> [&'static str; 5] {
 
 /// `timeseries.csv` of `rows`, with a P_l column for each of the robots `names`.
 pub fn timeseries_csv<'a>(rows: &[Row], names: impl IntoIterator<Item = &'a str>) -> String {
-    let mut w = csv_writer();
-    let mut header: Vec<String> = vec!["time_s".into()];
-    header.extend(state_names().map(String::from));
-    let totals = ["prey_in_arena", "prey_appeared", "prey_retrieved", "retrievals", "duty_time_s", "nu"];
-    header.extend(totals.map(String::from));
-    header.extend(names.into_iter().map(|n| format!("pl_{n}")));
-    let _ = w.write_record(&header);
-    let mut record: Vec<String> = Vec::with_capacity(header.len());
+    let mut w = TimeseriesWriter::new(Vec::new(), names).expect("writing to memory cannot fail");
     for row in rows {
-        record.clear();
-        record.push(row.time_s.to_string());
-        record.extend(row.states.iter().map(|k| k.to_string()));
-        record.extend([
+        w.row(row).expect("writing to memory cannot fail");
+    }
+    let bytes = w.finish().expect("writing to memory cannot fail");
+    String::from_utf8(bytes).expect("every field is UTF-8")
+}
+
+/// Writes `timeseries.csv` one row at a time, to memory or to a file.
+pub struct TimeseriesWriter<W: std::io::Write> {
+    w: csv::Writer<W>,
+    record: Vec<String>,
+}
+
+impl<W: std::io::Write> TimeseriesWriter<W> {
+    /// A writer with a P_l column for each of the robots `names`; writes the header.
+    pub fn new<'a>(out: W, names: impl IntoIterator<Item = &'a str>) -> std::io::Result<Self> {
+        let mut w = csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(out);
+        let mut header: Vec<String> = vec!["time_s".into()];
+        header.extend(state_names().map(String::from));
+        let totals = ["prey_in_arena", "prey_appeared", "prey_retrieved", "retrievals", "duty_time_s", "nu"];
+        header.extend(totals.map(String::from));
+        header.extend(names.into_iter().map(|n| format!("pl_{n}")));
+        w.write_record(&header)?;
+        Ok(TimeseriesWriter { w, record: Vec::with_capacity(header.len()) })
+    }
+
+    /// Writes one row.
+    pub fn row(&mut self, row: &Row) -> std::io::Result<()> {
+        let r = &mut self.record;
+        r.clear();
+        r.push(row.time_s.to_string());
+        r.extend(row.states.iter().map(|k| k.to_string()));
+        r.extend([
             row.prey_in_arena.to_string(),
             row.prey_appeared.to_string(),
             row.prey_retrieved.to_string(),
@@ -82,10 +103,53 @@ pub fn timeseries_csv<'a>(rows: &[Row], names: impl IntoIterator<Item = &'a str>
             row.duty_time_s.to_string(),
             opt(row.nu()),
         ]);
-        record.extend(row.p_leave.iter().map(|p| p.to_string()));
-        let _ = w.write_record(&record);
+        r.extend(row.p_leave.iter().map(|p| p.to_string()));
+        Ok(self.w.write_record(&*r)?)
     }
-    csv_text(w)
+
+    /// Flushes what is buffered and gives the output back.
+    pub fn finish(self) -> std::io::Result<W> {
+        self.w.into_inner().map_err(|e| e.into_error())
+    }
+}
+
+/// Writes `row` in a fixed binary layout, for a run that streams its rows to a scratch
+/// file before their retrievals and duty time are known ([`read_row`] reads it back).
+pub fn write_row(row: &Row, w: &mut impl std::io::Write) -> std::io::Result<()> {
+    w.write_all(&row.time_s.to_le_bytes())?;
+    for k in row.states.iter().chain([&row.prey_in_arena, &row.prey_appeared, &row.prey_retrieved]) {
+        w.write_all(&k.to_le_bytes())?;
+    }
+    for p in &row.p_leave {
+        w.write_all(&p.to_le_bytes())?;
+    }
+    Ok(())
+}
+
+/// Reads the next row [`write_row`] wrote for `robots` robots; `None` at the end.
+pub fn read_row(r: &mut impl std::io::Read, robots: usize) -> std::io::Result<Option<Row>> {
+    let mut counts = [0u8; 4 * 9];
+    match r.read_exact(&mut counts) {
+        Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return Ok(None),
+        other => other?,
+    }
+    let c = |k: usize| u32::from_le_bytes([counts[4 * k], counts[4 * k + 1], counts[4 * k + 2], counts[4 * k + 3]]);
+    let mut p_leave = Vec::with_capacity(robots);
+    let mut b = [0u8; 8];
+    for _ in 0..robots {
+        r.read_exact(&mut b)?;
+        p_leave.push(f64::from_le_bytes(b));
+    }
+    Ok(Some(Row {
+        time_s: c(0),
+        states: [c(1), c(2), c(3), c(4), c(5)],
+        prey_in_arena: c(6),
+        prey_appeared: c(7),
+        prey_retrieved: c(8),
+        retrievals: 0,
+        duty_time_s: 0.0,
+        p_leave,
+    }))
 }
 
 /// A CSV writer into memory, with `\n` line ends (the crate's default for files that

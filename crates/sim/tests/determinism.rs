@@ -43,3 +43,34 @@ fn another_seed_gives_another_run() {
     let b = files("thesis-efficiency", 2, &tmp("s2"));
     assert_ne!(a[0], b[0]);
 }
+
+#[test]
+fn a_run_streamed_to_its_directory_writes_the_same_bytes_as_one_kept_in_memory() {
+    for (preset, sets) in [("thesis-efficiency", vec![]), ("thesis-control", vec!["uplink.loss=0.4".to_string()])] {
+        let loaded = Loaded::preset(preset, &sets).unwrap();
+        let options = RunOptions { trajectory_every: 5, ..RunOptions::default() };
+        let held = run(&loaded.config, 3, options).unwrap();
+        let (a, b) = (tmp(&format!("{preset}-held")), tmp(&format!("{preset}-streamed")));
+        output::write_run(&a, output::Existing::Refuse, &loaded, &held).unwrap();
+        let streamed = output::run_into(&b, output::Existing::Refuse, &loaded, 3, options).unwrap();
+        assert!(streamed.timeseries.is_empty(), "nothing is held");
+        for f in output::RUN_FILES.iter().chain(&["trajectory.bin"]) {
+            assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{preset}: {f}");
+        }
+        let listing = |d: &std::path::Path| {
+            let mut v: Vec<_> = std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name()).collect();
+            v.sort();
+            v
+        };
+        assert_eq!(listing(&a), listing(&b), "no scratch file is left");
+        // The retrievals the logs carry are in the rows (a lost log's are not).
+        assert!(held.timeseries.last().unwrap().retrievals > 0);
+    }
+}
+
+#[test]
+fn a_run_too_long_to_hold_in_memory_is_refused_there_but_streams() {
+    let loaded = Loaded::preset("thesis-efficiency", &["run.duration=100000000".into()]).unwrap();
+    let e = run(&loaded.config, 1, RunOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("streams it to disk"), "{e}");
+}
