@@ -143,3 +143,61 @@ fn a_killed_run_leaves_the_previous_directory_or_the_new_one_never_a_mixture() {
     assert_eq!(check("last"), 99);
     assert_eq!(listing(&d), ["r"]);
 }
+
+/// Every file of a report directory, by path, with its bytes.
+fn tree(d: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    for sub in ["", "tables", "figures"] {
+        for name in listing(&d.join(sub)) {
+            let p = d.join(sub).join(&name);
+            if p.is_file() {
+                out.push((format!("{sub}/{name}"), std::fs::read(p).unwrap()));
+            }
+        }
+    }
+    out
+}
+
+/// A `reproduce` killed at random moments while it replaces a report leaves the previous
+/// report or the new one, each byte for byte what an uninterrupted run of its seed writes.
+#[test]
+fn a_killed_reproduce_leaves_the_previous_report_or_the_new_one_never_a_mixture() {
+    let d = tmp("killed-reproduce");
+    let args = |seed: u64, out: &str| -> Vec<String> {
+        ["reproduce", "-q", "--pairs", "30", "--seed", &seed.to_string(), "--force", "--out", out]
+            .map(String::from)
+            .to_vec()
+    };
+    let mut references = std::collections::BTreeMap::new();
+    let mut reference = |seed: u64| -> Vec<(String, Vec<u8>)> {
+        references
+            .entry(seed)
+            .or_insert_with(|| {
+                let name = format!("ref{seed}");
+                let a = args(seed, &name);
+                assert!(preyswarm_in(&d, &a.iter().map(String::as_str).collect::<Vec<_>>()).status.success());
+                tree(&d.join(&name))
+            })
+            .clone()
+    };
+    let first = args(1, "r");
+    assert!(preyswarm_in(&d, &first.iter().map(String::as_str).collect::<Vec<_>>()).status.success());
+    let seed_of = |d: &Path| json(&d.join("r/manifest.json"))["seed"].as_u64().unwrap();
+    let mut last = 1;
+    for k in 0..6u64 {
+        let seed = 2 + k;
+        let mut child = Command::new(env!("CARGO_BIN_EXE_preyswarm"))
+            .current_dir(&d)
+            .args(args(seed, "r"))
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(100 + (k * 331) % 1500));
+        let _ = child.kill();
+        child.wait().unwrap();
+        let now = seed_of(&d);
+        assert!(now == last || now == seed, "kill {k}: seed {now}, expected {last} or {seed}");
+        assert_eq!(tree(&d.join("r")), reference(now), "kill {k}: the report of seed {now}, whole");
+        last = now;
+    }
+}
