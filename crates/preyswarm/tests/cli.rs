@@ -214,10 +214,8 @@ fn flags_that_would_take_unbounded_resources_are_refused_with_their_bound() {
     refused(&["uplink", "--trials", "0"], "1 to 1000000");
     refused(&["bench", "--seconds", "NaN"], "(0, 100000]");
     refused(&["bench", "--min-wall", "inf"], "(0, 3600]");
-    // The longest run that fits in memory, named with the colony's size.
-    refused(&["run", "--preset", "thesis-efficiency", "--set", "run.duration=1e8"], "at most");
-    refused(
-        &["run", "--preset", "thesis-efficiency", "--set", "colony.robots=1000", "--set", "run.duration=2e6"],
-        "1000 robots",
-    );
+    // The longest run and the largest colony, with their units (a run streams its time
+    // series to disk, so its length is not bounded by memory).
+    refused(&["run", "--preset", "thesis-efficiency", "--set", "run.duration=1e9"], "at most 100000000 s");
+    refused(&["run", "--preset", "thesis-efficiency", "--set", "colony.robots=2000000"], "from 1 to 1000000");
 }
