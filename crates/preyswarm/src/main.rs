@@ -99,6 +99,7 @@ fn existing<'a>(
     }
 }
 
+mod sweep_cmd;
 mod view;
 
 #[derive(Parser)]
@@ -136,6 +137,10 @@ enum Command {
     Sensitivity(SensitivityArgs),
     /// Fit the model's free parameters to measured data (E0 trials, colony runs).
     Calibrate(CalibrateArgs),
+    /// Run a plan's points and replicates (resumable, in shards, on Slurm) into a table.
+    Sweep(sweep_cmd::SweepArgs),
+    /// Merge the directories of a sweep's shards into one sweep directory.
+    Merge(sweep_cmd::MergeArgs),
 }
 
 #[derive(Args)]
@@ -830,6 +835,8 @@ fn main() -> ExitCode {
         Command::View(a) => view_cmd(a),
         Command::Sensitivity(a) => sensitivity_cmd(a),
         Command::Calibrate(a) => calibrate_cmd(a),
+        Command::Sweep(a) => sweep_cmd::sweep_cmd(a),
+        Command::Merge(a) => sweep_cmd::merge_cmd(a),
     };
     let flushed = std::io::Write::flush(&mut std::io::stdout());
     if let Err(e) = flushed {

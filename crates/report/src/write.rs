@@ -16,7 +16,8 @@ pub struct OutFile {
 }
 
 impl OutFile {
-    fn new(path: String, bytes: impl Into<Vec<u8>>) -> OutFile {
+    /// A file at `path` (relative, `/`-separated) with `bytes`.
+    pub fn new(path: String, bytes: impl Into<Vec<u8>>) -> OutFile {
         OutFile { path, bytes: bytes.into() }
     }
 }

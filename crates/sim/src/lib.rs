@@ -32,6 +32,7 @@ pub mod record;
 pub mod run;
 pub mod sampling;
 pub mod step;
+pub mod sweep;
 pub mod tally;
 pub mod timeseries;
 pub mod uplink;

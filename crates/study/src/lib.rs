@@ -34,5 +34,6 @@ pub mod ranges;
 pub mod reproduce;
 pub mod sensitivity;
 pub mod stats;
+pub mod sweep;
 
 pub use preyswarm_sim::VERSION;

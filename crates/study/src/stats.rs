@@ -14,6 +14,23 @@ pub fn mean(x: &[f64]) -> f64 {
     x.iter().sum::<f64>() / x.len() as f64
 }
 
+/// Mean, sample standard deviation and a 95 % confidence interval of the mean (Student's
+/// t with n − 1 degrees of freedom) of `x`; `None` without values. With one value the sd
+/// is 0 and the interval is that value alone's: unbounded, reported as NaN.
+pub fn mean_ci95(x: &[f64]) -> Option<(f64, f64, f64, f64)> {
+    use statrs::distribution::StudentsT;
+    if x.is_empty() {
+        return None;
+    }
+    let (m, s) = (mean(x), sd(x));
+    if x.len() < 2 {
+        return Some((m, s, f64::NAN, f64::NAN));
+    }
+    let t = StudentsT::new(0.0, 1.0, (x.len() - 1) as f64).expect("df ≥ 1").inverse_cdf(0.975);
+    let half = t * s / (x.len() as f64).sqrt();
+    Some((m, s, m - half, m + half))
+}
+
 /// Sample standard deviation (n − 1 in the denominator; 0 for fewer than two values).
 pub fn sd(x: &[f64]) -> f64 {
     if x.len() < 2 {

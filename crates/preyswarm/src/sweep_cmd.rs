@@ -1,0 +1,285 @@
+//! `preyswarm sweep` and `preyswarm merge`: a plan's runs into a sweep directory, resumable,
+//! in shards, on Slurm, and the tables made from the records.
+//!
+//! A sweep directory holds `plan.toml` (the plan, as given), `runs/` (one record per run,
+//! each written whole), and once every run has its record, `results.csv`,
+//! `results.parquet`, `summary.csv`, `figures/` and, last, `manifest.json`. A shard's
+//! directory holds its records and a manifest naming the shard. Unlike a run directory, a
+//! sweep directory keeps partial work, for `--resume`.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use preyswarm_sim::sweep::{self, Shard, Sweep};
+use std::path::{Path, PathBuf};
+
+/// The built-in sweep plans: name, TOML text.
+pub const PLANS: &[(&str, &str)] = &[("thesis-size", include_str!("plans/sweep-thesis-size.toml"))];
+
+#[derive(Args)]
+pub struct SweepArgs {
+    /// The plan: a TOML file naming the base (preset or configuration file), the factors
+    /// and their design (grid, zip, random, sobol, lhs), replicates, pairing and metrics
+    /// (see the README's sweeps section). Paths in it are relative to it.
+    #[arg(required_unless_present = "preset", conflicts_with = "preset")]
+    plan: Option<PathBuf>,
+    /// A built-in plan instead of a file (`thesis-size`: group sizes 1–8, VDR against the
+    /// control, 10 pairs each).
+    #[arg(long)]
+    preset: Option<String>,
+    /// The sweep directory (default: sweeps/PLAN-HASH).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue a sweep in its directory: skip the runs that have their record, redo the
+    /// rest. Without it an occupied directory is refused.
+    #[arg(long)]
+    resume: bool,
+    /// Start over: remove the sweep directory's records and tables first.
+    #[arg(long, conflicts_with = "resume")]
+    force: bool,
+    /// Run only the K-th of N interleaved slices of the plan (runs K−1, K−1+N, …), for a
+    /// job array; merge the shards' directories with `preyswarm merge`.
+    #[arg(long, value_parser = Shard::parse)]
+    shard: Option<Shard>,
+    /// Print the `preyswarm run` command(s) of run N and exit.
+    #[arg(long)]
+    show: Option<u64>,
+    /// Write a Slurm job array (one task per shard) and a dependent merge job into
+    /// OUT/slurm, and print how to submit them; runs nothing.
+    #[arg(long)]
+    slurm: bool,
+    /// Shards of the Slurm job array (with --slurm).
+    #[arg(long, default_value_t = 10, requires = "slurm", value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    shards: u64,
+    /// Threads (default: all cores, at most 1024; with --slurm, the CPUs per task,
+    /// default 1); the results do not depend on it.
+    #[arg(long, value_parser = crate::threads)]
+    threads: Option<usize>,
+    /// No progress line.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+pub struct MergeArgs {
+    /// The shards' directories (`preyswarm sweep --shard K/N --out DIR` each), of one plan.
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// The merged sweep directory: the same records and tables as the whole plan run on one
+    /// machine.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Loads the sweep of the arguments.
+fn load(a: &SweepArgs) -> Result<Sweep> {
+    let (text, name, _) = crate::plan_text(a.plan.as_ref(), a.preset.as_ref(), PLANS)?;
+    let file = a.plan.as_ref().map_or_else(|| name.clone(), |p| p.display().to_string());
+    Ok(Sweep::new(&text, &file)?)
+}
+
+/// Writes `bytes` to `path` whole: a temporary name, synced, renamed.
+fn write_whole(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write as _;
+    if let Some(p) = path.parent() {
+        std::fs::create_dir_all(p).with_context(|| format!("{}: cannot create", p.display()))?;
+    }
+    let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
+    let mut f = std::fs::File::create(&tmp).with_context(|| format!("{}: cannot write", tmp.display()))?;
+    f.write_all(bytes).and_then(|()| f.sync_all()).with_context(|| format!("{}: cannot write", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))
+}
+
+/// The manifest of a sweep directory (or a shard's, with `shard`).
+fn manifest(s: &Sweep, shard: Option<Shard>, runs: u64) -> serde_json::Value {
+    serde_json::json!({
+        "command": "sweep",
+        "preyswarm_version": preyswarm_sim::VERSION,
+        "plan_hash": s.plan.hash(),
+        "plan": s.plan,
+        "runs": runs,
+        "shard": shard,
+        "metrics": s.metrics(),
+        "files": ["plan.toml", "runs/", "results.csv", "results.parquet", "summary.csv", "figures/", "manifest.json"],
+    })
+}
+
+/// Checks that `dir` may hold the sweep `s`: empty or absent, or a directory of the same
+/// plan (with `resume`), or any sweep directory (with `force`, which clears it).
+fn prepare(dir: &Path, s: &Sweep, resume: bool, force: bool) -> Result<()> {
+    let occupied = std::fs::read_dir(dir).map(|mut d| d.next().is_some()).unwrap_or(false);
+    if !occupied {
+        return write_whole(&dir.join("plan.toml"), s.plan_text.as_bytes());
+    }
+    let theirs = std::fs::read_to_string(dir.join("plan.toml"));
+    let Ok(theirs) = theirs else {
+        bail!("{} holds files that are not a sweep's (no plan.toml): choose another --out", dir.display());
+    };
+    if force {
+        for sub in ["runs", "figures"] {
+            let _ = std::fs::remove_dir_all(dir.join(sub));
+        }
+        for f in ["manifest.json", "results.csv", "results.parquet", "summary.csv"] {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
+        return write_whole(&dir.join("plan.toml"), s.plan_text.as_bytes());
+    }
+    let same = preyswarm_sim::sweep::Plan::from_text(&theirs, &dir.join("plan.toml").display().to_string())
+        .map(|p| p.hash() == s.plan.hash())
+        .unwrap_or(false);
+    match (resume, same) {
+        (true, true) => Ok(()),
+        (true, false) => bail!(
+            "{} holds a sweep of another plan: choose another --out, or give --force to start over",
+            dir.display()
+        ),
+        (false, _) => {
+            bail!("{} already holds a sweep: give --resume to continue it, or --force to start over", dir.display())
+        }
+    }
+}
+
+/// Makes the tables and the manifest of a complete sweep directory from its records.
+fn finish(dir: &Path, s: &Sweep, records: &[sweep::Record]) -> Result<()> {
+    let hash = s.plan.hash();
+    for f in preyswarm_study::sweep::files(s, records) {
+        write_whole(&dir.join(&f.path), &f.bytes)?;
+    }
+    let table = sweep::table(s, records);
+    let parquet =
+        preyswarm_parquet::write(&table, &[("plan_hash", &hash), ("preyswarm_version", preyswarm_sim::VERSION)])
+            .map_err(anyhow::Error::msg)?;
+    write_whole(&dir.join("results.parquet"), &parquet)?;
+    let m = manifest(s, None, records.len() as u64);
+    write_whole(&dir.join("manifest.json"), format!("{}\n", serde_json::to_string_pretty(&m)?).as_bytes())
+}
+
+/// The default directory of a sweep.
+fn default_dir(a: &SweepArgs, s: &Sweep) -> PathBuf {
+    let name = match (&a.plan, &a.preset) {
+        (Some(p), _) => p.file_stem().map_or("sweep".into(), |n| n.to_string_lossy().into_owned()),
+        (None, Some(p)) => p.clone(),
+        _ => "sweep".into(),
+    };
+    PathBuf::from(format!("sweeps/{name}-{}", &s.plan.hash()[..8]))
+}
+
+pub fn sweep_cmd(a: &SweepArgs) -> Result<()> {
+    let s = load(a)?;
+    if let Some(n) = a.show {
+        for line in s.command(n)? {
+            crate::out!("{line}");
+        }
+        return Ok(());
+    }
+    let dir = a.out.clone().unwrap_or_else(|| default_dir(a, &s));
+    if a.slurm {
+        return slurm(a, &s, &dir);
+    }
+    prepare(&dir, &s, a.resume, a.force)?;
+    let shard = a.shard.unwrap_or(Shard::ALL);
+    let start = std::time::Instant::now();
+    let made = s.run(&dir, shard, a.threads, a.quiet)?;
+    let seconds = start.elapsed().as_secs_f64();
+    if shard != Shard::ALL {
+        let runs = (0..s.plan.run_count()).filter(|&i| shard.holds(i)).count() as u64;
+        let m = manifest(&s, Some(shard), runs);
+        write_whole(&dir.join("manifest.json"), format!("{}\n", serde_json::to_string_pretty(&m)?).as_bytes())?;
+        crate::out!(
+            "shard {}/{} of {}: {made} runs made in {seconds:.1} s, {runs} in the shard; merge the shards with `preyswarm merge DIR... --out DIR`",
+            shard.k,
+            shard.n,
+            dir.display()
+        );
+        return Ok(());
+    }
+    let records = sweep::collect(std::slice::from_ref(&dir), &s.plan.hash(), s.plan.run_count())?;
+    finish(&dir, &s, &records)?;
+    let rate = if seconds > 0.0 { made as f64 / seconds } else { 0.0 };
+    crate::out!(
+        "{} runs ({made} made now, {rate:.1} per second) in {} (results.csv, results.parquet, summary.csv, figures/, manifest.json)",
+        records.len(),
+        dir.display()
+    );
+    Ok(())
+}
+
+pub fn merge_cmd(a: &MergeArgs) -> Result<()> {
+    let text = std::fs::read_to_string(a.dirs[0].join("plan.toml"))
+        .with_context(|| format!("{}: not a sweep directory (no plan.toml)", a.dirs[0].display()))?;
+    let file = a.dirs[0].join("plan.toml").display().to_string();
+    let s = Sweep::new(&text, &file)?;
+    let hash = s.plan.hash();
+    for d in &a.dirs[1..] {
+        let theirs = std::fs::read_to_string(d.join("plan.toml"))
+            .with_context(|| format!("{}: not a sweep directory (no plan.toml)", d.display()))?;
+        let p = preyswarm_sim::sweep::Plan::from_text(&theirs, &d.join("plan.toml").display().to_string())?;
+        if p.hash() != hash {
+            bail!("{} is a shard of another plan than {}", d.display(), a.dirs[0].display());
+        }
+    }
+    let records = sweep::collect(&a.dirs, &hash, s.plan.run_count())?;
+    let out = &a.out;
+    std::fs::create_dir_all(out.join(sweep::RUNS_DIR)).with_context(|| format!("{}: cannot create", out.display()))?;
+    write_whole(&out.join("plan.toml"), text.as_bytes())?;
+    // Each record copied as it was written (byte for byte), whole.
+    for r in &records {
+        let path = Sweep::record_path(out, r.index);
+        if !path.exists() {
+            let from = a.dirs.iter().map(|d| Sweep::record_path(d, r.index)).find(|p| p.exists());
+            let from = from.with_context(|| format!("run {}: its record went missing", r.index))?;
+            let bytes = std::fs::read(&from).with_context(|| format!("{}: cannot read", from.display()))?;
+            write_whole(&path, &bytes)?;
+        }
+    }
+    // The merged directory's own records, exactly as a one-machine sweep's.
+    let records = sweep::collect(std::slice::from_ref(out), &hash, s.plan.run_count())?;
+    finish(out, &s, &records)?;
+    crate::out!("{} runs from {} shards merged into {}", records.len(), a.dirs.len(), out.display());
+    Ok(())
+}
+
+/// Writes the Slurm scripts of a sweep into `dir/slurm` and says how to submit them.
+fn slurm(a: &SweepArgs, s: &Sweep, dir: &Path) -> Result<()> {
+    let abs = |p: &Path| std::path::absolute(p).with_context(|| format!("{}: no absolute path", p.display()));
+    let dir = abs(dir)?;
+    let exe = std::env::current_exe().context("the path of this program")?;
+    let plan = match (&a.plan, &a.preset) {
+        (Some(p), _) => abs(p)?.display().to_string(),
+        (None, Some(name)) => format!("--preset {name}"),
+        _ => bail!("give a plan"),
+    };
+    let n = a.shards.min(s.plan.run_count().max(1));
+    let cpus = a.threads.unwrap_or(1);
+    let q = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', r"'\''"));
+    let slurm_dir = dir.join("slurm");
+    let array = format!(
+        "#!/bin/bash\n#SBATCH --job-name=preyswarm-sweep\n#SBATCH --array=1-{n}\n#SBATCH --cpus-per-task={cpus}\n#SBATCH --output={}/shard-%a.out\n# One shard of the sweep per array task; a failed or cancelled task is rerun by\n# resubmitting it (sbatch --array=K sweep.sbatch): --resume keeps what it had done.\nset -euo pipefail\n{} sweep {plan} --shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\" --out {}/shards/\"${{SLURM_ARRAY_TASK_ID}}\" --resume --threads \"${{SLURM_CPUS_PER_TASK:-1}}\" -q\n",
+        slurm_dir.display(),
+        q(&exe),
+        q(&dir),
+    );
+    let shards: Vec<String> = (1..=n).map(|k| q(&dir.join("shards").join(k.to_string()))).collect();
+    let merge = format!(
+        "#!/bin/bash\n#SBATCH --job-name=preyswarm-merge\n#SBATCH --output={}/merge.out\n# Merges the shards into the sweep directory once every array task has succeeded.\nset -euo pipefail\n{} merge {} --out {}\n",
+        slurm_dir.display(),
+        q(&exe),
+        shards.join(" "),
+        q(&dir),
+    );
+    let submit = format!(
+        "#!/bin/bash\n# Submits the sweep's job array, then the merge job to run after every task succeeded.\nset -euo pipefail\ncd {}\njob=$(sbatch --parsable sweep.sbatch)\nsbatch --parsable --dependency=afterok:\"${{job%%;*}}\" merge.sbatch\necho \"submitted array ${{job}}; results in {}\"\n",
+        q(&slurm_dir),
+        dir.display()
+    );
+    for (name, text) in [("sweep.sbatch", array), ("merge.sbatch", merge), ("submit.sh", submit)] {
+        write_whole(&slurm_dir.join(name), text.as_bytes())?;
+    }
+    crate::out!(
+        "Slurm scripts for {} runs in {n} shards ({cpus} CPU(s) a task) in {}:\n  bash {}/submit.sh\nsubmits the job array (sweep.sbatch) and the merge job (merge.sbatch) that runs after it; the results land in {}.",
+        s.plan.run_count(),
+        slurm_dir.display(),
+        slurm_dir.display(),
+        dir.display()
+    );
+    Ok(())
+}
