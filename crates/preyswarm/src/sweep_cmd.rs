@@ -267,7 +267,7 @@ fn slurm(a: &SweepArgs, s: &Sweep, dir: &Path) -> Result<()> {
         q(&dir),
     );
     let submit = format!(
-        "#!/bin/bash\n# Submits the sweep's job array, then the merge job to run after every task succeeded.\nset -euo pipefail\ncd {}\njob=$(sbatch --parsable sweep.sbatch)\nsbatch --parsable --dependency=afterok:\"${{job%%;*}}\" merge.sbatch\necho \"submitted array ${{job}}; results in {}\"\n",
+        "#!/bin/bash\n# Submits the sweep's job array, then the merge job to run after every task succeeded.\nset -euo pipefail\ncd {}\njob=$(sbatch --parsable sweep.sbatch)\nmerge=$(sbatch --parsable --dependency=afterok:\"${{job%%;*}}\" merge.sbatch)\necho \"submitted job array ${{job}} and merge job ${{merge}}; results in {}\"\n",
         q(&slurm_dir),
         dir.display()
     );
