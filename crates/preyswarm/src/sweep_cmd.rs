@@ -13,7 +13,10 @@ use preyswarm_sim::sweep::{self, Shard, Sweep};
 use std::path::{Path, PathBuf};
 
 /// The built-in sweep plans: name, TOML text.
-pub const PLANS: &[(&str, &str)] = &[("thesis-size", include_str!("plans/sweep-thesis-size.toml"))];
+pub const PLANS: &[(&str, &str)] = &[
+    ("density", include_str!("plans/sweep-density.toml")),
+    ("thesis-size", include_str!("plans/sweep-thesis-size.toml")),
+];
 
 #[derive(Args)]
 pub struct SweepArgs {
@@ -22,8 +25,8 @@ pub struct SweepArgs {
     /// (see the README's sweeps section). Paths in it are relative to it.
     #[arg(required_unless_present = "preset", conflicts_with = "preset")]
     plan: Option<PathBuf>,
-    /// A built-in plan instead of a file (`thesis-size`: group sizes 1–8, VDR against the
-    /// control, 10 pairs each).
+    /// A built-in plan instead of a file: `density` (1–24 robots, VDR against the control,
+    /// 50 pairs each, with the density report) or `thesis-size` (1–8 robots, 10 pairs).
     #[arg(long)]
     preset: Option<String>,
     /// The sweep directory (default: sweeps/PLAN-HASH).
@@ -143,6 +146,21 @@ fn finish(dir: &Path, s: &Sweep, records: &[sweep::Record]) -> Result<()> {
     let hash = s.plan.hash();
     for f in preyswarm_study::sweep::files(s, records) {
         write_whole(&dir.join(&f.path), &f.bytes)?;
+    }
+    if s.plan.report == Some(sweep::ReportKind::Density) {
+        let report = preyswarm_report::Report {
+            title: "preyswarm — the density study".into(),
+            intro: vec![format!(
+                "A sweep of {} pairs (plan hash {hash}); the tables of every run are in results.csv and results.parquet, the means per size in summary.csv.",
+                records.len()
+            )],
+            sections: vec![preyswarm_study::density::section(s, records)],
+            manifest: serde_json::Value::Null,
+        };
+        // The report's pages, tables and figures; the sweep's own manifest comes last.
+        for f in report.files().into_iter().filter(|f| f.path != "manifest.json") {
+            write_whole(&dir.join(&f.path), &f.bytes)?;
+        }
     }
     let table = sweep::table(s, records);
     let parquet =

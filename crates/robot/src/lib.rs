@@ -29,7 +29,7 @@ pub mod predicates;
 pub mod uplink;
 
 pub use calibration::{CalibrationError, CalibrationSamples, Thresholds};
-pub use controller::{Controller, ControllerParams, State};
+pub use controller::{Behaviour, Controller, ControllerParams, State};
 pub use io::{BUMPER_READING, Command, GripperMotor, LIGHT_MAX, Readings};
 pub use leaving::{LeavingParams, LeavingRule, Rule, RuleKind};
 pub use log::{Event, EventKind};

@@ -40,6 +40,7 @@ pub mod uplink;
 pub use config::{Config, ConfigError, Loaded};
 pub use run::{RunOptions, RunResult, run};
 pub use step::{RunError, Sim, robot_name};
+pub use sweep::FORAGER_BOUNDARY;
 
 /// The preyswarm version written into every manifest.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -41,6 +41,9 @@ pub fn summary_json(result: &RunResult) -> serde_json::Value {
         "duty_time_s": result.duty_time_s,
         "nu": result.nu(),
         "first_grasp_s": result.first_grasp_s,
+        "active_s": preyswarm_robot::seconds(result.activity.active),
+        "blocked_s": preyswarm_robot::seconds(result.activity.blocked),
+        "circling_s": preyswarm_robot::seconds(result.activity.circling),
         "robots": result.robots,
     })
 }

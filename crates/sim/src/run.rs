@@ -135,6 +135,8 @@ pub struct RunResult {
     pub first_grasp_s: Option<f64>,
     /// Robot control cycles simulated (robots × cycles).
     pub robot_cycles: u64,
+    /// How the colony spent its cycles: active, blocked, circling.
+    pub activity: crate::step::Activity,
     /// The trajectory recording, if asked for (see [`crate::record`]).
     pub trajectory: Option<Vec<u8>>,
 }
@@ -305,6 +307,7 @@ pub fn run_streaming(
         prey_retrieved: sim.world.prey_retrieved(),
         first_grasp_s: sim.world.first_grasp_s(),
         robot_cycles: cycle * n as u64,
+        activity: sim.activity,
         trajectory: recorder.map(|r| r.finish()),
     };
     tally_logs(&mut result, end);

@@ -71,6 +71,21 @@ pub struct Sim {
     pub members: Vec<u32>,
     readings: Vec<Readings>,
     commands: Vec<preyswarm_robot::Command>,
+    /// Colony totals of control cycles so far, as the simulation sees them (not the logs).
+    pub activity: Activity,
+}
+
+/// How the colony spent its control cycles, counted by the simulation: robots out of
+/// Rest, and of those, avoiding an obstacle or scanning on the spot for the nest light
+/// (docs/model.md §7.12).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Activity {
+    /// Robot-cycles in any state but Rest.
+    pub active: u64,
+    /// Robot-cycles in AvoidObstacle (bumped into a nest-mate, the wall or a prey).
+    pub blocked: u64,
+    /// Robot-cycles in SearchNest turning on the spot (circling to find the light).
+    pub circling: u64,
 }
 
 impl Sim {
@@ -126,6 +141,7 @@ impl Sim {
             members: members.to_vec(),
             readings,
             commands: vec![preyswarm_robot::Command::STOP; bodies.len()],
+            activity: Activity::default(),
         })
     }
 
@@ -136,8 +152,18 @@ impl Sim {
 
     /// One control cycle of every robot, then one world step and a new sense.
     pub fn step(&mut self) {
+        use preyswarm_robot::{Behaviour, State};
+        let a = &mut self.activity;
         for ((c, r), m) in self.controllers.iter_mut().zip(&self.readings).zip(&mut self.commands) {
             *m = c.step(r);
+            if c.state() != State::Rest {
+                a.active += 1;
+                match c.behaviour() {
+                    Behaviour::AvoidObstacle => a.blocked += 1,
+                    Behaviour::SearchNest if m.left != 0.0 && m.left == -m.right => a.circling += 1,
+                    _ => {}
+                }
+            }
         }
         self.world.step(&self.commands);
         self.world.sense(&mut self.readings);

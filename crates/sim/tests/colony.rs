@@ -186,3 +186,18 @@ fn pool_robots_keep_their_traits_across_runs_and_presets() {
         assert_eq!(a.robots[i].name, c.robots[3 - i].name);
     }
 }
+
+#[test]
+fn the_activity_counts_are_consistent_and_grow_with_crowding() {
+    let at = |robots: u32| {
+        let l = Loaded::preset("thesis-control", &[format!("colony.robots={robots}")]).unwrap();
+        let r = run(&l.config, 2, RunOptions { timeseries: false, ..RunOptions::default() }).unwrap();
+        let a = r.activity;
+        assert!(a.blocked + a.circling <= a.active && a.active <= r.robot_cycles, "{a:?}");
+        // Control robots leave at the first draw: nearly always active.
+        assert!(a.active as f64 > 0.9 * r.robot_cycles as f64, "{a:?} of {}", r.robot_cycles);
+        a.blocked as f64 / a.active as f64
+    };
+    let (few, many) = (at(2), at(24));
+    assert!(few > 0.0 && many > 2.0 * few, "blocked share {few} with 2 robots, {many} with 24");
+}

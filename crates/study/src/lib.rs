@@ -27,6 +27,7 @@
 pub mod analysis;
 pub mod calibrate;
 pub mod campaign;
+pub mod density;
 pub mod logs;
 pub mod metrics;
 pub mod model;

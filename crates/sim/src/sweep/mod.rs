@@ -14,7 +14,7 @@
 
 pub mod plan;
 
-pub use plan::{Design, Factor, Kind, Paired, Plan, Point, Points};
+pub use plan::{Design, Factor, Kind, Paired, Plan, Point, Points, ReportKind};
 
 use crate::campaign::Progress;
 use crate::config::ConfigError;
@@ -41,6 +41,8 @@ pub const RUN_METRICS: &[(&str, &str)] = &[
     ("logs_lost", "robots whose log did not reach the base"),
     ("first_grasp_s", "when a gripper first closed on a prey, s (empty if never)"),
     ("duration_s", "simulated seconds until the stop condition"),
+    ("blocked_share", "share of the robots' active time (out of Rest) spent avoiding an obstacle"),
+    ("circling_share", "share of the robots' active time spent turning on the spot to find the nest light"),
 ];
 
 /// The metrics of a pair, in a paired sweep, besides each run metric of the base
@@ -82,6 +84,8 @@ pub fn run_metrics(r: &RunResult) -> Vec<Option<f64>> {
         Some(r.logs_lost().len() as f64),
         r.first_grasp_s,
         Some(r.duration_s),
+        (r.activity.active > 0).then(|| r.activity.blocked as f64 / r.activity.active as f64),
+        (r.activity.active > 0).then(|| r.activity.circling as f64 / r.activity.active as f64),
     ]
 }
 

@@ -68,6 +68,15 @@ pub struct Paired {
     pub control: Vec<String>,
 }
 
+/// A report a plan adds to its sweep directory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReportKind {
+    /// The density study: group size against what adaptation is worth (a paired sweep
+    /// whose first factor is `colony.robots`, with every metric).
+    Density,
+}
+
 /// A sweep plan, as in its TOML file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -99,6 +108,9 @@ pub struct Plan {
     /// Pairs each run with a control sharing its seed, hence its prey schedule and robots.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub paired: Option<Paired>,
+    /// A report to add (`density`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub report: Option<ReportKind>,
     /// The factors.
     #[serde(default, rename = "factor")]
     pub factors: Vec<Factor>,
@@ -143,6 +155,17 @@ impl Plan {
                 let all = super::metric_names(self.paired.is_some()).join(", ");
                 return Err(bad("metrics", m.clone(), &format!("a metric of this sweep: {all}")));
             }
+        }
+        if self.report == Some(ReportKind::Density)
+            && (self.paired.is_none()
+                || !self.metrics.is_empty()
+                || self.factors.first().is_none_or(|f| f.key != "colony.robots"))
+        {
+            return Err(bad(
+                "report",
+                "\"density\"".into(),
+                "the density report needs a paired sweep, every metric (no `metrics`), and colony.robots as the first factor",
+            ));
         }
         let sampled = matches!(self.design, Design::Random | Design::Sobol | Design::Lhs);
         for (i, f) in self.factors.iter().enumerate() {

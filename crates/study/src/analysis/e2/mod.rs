@@ -58,7 +58,7 @@ pub fn at(series: &[(f64, f64)], t: f64) -> Option<f64> {
 }
 
 /// The loafer/forager boundary on P_l at the end of a run.
-pub const FORAGER_BOUNDARY: f64 = 0.025;
+pub use preyswarm_sim::FORAGER_BOUNDARY;
 
 /// The results of E2 the hypotheses are judged on.
 #[derive(Clone, Debug, PartialEq)]
