@@ -1,0 +1,109 @@
+//! Sweep directories: the plan copied in, the records, and the tables, figures, report
+//! and manifest made from the records once every run has one (`preyswarm sweep`,
+//! `preyswarm merge`, and the Python package share them).
+
+use anyhow::{Context, Result, bail};
+use preyswarm_sim::sweep::{self, Shard, Sweep};
+use std::path::Path;
+
+/// Writes `bytes` to `path` whole: a temporary name, synced, renamed.
+pub fn write_whole(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write as _;
+    if let Some(p) = path.parent() {
+        std::fs::create_dir_all(p).with_context(|| format!("{}: cannot create", p.display()))?;
+    }
+    let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
+    let mut f = std::fs::File::create(&tmp).with_context(|| format!("{}: cannot write", tmp.display()))?;
+    f.write_all(bytes).and_then(|()| f.sync_all()).with_context(|| format!("{}: cannot write", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))
+}
+
+/// The manifest of a sweep directory (or a shard's, with `shard`).
+pub fn manifest(s: &Sweep, shard: Option<Shard>, runs: u64) -> serde_json::Value {
+    serde_json::json!({
+        "command": "sweep",
+        "preyswarm_version": preyswarm_sim::VERSION,
+        "plan_hash": s.plan.hash(),
+        "plan": s.plan,
+        "runs": runs,
+        "shard": shard,
+        "metrics": s.metrics(),
+        "files": ["plan.toml", "runs/", "results.csv", "results.parquet", "summary.csv", "figures/", "manifest.json"],
+    })
+}
+
+/// Checks that `dir` may hold the sweep `s`: empty or absent, or a directory of the same
+/// plan (with `resume`), or any sweep directory (with `force`, which clears it).
+pub fn prepare(dir: &Path, s: &Sweep, resume: bool, force: bool) -> Result<()> {
+    let occupied = std::fs::read_dir(dir).map(|mut d| d.next().is_some()).unwrap_or(false);
+    if !occupied {
+        return write_whole(&dir.join("plan.toml"), s.plan_text.as_bytes());
+    }
+    let theirs = std::fs::read_to_string(dir.join("plan.toml"));
+    let Ok(theirs) = theirs else {
+        bail!("{} holds files that are not a sweep's (no plan.toml): choose another --out", dir.display());
+    };
+    if force {
+        for sub in ["runs", "figures"] {
+            let _ = std::fs::remove_dir_all(dir.join(sub));
+        }
+        for f in ["manifest.json", "results.csv", "results.parquet", "summary.csv"] {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
+        return write_whole(&dir.join("plan.toml"), s.plan_text.as_bytes());
+    }
+    let same = preyswarm_sim::sweep::Plan::from_text(&theirs, &dir.join("plan.toml").display().to_string())
+        .map(|p| p.hash() == s.plan.hash())
+        .unwrap_or(false);
+    match (resume, same) {
+        (true, true) => Ok(()),
+        (true, false) => bail!(
+            "{} holds a sweep of another plan: choose another --out, or give --force to start over",
+            dir.display()
+        ),
+        (false, _) => {
+            bail!("{} already holds a sweep: give --resume to continue it, or --force to start over", dir.display())
+        }
+    }
+}
+
+/// Makes the tables and the manifest of a complete sweep directory from its records.
+pub fn finish(dir: &Path, s: &Sweep, records: &[sweep::Record]) -> Result<()> {
+    let hash = s.plan.hash();
+    for f in preyswarm_study::sweep::files(s, records) {
+        write_whole(&dir.join(&f.path), &f.bytes)?;
+    }
+    if s.plan.report == Some(sweep::ReportKind::Density) {
+        let report = preyswarm_report::Report {
+            title: "preyswarm — the density study".into(),
+            intro: vec![format!(
+                "A sweep of {} pairs (plan hash {hash}); the tables of every run are in results.csv and results.parquet, the means per size in summary.csv.",
+                records.len()
+            )],
+            sections: vec![preyswarm_study::density::section(s, records)],
+            manifest: serde_json::Value::Null,
+        };
+        // The report's pages, tables and figures; the sweep's own manifest comes last.
+        for f in report.files().into_iter().filter(|f| f.path != "manifest.json") {
+            write_whole(&dir.join(&f.path), &f.bytes)?;
+        }
+    }
+    let table = sweep::table(s, records);
+    let parquet =
+        preyswarm_parquet::write(&table, &[("plan_hash", &hash), ("preyswarm_version", preyswarm_sim::VERSION)])
+            .map_err(anyhow::Error::msg)?;
+    write_whole(&dir.join("results.parquet"), &parquet)?;
+    let m = manifest(s, None, records.len() as u64);
+    write_whole(&dir.join("manifest.json"), format!("{}\n", serde_json::to_string_pretty(&m)?).as_bytes())
+}
+
+
+/// Runs the whole sweep `s` into `dir` (resuming what is there with `resume`) on `threads`
+/// threads and makes its tables; returns its records.
+pub fn run_sweep(s: &Sweep, dir: &Path, resume: bool, threads: Option<usize>, quiet: bool) -> Result<Vec<sweep::Record>> {
+    prepare(dir, s, resume, false)?;
+    s.run(dir, Shard::ALL, threads, quiet)?;
+    let records = sweep::collect(std::slice::from_ref(&dir.to_path_buf()), &s.plan.hash(), s.plan.run_count())?;
+    finish(dir, s, &records)?;
+    Ok(records)
+}
