@@ -50,8 +50,8 @@ pub fn draw_team(master: u64, pair: u64, pool: u32, team: u32) -> Vec<u32> {
     t
 }
 
-/// A progress line on standard error: runs done, runs in all, and an estimate of the time
-/// left. Silent when standard error is not a terminal, or when asked to be.
+/// A progress line on standard error: runs done, runs in all, the rate, and an estimate of
+/// the time left. Silent when standard error is not a terminal, or when asked to be.
 pub struct Progress {
     total: usize,
     done: AtomicUsize,
@@ -90,7 +90,8 @@ impl Progress {
         let filled = width * done / self.total.max(1);
         let bar: String = "#".repeat(filled) + &"-".repeat(width - filled);
         let mut err = std::io::stderr().lock();
-        let _ = write!(err, "\r[{bar}] {done}/{} runs, about {left:.0} s left ", self.total);
+        let rate = done as f64 / elapsed.max(1e-9);
+        let _ = write!(err, "\r[{bar}] {done}/{} runs, {rate:.1} a second, about {left:.0} s left ", self.total);
         if done == self.total {
             let _ = writeln!(err);
         }
