@@ -123,8 +123,9 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<()> {
     let records = sweep::collect(std::slice::from_ref(&dir), &s.plan.hash(), s.plan.run_count())?;
     finish(&dir, &s, &records)?;
     let rate = if seconds > 0.0 { made as f64 / seconds } else { 0.0 };
+    let what = if s.plan.paired.is_some() { "pairs" } else { "runs" };
     crate::out!(
-        "{} runs ({made} made now, {rate:.1} per second) in {} (results.csv, results.parquet, summary.csv, figures/, manifest.json)",
+        "{} {what} ({made} made now, {rate:.1} a second) in {} (results.csv, results.parquet, summary.csv, figures/, manifest.json)",
         records.len(),
         dir.display()
     );

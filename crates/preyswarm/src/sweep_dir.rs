@@ -97,10 +97,15 @@ pub fn finish(dir: &Path, s: &Sweep, records: &[sweep::Record]) -> Result<()> {
     write_whole(&dir.join("manifest.json"), format!("{}\n", serde_json::to_string_pretty(&m)?).as_bytes())
 }
 
-
 /// Runs the whole sweep `s` into `dir` (resuming what is there with `resume`) on `threads`
 /// threads and makes its tables; returns its records.
-pub fn run_sweep(s: &Sweep, dir: &Path, resume: bool, threads: Option<usize>, quiet: bool) -> Result<Vec<sweep::Record>> {
+pub fn run_sweep(
+    s: &Sweep,
+    dir: &Path,
+    resume: bool,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<Vec<sweep::Record>> {
     prepare(dir, s, resume, false)?;
     s.run(dir, Shard::ALL, threads, quiet)?;
     let records = sweep::collect(std::slice::from_ref(&dir.to_path_buf()), &s.plan.hash(), s.plan.run_count())?;

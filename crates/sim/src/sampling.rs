@@ -48,6 +48,39 @@ pub fn random(n: usize, d: usize, seed: u64) -> Vec<Vec<f64>> {
     (0..n).map(|_| (0..d).map(|_| rng.random::<f64>()).collect()).collect()
 }
 
+/// How a factor's value at a unit coordinate is written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Kind {
+    /// A number anywhere in [min, max].
+    #[default]
+    Float,
+    /// A whole number in [min, max], rounded.
+    Integer,
+    /// `false` in the lower half of the unit coordinate, `true` in the upper.
+    Bool,
+}
+
+impl Kind {
+    /// The value at unit coordinate `u` of `range`, as a number (a flag as 0 or 1).
+    pub fn number(self, range: Range, u: f64) -> f64 {
+        match self {
+            Kind::Float => range.at(u),
+            Kind::Integer => range.at(u).round(),
+            Kind::Bool => (u >= 0.5) as u8 as f64,
+        }
+    }
+
+    /// The value at unit coordinate `u` of `range`, as a configuration value.
+    pub fn value(self, range: Range, u: f64) -> toml::Value {
+        match self {
+            Kind::Float => toml::Value::Float(range.at(u)),
+            Kind::Integer => toml::Value::Integer(range.at(u).round() as i64),
+            Kind::Bool => toml::Value::Boolean(u >= 0.5),
+        }
+    }
+}
+
 /// A factor's range.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Range {

@@ -2,6 +2,7 @@
 //! metrics, read from TOML and checked before anything runs.
 
 use crate::config::{ConfigError, Loaded, parse_toml};
+pub use crate::sampling::Kind;
 use crate::sampling::{self, Range};
 use serde::{Deserialize, Serialize};
 
@@ -27,17 +28,6 @@ pub enum Design {
     Sobol,
     /// `samples` points of a Latin hypercube over the ranges.
     Lhs,
-}
-
-/// How a sampled factor's value is written.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum Kind {
-    /// A number anywhere in [min, max].
-    #[default]
-    Float,
-    /// A whole number in [min, max], rounded.
-    Integer,
 }
 
 /// One factor: a configuration key and its values (grid, zip) or range (sampled designs).
@@ -319,12 +309,8 @@ impl Points<'_> {
                 .iter()
                 .zip(&self.units[p as usize])
                 .map(|(f, &u)| {
-                    let v = Range { min: f.min.unwrap_or(0.0), max: f.max.unwrap_or(0.0) }.at(u);
-                    let v = match f.kind {
-                        Kind::Float => toml::Value::Float(v),
-                        Kind::Integer => toml::Value::Integer(v.round() as i64),
-                    };
-                    (f.key.clone(), v)
+                    let range = Range { min: f.min.unwrap_or(0.0), max: f.max.unwrap_or(0.0) };
+                    (f.key.clone(), f.kind.value(range, u))
                 })
                 .collect(),
         }

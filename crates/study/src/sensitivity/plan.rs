@@ -17,6 +17,7 @@ use crate::metrics::{METRICS, Metrics, is_metric};
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Report, Section, Table};
 use preyswarm_sim::campaign::Progress;
 use preyswarm_sim::config::{ConfigError, parse_toml};
+pub use preyswarm_sim::sampling::Kind;
 use preyswarm_sim::sampling::Range;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -24,19 +25,6 @@ use serde_json::json;
 
 /// The built-in plans: name, TOML text.
 pub const PLANS: &[(&str, &str)] = &[("thesis", include_str!("../plans/sensitivity-thesis.toml"))];
-
-/// How a factor's unit coordinate becomes a configuration value.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum Kind {
-    /// A number anywhere in [min, max].
-    #[default]
-    Float,
-    /// A whole number, rounded.
-    Integer,
-    /// `false` in the lower half of the range, `true` in the upper.
-    Bool,
-}
 
 /// One factor: a configuration key and its range.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -62,22 +50,12 @@ fn one() -> f64 {
 impl Factor {
     /// The `--set` argument for unit coordinate `u`.
     pub fn set(&self, u: f64) -> String {
-        let v = Range { min: self.min, max: self.max }.at(u);
-        match self.kind {
-            Kind::Float => format!("{}={v:?}", self.key),
-            Kind::Integer => format!("{}={}", self.key, v.round() as i64),
-            Kind::Bool => format!("{}={}", self.key, u >= 0.5),
-        }
+        format!("{}={}", self.key, self.kind.value(Range { min: self.min, max: self.max }, u))
     }
 
     /// The factor's value at unit coordinate `u`, as a number for tables.
     pub fn value(&self, u: f64) -> f64 {
-        let v = Range { min: self.min, max: self.max }.at(u);
-        match self.kind {
-            Kind::Float => v,
-            Kind::Integer => v.round(),
-            Kind::Bool => (u >= 0.5) as u8 as f64,
-        }
+        self.kind.number(Range { min: self.min, max: self.max }, u)
     }
 }
 
