@@ -136,12 +136,12 @@ pub fn merge_cmd(a: &MergeArgs) -> Result<()> {
     let text = std::fs::read_to_string(a.dirs[0].join("plan.toml"))
         .with_context(|| format!("{}: not a sweep directory (no plan.toml)", a.dirs[0].display()))?;
     let file = a.dirs[0].join("plan.toml").display().to_string();
-    let s = Sweep::new(&text, &file)?;
+    let s = Sweep::copy(&text, &file)?;
     let hash = s.plan.hash();
     for d in &a.dirs[1..] {
         let theirs = std::fs::read_to_string(d.join("plan.toml"))
             .with_context(|| format!("{}: not a sweep directory (no plan.toml)", d.display()))?;
-        let p = preyswarm_sim::sweep::Plan::from_text(&theirs, &d.join("plan.toml").display().to_string())?;
+        let p = preyswarm_sim::sweep::Plan::parse(&theirs, &d.join("plan.toml").display().to_string())?;
         if p.hash() != hash {
             bail!("{} is a shard of another plan than {}", d.display(), a.dirs[0].display());
         }

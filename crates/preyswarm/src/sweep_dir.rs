@@ -44,15 +44,15 @@ pub fn prepare(dir: &Path, s: &Sweep, resume: bool, force: bool) -> Result<()> {
         bail!("{} holds files that are not a sweep's (no plan.toml): choose another --out", dir.display());
     };
     if force {
-        for sub in ["runs", "figures"] {
+        for sub in ["runs", "figures", "tables"] {
             let _ = std::fs::remove_dir_all(dir.join(sub));
         }
-        for f in ["manifest.json", "results.csv", "results.parquet", "summary.csv"] {
+        for f in ["manifest.json", "results.csv", "results.parquet", "summary.csv", "report.md", "index.html"] {
             let _ = std::fs::remove_file(dir.join(f));
         }
         return write_whole(&dir.join("plan.toml"), s.plan_text.as_bytes());
     }
-    let same = preyswarm_sim::sweep::Plan::from_text(&theirs, &dir.join("plan.toml").display().to_string())
+    let same = preyswarm_sim::sweep::Plan::parse(&theirs, &dir.join("plan.toml").display().to_string())
         .map(|p| p.hash() == s.plan.hash())
         .unwrap_or(false);
     match (resume, same) {

@@ -199,3 +199,20 @@ fn slurm_scripts_name_every_shard_and_a_merge_after_them() {
     assert!(submit.contains("--dependency=afterok:"), "{submit}");
     assert!(!d.join("s/runs").exists(), "--slurm runs nothing");
 }
+
+#[test]
+fn a_plan_on_a_configuration_file_merges_from_shard_directories_elsewhere() {
+    let d = tmp("file-base");
+    let config = ok(&d, &["config", "--preset", "thesis-efficiency"]);
+    std::fs::create_dir_all(d.join("plans")).unwrap();
+    std::fs::write(d.join("plans/exp.toml"), config.replace("duration = 2400.0", "duration = 300.0")).unwrap();
+    let plan = "file = \"exp.toml\"\nreplicates = 2\n[[factor]]\nkey = \"colony.robots\"\nvalues = [2, 3]\n";
+    std::fs::write(d.join("plans/p.toml"), plan).unwrap();
+    ok(&d, &["sweep", "plans/p.toml", "--out", "one", "-q"]);
+    ok(&d, &["sweep", "plans/p.toml", "--shard", "1/2", "--out", "far/away/a", "-q"]);
+    ok(&d, &["sweep", "plans/p.toml", "--shard", "2/2", "--out", "far/away/b", "-q"]);
+    ok(&d, &["merge", "far/away/a", "far/away/b", "--out", "merged"]);
+    same(&outputs(&d.join("merged")), &outputs(&d.join("one")), "merged from elsewhere");
+    let r = std::fs::read_to_string(d.join("one/results.csv")).unwrap();
+    assert_eq!(r.lines().count(), 5, "{r}");
+}

@@ -194,9 +194,16 @@ pub struct Sweep {
 pub const RUNS_DIR: &str = "runs";
 
 impl Sweep {
-    /// A sweep of the plan in `text`, read from `file`.
+    /// A sweep of the plan in `text`, read from `file`, every point's configuration checked.
     pub fn new(text: &str, file: &str) -> Result<Sweep, SweepError> {
         let plan = Plan::from_text(text, file)?;
+        Ok(Sweep { plan, plan_file: file.to_string(), plan_text: text.to_string() })
+    }
+
+    /// A sweep of a plan's copy in a sweep directory, to merge or tabulate its records:
+    /// its points' configurations are not loaded (a base `file` is relative to the original).
+    pub fn copy(text: &str, file: &str) -> Result<Sweep, SweepError> {
+        let plan = Plan::parse(text, file)?;
         Ok(Sweep { plan, plan_file: file.to_string(), plan_text: text.to_string() })
     }
 

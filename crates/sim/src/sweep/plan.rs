@@ -120,14 +120,22 @@ pub type Point = Vec<(String, toml::Value)>;
 impl Plan {
     /// Reads and checks a plan from TOML text; `file` names it in errors.
     pub fn from_text(text: &str, file: &str) -> Result<Plan, ConfigError> {
+        let plan = Plan::parse(text, file)?;
+        plan.check_points(file)?;
+        Ok(plan)
+    }
+
+    /// Reads a plan and checks it without loading its points' configurations: for a copy
+    /// of a plan in a sweep directory (`merge`), where a base `file` relative to the
+    /// original plan is not found.
+    pub fn parse(text: &str, file: &str) -> Result<Plan, ConfigError> {
         let plan: Plan = parse_toml(text, file)?;
         plan.check(file)?;
         Ok(plan)
     }
 
-    /// Checks everything that can be checked without running: the base, the factors'
-    /// values or ranges against the design, the metrics, the sizes, and that every
-    /// point's configuration (and its control's) loads.
+    /// Checks everything that can be checked without loading a configuration: the base,
+    /// the factors' values or ranges against the design, the metrics and the sizes.
     pub fn check(&self, file: &str) -> Result<(), ConfigError> {
         let bad = |key: &str, value: String, allowed: &str| ConfigError::out_of_range(file, key, value, allowed);
         match (&self.preset, &self.file) {
@@ -203,7 +211,13 @@ impl Plan {
                 &format!("at most {MAX_POINTS} points and {MAX_RUNS} runs"),
             ));
         }
-        // Every point's configuration loads (the first 10000 of a larger plan).
+        Ok(())
+    }
+
+    /// Checks that every point's configuration (and its control's) loads: the first 10000
+    /// of a larger plan.
+    pub fn check_points(&self, file: &str) -> Result<(), ConfigError> {
+        let points = self.point_count();
         let all = self.points();
         for p in 0..points.min(10_000) {
             let point = all.get(p);
