@@ -31,12 +31,8 @@ fuzz_target!(|data: &[u8]| {
     let pairs = [Pair { base: &run, control: &run }];
     let (mut sections, findings) = analysis::e2(&pairs, 1);
     sections.push(analysis::hypotheses(&findings));
-    let report = preyswarm_report::Report {
-        title: "fuzz".into(),
-        intro: Vec::new(),
-        sections,
-        manifest: serde_json::json!({}),
-    };
+    let report =
+        preyswarm_report::Report { title: "fuzz".into(), intro: Vec::new(), sections, manifest: serde_json::json!({}) };
     for f in report.files() {
         if f.path.ends_with(".svg") {
             let svg = std::str::from_utf8(&f.bytes).expect("an SVG is UTF-8");

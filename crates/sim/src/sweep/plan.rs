@@ -92,7 +92,7 @@ pub struct Plan {
     /// Points of a sampled design.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub samples: Option<u32>,
-    /// The metrics of each run ([`crate::sweep::METRICS`]); empty: all.
+    /// The metrics of each run ([`crate::sweep::metric_names`]); empty: all.
     #[serde(default)]
     pub metrics: Vec<String>,
     /// Pairs each run with a control sharing its seed, hence its prey schedule and robots.
