@@ -4,7 +4,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use preyswarm::http::{Guard, MAX_BODY, MAX_HEAD, read_request};
+use preyswarm_http::{Guard, MAX_BODY, MAX_HEAD, read_request};
 
 fuzz_target!(|data: &[u8]| {
     let mut input = std::io::Cursor::new(data);

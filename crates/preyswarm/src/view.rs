@@ -12,7 +12,7 @@
 //! from no other origin, and carry the session's token, which only the served page holds.
 
 use anyhow::{Context, Result};
-use preyswarm::http::{self, Guard, Request, Response};
+use preyswarm_http::{self as http, Guard, Request, Response};
 use preyswarm_robot::EventKind;
 use preyswarm_robot::{CYCLES_PER_S, RuleKind, State, seconds};
 use preyswarm_sim::config::{Checked, Config, Loaded};

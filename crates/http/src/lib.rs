@@ -7,6 +7,8 @@
 //! request, however large or slow, holds more than a bounded buffer and a worker for a
 //! bounded time.
 
+#![warn(missing_docs)]
+
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::sync::Arc;
