@@ -517,9 +517,12 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();
         let loaded = Loaded::preset("thesis-control", &["run.duration=60".into()]).unwrap();
-        let r =
-            preyswarm_sim::run(&loaded.config, 1, preyswarm_sim::RunOptions { timeseries: true, trajectory_every: 5 })
-                .unwrap();
+        let r = preyswarm_sim::run(
+            &loaded.config,
+            1,
+            preyswarm_sim::RunOptions { trajectory_every: 5, ..Default::default() },
+        )
+        .unwrap();
         let run = d.join("r");
         preyswarm_sim::output::write_run(&run, preyswarm_sim::output::Existing::Refuse, &loaded, &r).unwrap();
         assert!(load_replay(&run).is_ok());

@@ -24,11 +24,19 @@ pub struct RunOptions {
     pub timeseries: bool,
     /// Record a trajectory frame every this many control cycles (0: none).
     pub trajectory_every: u32,
+    /// The most events the robots' logs may hold in all ([`MAX_LOGGED_EVENTS`] by
+    /// default): a run whose logs grow beyond it stops with an error rather than exhaust
+    /// memory.
+    pub max_logged_events: usize,
 }
+
+/// The most events the robots' logs may hold in all, about 2 GB with the copies the
+/// end of a run makes.
+pub const MAX_LOGGED_EVENTS: usize = 40_000_000;
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { timeseries: true, trajectory_every: 0 }
+        RunOptions { timeseries: true, trajectory_every: 0, max_logged_events: MAX_LOGGED_EVENTS }
     }
 }
 
@@ -236,8 +244,14 @@ pub fn run_streaming(
         {
             r.frame(&sim, cycle as u32);
         }
-        if cycle.is_multiple_of(CYCLES_PER_S as u64) && options.timeseries {
-            sink(Row::of(&sim, (cycle / CYCLES_PER_S as u64) as u32));
+        if cycle.is_multiple_of(CYCLES_PER_S as u64) {
+            if options.timeseries {
+                sink(Row::of(&sim, (cycle / CYCLES_PER_S as u64) as u32));
+            }
+            let logged: usize = sim.controllers.iter().map(|c| c.log().len()).sum();
+            if logged > options.max_logged_events {
+                return Err(RunError::LogsTooLarge { events: logged, at_s: seconds(cycle) });
+            }
         }
         let done = match config.run.stop {
             Stop::Duration => false,

@@ -27,6 +27,13 @@ pub enum RunError {
         /// The longest that fits, in seconds.
         longest_s: f64,
     },
+    /// The robots' logs grew beyond what a run may hold.
+    LogsTooLarge {
+        /// Events in the logs.
+        events: usize,
+        /// When, in seconds.
+        at_s: f64,
+    },
     /// A robot's thresholds could not be calibrated.
     Calibration {
         /// The robot's name.
@@ -43,6 +50,11 @@ impl fmt::Display for RunError {
                 write!(f, "{robots} robots do not fit in the arena (raise arena.radius or lower colony.robots)")
             }
             RunError::Calibration { robot, cause } => write!(f, "{robot}: {cause}"),
+            RunError::LogsTooLarge { events, at_s } => write!(
+                f,
+                "the robots' logs hold {events} events at {at_s} s, more than a run may keep ({}): shorten run.duration, or use fewer robots or longer trips (controller.t_l, controller.exit_period)",
+                crate::run::MAX_LOGGED_EVENTS
+            ),
             RunError::TooLongToHold { duration_s, longest_s } => write!(
                 f,
                 "run.duration = {duration_s} s is too long to keep this run's time series in memory (at most {longest_s} s for its robots); `preyswarm run` streams it to disk and takes any duration"

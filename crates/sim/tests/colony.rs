@@ -201,3 +201,13 @@ fn the_activity_counts_are_consistent_and_grow_with_crowding() {
     let (few, many) = (at(2), at(24));
     assert!(few > 0.0 && many > 2.0 * few, "blocked share {few} with 2 robots, {many} with 24");
 }
+
+#[test]
+fn a_run_whose_logs_outgrow_the_limit_stops_with_an_error() {
+    let c = config(&["run.duration=600"]);
+    let options = RunOptions { timeseries: false, max_logged_events: 10, ..RunOptions::default() };
+    let e = run(&c, 1, options).unwrap_err();
+    assert!(e.to_string().contains("more than a run may keep"), "{e}");
+    let r = run(&c, 1, RunOptions { timeseries: false, ..RunOptions::default() }).unwrap();
+    assert!(r.events().len() > 10, "the same run within the default limit logs more than 10 events");
+}

@@ -33,7 +33,7 @@ fn measure(dir: &std::path::Path) -> Vec<String> {
     let mut csv = String::from("trial,time_s,found\n");
     for t in 0..200u64 {
         let c = Loaded::preset("thesis-time-to-find", &truth_sets(9000 + t)).unwrap().config;
-        let r = run(&c, 5000 + t, RunOptions { timeseries: false, trajectory_every: 0 }).unwrap();
+        let r = run(&c, 5000 + t, RunOptions { timeseries: false, ..RunOptions::default() }).unwrap();
         let (time, found) = r.first_grasp_s.map_or((r.duration_s, false), |s| (s, true));
         writeln!(csv, "{},{time},{found}", t + 1).unwrap();
     }

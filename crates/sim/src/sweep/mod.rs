@@ -318,7 +318,7 @@ impl Sweep {
     pub fn record(&self, points: &Points<'_>, i: u64, hash: &str) -> Result<Record, SweepError> {
         let (p, r, seed) = self.locate(i);
         let point = points.get(p);
-        let options = RunOptions { timeseries: false, trajectory_every: 0 };
+        let options = RunOptions { timeseries: false, ..RunOptions::default() };
         let go = |control: bool| -> Result<RunResult, SweepError> {
             let loaded = self.plan.load(&point, control, &self.plan_file)?;
             run(&loaded.config, seed, options).map_err(SweepError::Run)

@@ -145,7 +145,7 @@ pub fn simulate(plan: &Plan, sets: &[String], seed: u64) -> Result<Simulated, Ca
         Colony(ColonyObs),
     }
     let progress = Progress::new(jobs.len(), true);
-    let options = RunOptions { timeseries: true, trajectory_every: 0 };
+    let options = RunOptions::default();
     let outs = run_all(&jobs, options, None, &progress, |i, _, r| {
         if i < n0 {
             Out::E0(r.first_grasp_s)
