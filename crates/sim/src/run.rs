@@ -30,9 +30,7 @@ pub struct RunOptions {
     pub max_logged_events: usize,
 }
 
-/// The most events the robots' logs may hold in all, about 2 GB with the copies the
-/// end of a run makes.
-pub const MAX_LOGGED_EVENTS: usize = 40_000_000;
+pub use crate::step::MAX_LOGGED_EVENTS;
 
 impl Default for RunOptions {
     fn default() -> Self {

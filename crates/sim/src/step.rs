@@ -53,7 +53,7 @@ impl fmt::Display for RunError {
             RunError::LogsTooLarge { events, at_s } => write!(
                 f,
                 "the robots' logs hold {events} events at {at_s} s, more than a run may keep ({}): shorten run.duration, or use fewer robots or longer trips (controller.t_l, controller.exit_period)",
-                crate::run::MAX_LOGGED_EVENTS
+                MAX_LOGGED_EVENTS
             ),
             RunError::TooLongToHold { duration_s, longest_s } => write!(
                 f,
@@ -62,6 +62,10 @@ impl fmt::Display for RunError {
         }
     }
 }
+
+/// The most events the robots' logs may hold in all in one run, about 2 GB with the
+/// copies the end of a run makes.
+pub const MAX_LOGGED_EVENTS: usize = 40_000_000;
 
 /// The message names the cause already, so no error has a separate source (a chain
 /// printed whole would repeat it).
