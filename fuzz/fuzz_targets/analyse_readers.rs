@@ -1,8 +1,8 @@
 //! `analyse`'s readers against arbitrary run directories: the input is cut at NUL bytes
 //! into `events.csv`, `manifest.json`, `summary.json`, `timeseries.csv` and an E0 trials
 //! file. Whatever they hold, reading gives a run or an error, never a panic; a run that
-//! reads is analysed (as a pair with itself) and its report rendered, again without a
-//! panic.
+//! reads is analysed (as a pair with itself) and its figures (as SVG) and tables
+//! rendered, again without a panic.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -31,12 +31,19 @@ fuzz_target!(|data: &[u8]| {
     let pairs = [Pair { base: &run, control: &run }];
     let (mut sections, findings) = analysis::e2(&pairs, 1);
     sections.push(analysis::hypotheses(&findings));
-    let report =
-        preyswarm_report::Report { title: "fuzz".into(), intro: Vec::new(), sections, manifest: serde_json::json!({}) };
-    for f in report.files() {
-        if f.path.ends_with(".svg") {
-            let svg = std::str::from_utf8(&f.bytes).expect("an SVG is UTF-8");
-            assert!(!svg.chars().any(|c| c.is_control() && !"\n\t\r".contains(c)), "control character in {}", f.path);
+    // Every figure as SVG (the PNG is a rasterisation of the same SVG, and slow) and every
+    // table as CSV: what a report of these logs would hold.
+    for section in &sections {
+        for figure in &section.figures {
+            let svg = preyswarm_report::figures::svg_grid(&figure.panels, figure.columns);
+            assert!(
+                !svg.chars().any(|c| c.is_control() && !"\n\t\r".contains(c)),
+                "control character in {}",
+                figure.name
+            );
+        }
+        for table in &section.tables {
+            let _ = table.csv();
         }
     }
 });
