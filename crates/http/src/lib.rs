@@ -153,7 +153,8 @@ pub fn read_request(r: &mut impl BufRead) -> Result<Option<Request>, Refusal> {
         }
     }
     let (method, target, headers) = parse_head(&head)?;
-    let length = match (request_header(&headers, "Content-Length"), request_header(&headers, "Transfer-Encoding")) {
+    let mut req = Request { method, target, headers, body: Vec::new() };
+    let length = match (req.header("Content-Length"), req.header("Transfer-Encoding")) {
         (_, Some(_)) => return Err(refuse(501, "chunked bodies are not taken: send a Content-Length")),
         (None, None) => 0,
         (Some(v), None) => v.trim().parse::<usize>().map_err(|_| refuse(400, "Content-Length is not a number"))?,
@@ -161,13 +162,9 @@ pub fn read_request(r: &mut impl BufRead) -> Result<Option<Request>, Refusal> {
     if length > MAX_BODY {
         return Err(refuse(413, "the body is larger than 4 KiB"));
     }
-    let mut body = vec![0; length];
-    r.read_exact(&mut body).map_err(|_| refuse(400, "the body is shorter than its Content-Length"))?;
-    Ok(Some(Request { method, target, headers, body }))
-}
-
-fn request_header<'h>(headers: &'h [(String, String)], name: &str) -> Option<&'h str> {
-    headers.iter().find(|(k, _)| k.eq_ignore_ascii_case(name)).map(|(_, v)| v.as_str())
+    req.body = vec![0; length];
+    r.read_exact(&mut req.body).map_err(|_| refuse(400, "the body is shorter than its Content-Length"))?;
+    Ok(Some(req))
 }
 
 /// The request line and headers of a head that ends with its blank line.

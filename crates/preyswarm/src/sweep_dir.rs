@@ -6,16 +6,9 @@ use anyhow::{Context, Result, bail};
 use preyswarm_sim::sweep::{self, Shard, Sweep};
 use std::path::Path;
 
-/// Writes `bytes` to `path` whole: a temporary name, synced, renamed.
+/// Writes `bytes` to `path` whole ([`preyswarm_sim::outdir::write_whole`]), naming the file in an error.
 pub fn write_whole(path: &Path, bytes: &[u8]) -> Result<()> {
-    use std::io::Write as _;
-    if let Some(p) = path.parent() {
-        std::fs::create_dir_all(p).with_context(|| format!("{}: cannot create", p.display()))?;
-    }
-    let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
-    let mut f = std::fs::File::create(&tmp).with_context(|| format!("{}: cannot write", tmp.display()))?;
-    f.write_all(bytes).and_then(|()| f.sync_all()).with_context(|| format!("{}: cannot write", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))
+    preyswarm_sim::outdir::write_whole(path, bytes).with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// The manifest of a sweep directory (or a shard's, with `shard`).

@@ -234,6 +234,20 @@ fn alive(pid: u32) -> bool {
     if cfg!(target_os = "linux") { Path::new(&format!("/proc/{pid}")).exists() } else { true }
 }
 
+/// Writes one file whole: its parent created if need be, the bytes to a temporary name
+/// beside it (`NAME.PID.tmp`), synced, then renamed over `path`, so a reader finds the old
+/// file or the new one, never part of one. For files that live on in a directory that is
+/// not replaced whole (a sweep's records and tables).
+pub fn write_whole(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    if let Some(p) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(p)?;
+    }
+    let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
+    let mut f = std::fs::File::create(&tmp)?;
+    f.write_all(bytes).and_then(|()| f.sync_all())?;
+    std::fs::rename(&tmp, path)
+}
+
 /// Whether `dir` is a complete output directory: its manifest is there and parses.
 pub fn is_complete(dir: &Path) -> bool {
     std::fs::read(dir.join(MANIFEST)).ok().is_some_and(|b| serde_json::from_slice::<serde_json::Value>(&b).is_ok())

@@ -17,7 +17,7 @@ pub const RUN_FILES: [&str; 4] = ["events.csv", "timeseries.csv", "summary.json"
 
 /// `events.csv`: one row per logged event.
 pub fn events_csv(result: &RunResult) -> String {
-    let mut w = crate::timeseries::csv_writer();
+    let mut w = crate::timeseries::csv_writer(Vec::new());
     let _ = w.write_record(["time_s", "robot", "event"]);
     for e in result.events() {
         // Times are whole control cycles, tenths of a second: written exactly.
@@ -91,20 +91,21 @@ pub fn write_files<'a>(
 
 /// Writes a whole run directory (with `trajectory.bin` when the run was recorded).
 pub fn write_run(dir: &Path, existing: Existing<'_>, loaded: &Loaded, result: &RunResult) -> Result<(), OutDirError> {
-    let events = events_csv(result);
     let timeseries = timeseries_csv(&result.timeseries, result.robots.iter().map(|r| r.name.as_str()));
-    let summary = pretty(&summary_json(result));
-    let manifest = pretty(&manifest_json(loaded, result.seed));
-    let mut files: Vec<(&str, &[u8])> = vec![
-        (RUN_FILES[0], events.as_bytes()),
-        (RUN_FILES[1], timeseries.as_bytes()),
-        (RUN_FILES[2], &summary),
-        (RUN_FILES[3], &manifest),
-    ];
-    if let Some(t) = &result.trajectory {
-        files.push(("trajectory.bin", t));
-    }
-    write_files(dir, existing, files)
+    let files = run_files(loaded, result, Some(timeseries));
+    write_files(dir, existing, files.iter().map(|(n, b)| (*n, b.as_slice())))
+}
+
+/// The files of a run directory, in writing order: `events.csv`, `timeseries.csv` (if
+/// given: [`run_into`] streams it itself), `summary.json`, `manifest.json`, and
+/// `trajectory.bin` when the run was recorded.
+fn run_files(loaded: &Loaded, result: &RunResult, timeseries: Option<String>) -> Vec<(&'static str, Vec<u8>)> {
+    let mut files = vec![(RUN_FILES[0], events_csv(result).into_bytes())];
+    files.extend(timeseries.map(|t| (RUN_FILES[1], t.into_bytes())));
+    files.push((RUN_FILES[2], pretty(&summary_json(result))));
+    files.push((RUN_FILES[3], pretty(&manifest_json(loaded, result.seed))));
+    files.extend(result.trajectory.clone().map(|t| ("trajectory.bin", t)));
+    files
 }
 
 /// Why [`run_into`] failed: the run itself, or its directory.
@@ -175,15 +176,8 @@ pub fn run_into(
     let file = out.finish().and_then(|w| w.into_inner().map_err(|e| e.into_error())).map_err(io(&path))?;
     file.sync_all().map_err(io(&path))?;
     std::fs::remove_file(&scratch).map_err(io(&scratch))?;
-    let events = events_csv(&result);
-    let summary = pretty(&summary_json(&result));
-    let manifest = pretty(&manifest_json(loaded, result.seed));
-    let mut files: Vec<(&str, &[u8])> =
-        vec![(RUN_FILES[0], events.as_bytes()), (RUN_FILES[2], &summary), (RUN_FILES[3], &manifest)];
-    if let Some(t) = &result.trajectory {
-        files.push(("trajectory.bin", t));
-    }
-    staging.write(files).map_err(RunIntoError::Out)?;
+    let files = run_files(loaded, &result, None);
+    staging.write(files.iter().map(|(n, b)| (*n, b.as_slice()))).map_err(RunIntoError::Out)?;
     staging.commit().map_err(RunIntoError::Out)?;
     Ok(result)
 }

@@ -66,8 +66,7 @@ pub fn timeseries_csv<'a>(rows: &[Row], names: impl IntoIterator<Item = &'a str>
     for row in rows {
         w.row(row).expect("writing to memory cannot fail");
     }
-    let bytes = w.finish().expect("writing to memory cannot fail");
-    String::from_utf8(bytes).expect("every field is UTF-8")
+    csv_text(w.w)
 }
 
 /// Writes `timeseries.csv` one row at a time, to memory or to a file.
@@ -79,7 +78,7 @@ pub struct TimeseriesWriter<W: std::io::Write> {
 impl<W: std::io::Write> TimeseriesWriter<W> {
     /// A writer with a P_l column for each of the robots `names`; writes the header.
     pub fn new<'a>(out: W, names: impl IntoIterator<Item = &'a str>) -> std::io::Result<Self> {
-        let mut w = csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(out);
+        let mut w = csv_writer(out);
         let mut header: Vec<String> = vec!["time_s".into()];
         header.extend(state_names().map(String::from));
         let totals = ["prey_in_arena", "prey_appeared", "prey_retrieved", "retrievals", "duty_time_s", "nu"];
@@ -152,14 +151,14 @@ pub fn read_row(r: &mut impl std::io::Read, robots: usize) -> std::io::Result<Op
     }))
 }
 
-/// A CSV writer into memory, with `\n` line ends (the crate's default for files that
-/// must compare byte for byte across machines).
-pub(crate) fn csv_writer() -> csv::Writer<Vec<u8>> {
-    csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(Vec::new())
+/// A CSV writer into `out`, with `\n` line ends, so the files compare byte for byte
+/// across machines.
+pub(crate) fn csv_writer<W: std::io::Write>(out: W) -> csv::Writer<W> {
+    csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(out)
 }
 
-/// The text a [`csv_writer`] holds. Writing to memory cannot fail, and every field is
-/// UTF-8.
+/// The text a [`csv_writer`] into memory holds. Writing to memory cannot fail, and every
+/// field is UTF-8.
 pub(crate) fn csv_text(w: csv::Writer<Vec<u8>>) -> String {
     let bytes = w.into_inner().expect("writing to memory cannot fail");
     String::from_utf8(bytes).expect("every field is UTF-8")

@@ -21,7 +21,6 @@ use crate::config::ConfigError;
 use crate::run::{RunOptions, RunResult, run};
 use preyswarm_world::rng::{Stream, stream_seed};
 use serde::{Deserialize, Serialize};
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The final P_l at or below which a robot counts as a loafer, above which as a forager.
@@ -328,14 +327,15 @@ impl Sweep {
         if self.plan.paired.is_some() {
             let control = go(true)?;
             let c = run_metrics(&control);
-            all = all.iter().zip(&c).flat_map(|(&b, &c)| [b, c]).collect();
-            let (nb, nc) = (base.nu().map(|v| v * 3600.0), control.nu().map(|v| v * 3600.0));
-            all.push(match (nb, nc) {
-                (Some(b), Some(c)) if c > 0.0 => Some(b / c),
-                _ => None,
-            });
-            all.push(nb.zip(nc).map(|(b, c)| b - c));
-            all.push(Some(base.prey_retrieved as f64 - control.prey_retrieved as f64));
+            let at = |name: &str| RUN_METRICS.iter().position(|(m, _)| *m == name).expect("a run metric");
+            let (nu, retrieved) = (at("nu"), at("prey_retrieved"));
+            let (nb, nc) = (all[nu], c[nu]);
+            let pair = [
+                nb.zip(nc).filter(|&(_, c)| c > 0.0).map(|(b, c)| b / c),
+                nb.zip(nc).map(|(b, c)| b - c),
+                all[retrieved].zip(c[retrieved]).map(|(b, c)| b - c),
+            ];
+            all = all.iter().zip(&c).flat_map(|(&b, &c)| [b, c]).chain(pair).collect();
         }
         let names = metric_names(self.plan.paired.is_some());
         let metrics = if self.plan.metrics.is_empty() {
@@ -385,14 +385,10 @@ pub fn read_record(path: &Path) -> Result<Option<Record>, SweepError> {
     }
 }
 
-/// Writes a record whole: to a temporary name, synced, then renamed.
+/// Writes a record whole ([`crate::outdir::write_whole`]).
 pub fn write_record(path: &Path, record: &Record) -> Result<(), SweepError> {
-    let tmp = path.with_extension(format!("json.{}.tmp", std::process::id()));
-    let io = |e| SweepError::Io(path.into(), e);
-    let mut f = std::fs::File::create(&tmp).map_err(io)?;
     let bytes = serde_json::to_vec(record).expect("a record serialises");
-    f.write_all(&bytes).and_then(|()| f.sync_all()).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(io)
+    crate::outdir::write_whole(path, &bytes).map_err(|e| SweepError::Io(path.into(), e))
 }
 
 /// The records of runs `0 .. runs` in the directories `dirs` (a sweep's, or its shards'),
@@ -487,7 +483,7 @@ pub fn table_csv(cols: &[(String, Column)]) -> String {
         Column::Float(v) => v.len(),
         Column::Text(v) => v.len(),
     });
-    let mut w = crate::timeseries::csv_writer();
+    let mut w = crate::timeseries::csv_writer(Vec::new());
     let _ = w.write_record(cols.iter().map(|(n, _)| n.as_str()));
     for i in 0..rows {
         let _ = w.write_record(cols.iter().map(|(_, c)| match c {
