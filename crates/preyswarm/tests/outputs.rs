@@ -184,6 +184,7 @@ fn a_killed_reproduce_leaves_the_previous_report_or_the_new_one_never_a_mixture(
     assert!(preyswarm_in(&d, &first.iter().map(String::as_str).collect::<Vec<_>>()).status.success());
     let seed_of = |d: &Path| json(&d.join("r/manifest.json"))["seed"].as_u64().unwrap();
     let mut last = 1;
+    let mut interrupted = 0;
     for k in 0..6u64 {
         let seed = 2 + k;
         let mut child = Command::new(env!("CARGO_BIN_EXE_preyswarm"))
@@ -198,6 +199,8 @@ fn a_killed_reproduce_leaves_the_previous_report_or_the_new_one_never_a_mixture(
         let now = seed_of(&d);
         assert!(now == last || now == seed, "kill {k}: seed {now}, expected {last} or {seed}");
         assert_eq!(tree(&d.join("r")), reference(now), "kill {k}: the report of seed {now}, whole");
+        interrupted += (now == last) as usize;
         last = now;
     }
+    assert!(interrupted > 0, "at least one kill landed before its report was complete");
 }

@@ -115,6 +115,9 @@ fn a_sweep_killed_at_any_moment_and_resumed_gives_the_uninterrupted_table() {
         std::thread::sleep(std::time::Duration::from_millis(50 + (k * 97) % 300));
         let _ = child.kill(); // SIGKILL
         child.wait().unwrap();
+        if k == 0 {
+            assert!(!d.join("killed/manifest.json").exists(), "the first kill lands before the sweep is complete");
+        }
     }
     // Without --resume an occupied sweep directory is refused.
     let o = preyswarm(&d, &["sweep", p, "--out", "killed", "-q"]);

@@ -69,7 +69,7 @@ fn a_run_streamed_to_its_directory_writes_the_same_bytes_as_one_kept_in_memory()
 }
 
 #[test]
-fn a_run_too_long_to_hold_in_memory_is_refused_there_but_streams() {
+fn a_run_too_long_to_hold_its_time_series_in_memory_is_refused_by_run() {
     let loaded = Loaded::preset("thesis-efficiency", &["run.duration=100000000".into()]).unwrap();
     let e = run(&loaded.config, 1, RunOptions::default()).unwrap_err();
     assert!(e.to_string().contains("streams it to disk"), "{e}");
