@@ -241,10 +241,6 @@ fn json_text(status: u16, body: &str) -> Response {
     Response::new(status, "application/json", body)
 }
 
-fn error(status: u16, message: &str) -> Response {
-    Response::error(status, message)
-}
-
 fn control(shared: &Shared, body: &Value) -> Result<Value, String> {
     let action = body["action"].as_str().ok_or("missing \"action\"")?;
     let mut live = shared.live.lock().expect("live lock");
@@ -312,13 +308,11 @@ enum Mode {
     },
 }
 
-/// The answer to a request the guard let in.
-fn handle(mode: &Mode, token: &str, req: &Request) -> Response {
-    let query = |key: &str| req.query(key);
+/// The answer to a request the guard let in; `page` is the viewer's page with the
+/// session's token.
+fn handle(mode: &Mode, page: &str, req: &Request) -> Response {
     match (req.method.as_str(), req.path(), mode) {
-        ("GET", "/" | "/index.html", _) => {
-            Response::new(200, "text/html; charset=utf-8", PAGE.replace("__PREYSWARM_TOKEN__", token))
-        }
+        ("GET", "/" | "/index.html", _) => Response::new(200, "text/html; charset=utf-8", page),
         ("GET", "/api/mode", Mode::Live(_)) => {
             json_response(200, &json!({ "mode": "live", "cycles_per_s": CYCLES_PER_S }))
         }
@@ -331,25 +325,25 @@ fn handle(mode: &Mode, token: &str, req: &Request) -> Response {
             json_text(200, &snap)
         }
         ("GET", "/api/history", Mode::Live(s)) => {
-            let since = query("since").and_then(|v| v.parse::<usize>().ok()).unwrap_or(0);
-            let version = query("version").and_then(|v| v.parse::<u64>().ok());
+            let since = req.query("since").and_then(|v| v.parse::<usize>().ok()).unwrap_or(0);
+            let version = req.query("version").and_then(|v| v.parse::<u64>().ok());
             let live = s.live.lock().expect("live lock");
             let from = if version == Some(live.version) { since.min(live.history.len()) } else { 0 };
             json_response(200, &json!({ "version": live.version, "from": from, "rows": &live.history[from..] }))
         }
-        ("GET", "/api/robot", Mode::Live(s)) => match query("i").and_then(|v| v.parse::<usize>().ok()) {
+        ("GET", "/api/robot", Mode::Live(s)) => match req.query("i").and_then(|v| v.parse::<usize>().ok()) {
             Some(i) => match s.live.lock().expect("live lock").robot(i) {
                 Some(v) => json_response(200, &v),
-                None => error(404, "no such robot"),
+                None => Response::error(404, "no such robot"),
             },
-            None => error(400, "give the robot as ?i=INDEX"),
+            None => Response::error(400, "give the robot as ?i=INDEX"),
         },
         ("POST", "/api/control", Mode::Live(s)) => match serde_json::from_slice::<Value>(&req.body) {
             Ok(body) => match control(s, &body) {
                 Ok(v) => json_response(200, &v),
-                Err(m) => error(400, &m),
+                Err(m) => Response::error(400, &m),
             },
-            Err(e) => error(400, &format!("body is not JSON: {e}")),
+            Err(e) => Response::error(400, &format!("body is not JSON: {e}")),
         },
         ("GET", "/replay/trajectory.bin", Mode::Replay { trajectory, .. }) => {
             Response::new(200, "application/octet-stream", trajectory.as_slice())
@@ -358,8 +352,8 @@ fn handle(mode: &Mode, token: &str, req: &Request) -> Response {
         ("GET", "/replay/summary.json", Mode::Replay { summary, .. }) => {
             Response::new(200, "application/json", summary.as_bytes())
         }
-        ("GET" | "POST", _, _) => error(404, "no such resource"),
-        _ => error(405, "method not allowed"),
+        ("GET" | "POST", _, _) => Response::error(404, "no such resource"),
+        _ => Response::error(405, "method not allowed"),
     }
 }
 
@@ -391,8 +385,8 @@ pub fn serve(what: Watch, port: u16) -> Result<()> {
     use std::io::Write as _;
     let _ = std::io::stdout().flush();
     let guard = Guard::new(addr);
-    let token = guard.token.clone();
-    http::serve(listener, 8, guard, move |req| handle(&mode, &token, req))?;
+    let page = PAGE.replace("__PREYSWARM_TOKEN__", &guard.token);
+    http::serve(listener, 8, guard, move |req| handle(&mode, &page, req))?;
     Ok(())
 }
 
