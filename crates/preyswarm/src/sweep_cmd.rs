@@ -160,8 +160,7 @@ pub fn merge_cmd(a: &MergeArgs) -> Result<()> {
             write_whole(&path, &bytes)?;
         }
     }
-    // The merged directory's own records, exactly as a one-machine sweep's.
-    let records = sweep::collect(std::slice::from_ref(out), &hash, s.plan.run_count())?;
+    // The records copied are those collected, byte for byte: the tables come from them.
     finish(out, &s, &records)?;
     crate::out!("{} runs from {} shards merged into {}", records.len(), a.dirs.len(), out.display());
     Ok(())
