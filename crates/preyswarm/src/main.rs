@@ -99,13 +99,17 @@ fn existing<'a>(
     }
 }
 
+mod help;
 mod sweep_cmd;
 mod view;
+
+/// `--version`: the version, the commit it was built from, the target and the profile.
+static LONG_VERSION: std::sync::LazyLock<String> = std::sync::LazyLock::new(preyswarm_sim::provenance::long_version);
 
 #[derive(Parser)]
 #[command(
     name = "preyswarm",
-    version,
+    version = LONG_VERSION.as_str(),
     about = "Simulate a colony of MindS-bots foraging for prey and adapting their leaving probability."
 )]
 struct Cli {
@@ -130,24 +134,78 @@ enum Command {
     /// The E2 analyses of paired run directories from anywhere, and E0 from measured trials.
     Analyse(AnalyseArgs),
     /// The model of Section 1.2: the optimal number of foragers.
+    #[command(after_long_help = help::model())]
     Model(ModelArgs),
     /// Watch a colony in the browser, live or replayed from `run --record`.
     View(ViewArgs),
     /// Which model parameters matter: Morris screening, then Sobol' indices, over campaigns.
+    #[command(after_long_help = help::sensitivity())]
     Sensitivity(SensitivityArgs),
     /// Fit the model's free parameters to measured data (E0 trials, colony runs).
+    #[command(after_long_help = help::calibrate())]
     Calibrate(CalibrateArgs),
     /// Run a plan's points and replicates (resumable, in shards, on Slurm) into a table.
+    #[command(after_long_help = help::sweep())]
     Sweep(sweep_cmd::SweepArgs),
     /// Merge the directories of a sweep's shards into one sweep directory.
     Merge(sweep_cmd::MergeArgs),
+    /// Print a shell's completion script: `preyswarm completions bash > preyswarm.bash`.
+    Completions(CompletionsArgs),
+    /// Print a manual page (roff): `preyswarm man | man -l -`, `preyswarm man run`.
+    Man(ManArgs),
+}
+
+#[derive(Args)]
+struct CompletionsArgs {
+    /// The shell.
+    shell: clap_complete::Shell,
+}
+
+#[derive(Args)]
+struct ManArgs {
+    /// The subcommand whose page to print (default: the page of preyswarm itself).
+    command: Option<String>,
+}
+
+/// `preyswarm completions SHELL`: the script on standard output.
+fn completions_cmd(a: &CompletionsArgs) -> Result<()> {
+    use clap::CommandFactory as _;
+    let mut script = Vec::new();
+    clap_complete::generate(a.shell, &mut Cli::command(), "preyswarm", &mut script);
+    out!("{}", String::from_utf8_lossy(&script).trim_end());
+    Ok(())
+}
+
+/// `preyswarm man [COMMAND]`: the manual page of preyswarm or of one subcommand.
+fn man_cmd(a: &ManArgs) -> Result<()> {
+    use clap::CommandFactory as _;
+    let root = Cli::command();
+    let page = match &a.command {
+        None => root,
+        Some(name) => {
+            let Some(sub) = root.find_subcommand(name) else {
+                let names: Vec<&str> = root.get_subcommands().map(|c| c.get_name()).collect();
+                bail!("no subcommand `{name}`; the subcommands are: {}", names.join(", "));
+            };
+            let full = format!("preyswarm-{name}");
+            sub.clone()
+                .name(full.clone())
+                .bin_name(format!("preyswarm {name}"))
+                .display_name(full)
+                .version(LONG_VERSION.as_str())
+        }
+    };
+    let mut roff = Vec::new();
+    clap_mangen::Man::new(page).render(&mut roff)?;
+    out!("{}", String::from_utf8_lossy(&roff).trim_end());
+    Ok(())
 }
 
 #[derive(Args)]
 struct CalibrateArgs {
     /// The plan: a TOML file naming the targets (measured E0 trials or their mean, colony
     /// runs or their averages), the parameters with their bounds, and the optimiser's
-    /// budget (see the README's calibration workflow). Paths in it are relative to it.
+    /// budget (every key: below, with --help). Paths in it are relative to it.
     #[arg(required_unless_present = "preset", conflicts_with = "preset")]
     plan: Option<PathBuf>,
     /// A built-in plan instead of a file: `thesis` fits the thesis's E0 and control colony.
@@ -180,7 +238,7 @@ struct CalibrateArgs {
 #[derive(Args)]
 struct SensitivityArgs {
     /// The plan: a TOML file naming the outputs, the factors with their ranges, the
-    /// campaign of each point and the designs (see the README).
+    /// campaign of each point and the designs (every key: below, with --help).
     #[arg(required_unless_present = "preset", conflicts_with = "preset")]
     plan: Option<PathBuf>,
     /// A built-in plan instead of a file: `thesis` screens the model's free parameters.
@@ -286,7 +344,7 @@ struct AnalyseArgs {
 
 #[derive(Args)]
 struct ModelArgs {
-    /// Set a parameter, e.g. `--set model.n=10` (see the README).
+    /// Set a parameter, e.g. `--set model.n=10` (every key: below, with --help).
     #[arg(long = "set", value_name = "model.KEY=VALUE")]
     sets: Vec<String>,
     /// Directory for the figure and table (default: runs/model).
@@ -615,7 +673,7 @@ fn analyse_cmd(a: &AnalyseArgs) -> Result<()> {
             title: "preyswarm — analysis of measured E0 trials".into(),
             intro: vec![],
             sections: vec![],
-            manifest: serde_json::json!({ "preyswarm_version": preyswarm_sim::VERSION }),
+            manifest: serde_json::json!({ "provenance": preyswarm_sim::provenance::block() }),
         }
     } else {
         reproduce::analyse_dirs(&a.base, &a.control, a.seed)?
@@ -651,7 +709,7 @@ fn model_cmd(a: &ModelArgs) -> Result<()> {
     let figure = f.files();
     let csv = (format!("{}.csv", t.name), t.csv());
     let manifest = serde_json::to_vec_pretty(&serde_json::json!({
-        "preyswarm_version": preyswarm_sim::VERSION, "command": "model", "sets": a.sets,
+        "provenance": preyswarm_sim::provenance::block(), "command": "model", "sets": a.sets,
     }))?;
     let files = figure
         .iter()
@@ -837,6 +895,8 @@ fn main() -> ExitCode {
         Command::Calibrate(a) => calibrate_cmd(a),
         Command::Sweep(a) => sweep_cmd::sweep_cmd(a),
         Command::Merge(a) => sweep_cmd::merge_cmd(a),
+        Command::Completions(a) => completions_cmd(a),
+        Command::Man(a) => man_cmd(a),
     };
     let flushed = std::io::Write::flush(&mut std::io::stdout());
     if let Err(e) = flushed {
@@ -853,5 +913,41 @@ fn main() -> ExitCode {
             ExitCode::from(1)
         }
         Ok(()) => ExitCode::SUCCESS,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory as _;
+
+    #[test]
+    fn every_option_of_every_command_explains_itself_without_the_readme() {
+        let root = Cli::command();
+        for sub in root.get_subcommands() {
+            let about = sub.get_about().map(|a| a.to_string()).unwrap_or_default();
+            assert!(!about.is_empty(), "{} has no description", sub.get_name());
+            for arg in sub.get_arguments() {
+                let id = arg.get_id().as_str();
+                if id == "help" {
+                    continue;
+                }
+                let help = arg.get_help().map(|h| h.to_string()).unwrap_or_default();
+                assert!(help.len() > 8, "{} {id}: no help", sub.get_name());
+                assert!(!help.contains("README"), "{} {id}: sends the reader to the README: {help}", sub.get_name());
+            }
+            let long = sub.get_after_long_help().map(|h| h.to_string()).unwrap_or_default();
+            assert!(!long.contains("README"), "{}: {long}", sub.get_name());
+        }
+    }
+
+    #[test]
+    fn the_plan_commands_show_their_plan_in_their_long_help() {
+        let root = Cli::command();
+        for (name, key) in [("sweep", "[[factor]]"), ("sensitivity", "[[factors]]"), ("calibrate", "[[parameter]]")] {
+            let sub = root.find_subcommand(name).unwrap();
+            let long = sub.get_after_long_help().map(|h| h.to_string()).unwrap_or_default();
+            assert!(long.contains(key), "{name} --help lacks its plan:\n{long}");
+        }
     }
 }

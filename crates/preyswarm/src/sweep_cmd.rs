@@ -23,7 +23,7 @@ pub const PLANS: &[(&str, &str)] = &[
 pub struct SweepArgs {
     /// The plan: a TOML file naming the base (preset or configuration file), the factors
     /// and their design (grid, zip, random, sobol, lhs), replicates, pairing and metrics
-    /// (see the README's sweeps section). Paths in it are relative to it.
+    /// (every key: below, with --help). Paths in it are relative to it.
     #[arg(required_unless_present = "preset", conflicts_with = "preset")]
     plan: Option<PathBuf>,
     /// A built-in plan instead of a file: `density` (1–24 robots, VDR against the control,

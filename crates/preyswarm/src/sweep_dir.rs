@@ -15,7 +15,7 @@ pub fn write_whole(path: &Path, bytes: &[u8]) -> Result<()> {
 pub fn manifest(s: &Sweep, shard: Option<Shard>, runs: u64) -> serde_json::Value {
     serde_json::json!({
         "command": "sweep",
-        "preyswarm_version": preyswarm_sim::VERSION,
+        "provenance": preyswarm_sim::provenance::block(),
         "plan_hash": s.plan.hash(),
         "plan": s.plan,
         "runs": runs,

@@ -18,6 +18,37 @@ fn text(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
+/// The commit of this checkout, as git tells it, or "unknown" outside one.
+fn built_from() -> String {
+    Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+#[test]
+fn version_names_the_commit_target_and_profile() {
+    let o = preyswarm(&["--version"]);
+    assert!(o.status.success());
+    let v = String::from_utf8_lossy(&o.stdout);
+    let profile = if cfg!(debug_assertions) { "debug" } else { "release" };
+    assert_eq!(
+        v.trim(),
+        format!("preyswarm {} (commit {}, {}, {profile})", env!("CARGO_PKG_VERSION"), built_from(), target()),
+    );
+}
+
+/// The target triple of the test binary, which is the binary's.
+fn target() -> String {
+    let o = Command::new("rustc").arg("-vV").output().expect("rustc runs");
+    let host = String::from_utf8_lossy(&o.stdout).lines().find_map(|l| l.strip_prefix("host: ").map(String::from));
+    host.expect("rustc names its host")
+}
+
 #[test]
 fn run_writes_a_complete_run_directory() {
     let dir = tmp("run").join("out");
@@ -49,7 +80,13 @@ fn run_writes_a_complete_run_directory() {
     assert_eq!(manifest["seed"], 3);
     assert_eq!(manifest["source"]["preset"], "thesis-efficiency");
     assert_eq!(manifest["config"]["colony"]["robots"], 4);
-    assert!(manifest["preyswarm_version"].is_string());
+    let p = &manifest["provenance"];
+    assert_eq!(p["version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(p["commit"], built_from(), "{p}");
+    assert_eq!(p["profile"], if cfg!(debug_assertions) { "debug" } else { "release" });
+    assert!(p["target"].as_str().unwrap().contains(std::env::consts::ARCH), "{p}");
+    let command: Vec<&str> = p["command_line"].as_array().unwrap().iter().map(|a| a.as_str().unwrap()).collect();
+    assert_eq!(&command[1..], ["run", "--preset", "thesis-efficiency", "--seed", "3", "--out", dir.to_str().unwrap()]);
     // Nothing half-written is left behind.
     let names: Vec<String> =
         std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
@@ -218,4 +255,46 @@ fn flags_that_would_take_unbounded_resources_are_refused_with_their_bound() {
     // series to disk, so its length is not bounded by memory).
     refused(&["run", "--preset", "thesis-efficiency", "--set", "run.duration=1e9"], "at most 100000000 s");
     refused(&["run", "--preset", "thesis-efficiency", "--set", "colony.robots=2000000"], "from 1 to 1000000");
+}
+
+#[test]
+fn completions_for_bash_zsh_and_fish_name_every_subcommand_and_bash_parses_its_own() {
+    let d = tmp("completions");
+    for shell in ["bash", "zsh", "fish"] {
+        let o = preyswarm(&["completions", shell]);
+        assert!(o.status.success(), "{shell}: {}", String::from_utf8_lossy(&o.stderr));
+        let script = String::from_utf8_lossy(&o.stdout).into_owned();
+        for sub in ["run", "reproduce", "analyse", "sweep", "merge", "calibrate", "completions"] {
+            assert!(script.contains(sub), "{shell}: {sub} missing");
+        }
+        if shell == "bash" {
+            let path = d.join("preyswarm.bash");
+            std::fs::write(&path, &script).unwrap();
+            let check = Command::new("bash").arg("-n").arg(&path).output().expect("bash runs");
+            assert!(check.status.success(), "bash -n: {}", String::from_utf8_lossy(&check.stderr));
+            // Sourced, it completes the subcommands after `preyswarm `.
+            let probe = format!(
+                "source {}; COMP_WORDS=(preyswarm sw); COMP_CWORD=1; COMP_LINE='preyswarm sw'; COMP_POINT=12; _preyswarm preyswarm sw preyswarm; printf '%s\\n' \"${{COMPREPLY[@]}}\"",
+                path.display()
+            );
+            let o = Command::new("bash").arg("-c").arg(&probe).output().expect("bash runs");
+            assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "sweep", "{}", String::from_utf8_lossy(&o.stderr));
+        }
+    }
+    let o = preyswarm(&["completions", "tcsh"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("bash"), "a shell it does not know");
+}
+
+#[test]
+fn man_pages_are_roff_for_preyswarm_and_each_subcommand() {
+    let o = preyswarm(&["man"]);
+    assert!(o.status.success());
+    let page = String::from_utf8_lossy(&o.stdout);
+    assert!(page.contains(".TH preyswarm 1") && page.contains("reproduce"), "{page}");
+    let o = preyswarm(&["man", "sweep"]);
+    let page = String::from_utf8_lossy(&o.stdout);
+    assert!(page.contains(".TH preyswarm-sweep 1") && page.contains("\\-\\-resume"), "{page}");
+    assert!(page.contains("replicates"), "the plan is in the page:\n{page}");
+    let o = preyswarm(&["man", "nope"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("the subcommands are"));
 }

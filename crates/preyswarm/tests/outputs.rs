@@ -151,7 +151,14 @@ fn tree(d: &Path) -> Vec<(String, Vec<u8>)> {
         for name in listing(&d.join(sub)) {
             let p = d.join(sub).join(&name);
             if p.is_file() {
-                out.push((format!("{sub}/{name}"), std::fs::read(p).unwrap()));
+                let mut bytes = std::fs::read(p).unwrap();
+                if name == "manifest.json" {
+                    // The provenance block records the command line, whose --out differs.
+                    let m: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                    assert!(m["provenance"]["command_line"].is_array(), "{m}");
+                    bytes = serde_json::to_vec(&preyswarm_sim::provenance::without(&m)).unwrap();
+                }
+                out.push((format!("{sub}/{name}"), bytes));
             }
         }
     }

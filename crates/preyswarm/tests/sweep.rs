@@ -62,7 +62,26 @@ fn outputs(d: &Path) -> Vec<(String, Vec<u8>)> {
         .collect();
     runs.sort();
     names.extend(runs);
-    names.into_iter().map(|n| (n.clone(), std::fs::read(d.join(&n)).unwrap_or_else(|e| panic!("{n}: {e}")))).collect()
+    names
+        .into_iter()
+        .map(|n| {
+            let bytes = std::fs::read(d.join(&n)).unwrap_or_else(|e| panic!("{n}: {e}"));
+            (n.clone(), comparable(&n, bytes))
+        })
+        .collect()
+}
+
+/// A file as byte-identity claims compare it: a manifest without its `provenance` block
+/// (which records the command line, so differs with `--threads` or `--shard`), after
+/// checking that the block is there and names the command.
+fn comparable(name: &str, bytes: Vec<u8>) -> Vec<u8> {
+    if !name.ends_with("manifest.json") {
+        return bytes;
+    }
+    let m: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+    let command = m["provenance"]["command_line"].as_array().unwrap_or_else(|| panic!("{name}: no provenance: {m}"));
+    assert!(command.iter().any(|a| a == "sweep" || a == "merge"), "{name}: {command:?}");
+    serde_json::to_vec_pretty(&preyswarm_sim::provenance::without(&m)).unwrap()
 }
 
 #[test]

@@ -63,7 +63,7 @@ pub fn config_hash(loaded: &Loaded) -> String {
 /// `manifest.json`: what produced the directory.
 pub fn manifest_json(loaded: &Loaded, seed: u64) -> serde_json::Value {
     json!({
-        "preyswarm_version": crate::VERSION,
+        "provenance": crate::provenance::block(),
         "seed": seed,
         "config_hash": config_hash(loaded),
         "source": loaded.source,

@@ -32,7 +32,7 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
             o.team,
             o.pool,
             o.seed,
-            crate::VERSION,
+            preyswarm_sim::provenance::long_version(),
             if c.configurations[0].1.uplink.enabled {
                 " over the simulated infrared link"
             } else {
@@ -59,7 +59,7 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
         .map(|(k, c)| (k.to_string(), serde_json::to_value(c).expect("configurations serialise")))
         .collect();
     let manifest = json!({
-        "preyswarm_version": crate::VERSION,
+        "provenance": preyswarm_sim::provenance::block(),
         "seed": o.seed,
         "pairs": o.pairs,
         "e0_trials": o.e0_trials,
@@ -122,7 +122,7 @@ pub fn analyse_dirs(base: &[PathBuf], control: &[PathBuf], seed: u64) -> Result<
         control.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
     )];
     let manifest = json!({
-        "preyswarm_version": crate::VERSION,
+        "provenance": preyswarm_sim::provenance::block(),
         "seed": seed,
         "base": base.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         "control": control.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),

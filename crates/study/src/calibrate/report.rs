@@ -30,7 +30,7 @@ impl Calibration {
             let config = Loaded::preset(&name, &sets)?.config;
             let head = format!(
                 "# {name}, calibrated by `preyswarm calibrate` (preyswarm {}): {}\n",
-                crate::VERSION,
+                preyswarm_sim::provenance::long_version(),
                 sets.join(", ")
             );
             out.push((format!("calibrated-{name}.toml"), head + &config.to_toml()));
@@ -182,10 +182,10 @@ impl Calibration {
         let (by_curvature, by_refits, half) = (self.curvature_sd(), self.refit_sd(), self.half_width_95());
         Report {
             title: "preyswarm — calibration".into(),
-            intro: vec![format!("preyswarm {}.", crate::VERSION)],
+            intro: vec![format!("preyswarm {}.", preyswarm_sim::provenance::long_version())],
             sections: vec![section],
             manifest: json!({
-                "preyswarm_version": crate::VERSION,
+                "provenance": preyswarm_sim::provenance::block(),
                 "plan": plan_text,
                 "plan_hash": format!("{hash:016x}"),
                 "seed": plan.seed,

@@ -394,10 +394,14 @@ impl Sensitivity {
         let hash = crate::sensitivity::plan::fnv1a(plan_text.as_bytes());
         Report {
             title: "preyswarm — sensitivity of the model".into(),
-            intro: vec![format!("Outputs: {}. preyswarm {}.", plan.outputs.join(", "), crate::VERSION)],
+            intro: vec![format!(
+                "Outputs: {}. preyswarm {}.",
+                plan.outputs.join(", "),
+                preyswarm_sim::provenance::long_version()
+            )],
             sections,
             manifest: json!({
-                "preyswarm_version": crate::VERSION,
+                "provenance": preyswarm_sim::provenance::block(),
                 "plan": plan_text,
                 "plan_hash": format!("{hash:016x}"),
                 "seed": plan.seed,
