@@ -123,7 +123,8 @@ enum Command {
     Run(RunArgs),
     /// List the built-in presets.
     Presets,
-    /// Print the fully resolved configuration of a preset or file as TOML.
+    /// Print the fully resolved configuration of a preset or file as TOML, each key with a
+    /// comment giving its meaning, unit, allowed values and provenance.
     Config(ConfigArgs),
     /// Measure simulation throughput in robot-seconds per wall-second (one thread).
     Bench(BenchArgs),
@@ -230,7 +231,7 @@ struct CalibrateArgs {
     /// Threads (default: all cores, at most 1024); the results do not depend on it.
     #[arg(long, value_parser = threads)]
     threads: Option<usize>,
-    /// No progress line.
+    /// Print nothing but errors: no progress, no results on the terminal.
     #[arg(long, short)]
     quiet: bool,
 }
@@ -253,7 +254,7 @@ struct SensitivityArgs {
     /// Threads (default: all cores, at most 1024); the results do not depend on it.
     #[arg(long, value_parser = threads)]
     threads: Option<usize>,
-    /// No progress line.
+    /// Print nothing but errors: no progress, no results on the terminal.
     #[arg(long, short)]
     quiet: bool,
 }
@@ -306,7 +307,7 @@ struct ReproduceArgs {
     /// Override a key in every run of the campaign, e.g. `--set uplink.loss=0.2`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
-    /// No progress line.
+    /// Print nothing but errors: no progress, no results on the terminal.
     #[arg(long, short)]
     quiet: bool,
     /// Run E0 first and give E1 and E2 the T_L it implies (its geometric median), as the
@@ -337,9 +338,12 @@ struct AnalyseArgs {
     /// Replace the output directory whole if it already holds other outputs.
     #[arg(long)]
     force: bool,
-    /// Seed of the Monte Carlo permutation test (used beyond 20 pairs).
+    /// Seed of the Monte Carlo permutation tests and the bootstrap intervals.
     #[arg(long, value_parser = seed, default_value_t = 1)]
     seed: u64,
+    /// Print nothing but errors: no progress, no results on the terminal.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(Args)]
@@ -414,7 +418,7 @@ struct RunArgs {
     /// Replace the output directory whole if it already holds other outputs.
     #[arg(long)]
     force: bool,
-    /// Print nothing but errors.
+    /// Print nothing but errors: no progress, no results on the terminal.
     #[arg(long, short)]
     quiet: bool,
     /// Also write trajectory.bin, a compact recording for `preyswarm view --replay`.
@@ -442,7 +446,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(&default));
     let options = preyswarm_sim::RunOptions { trajectory_every: if a.record { 5 } else { 0 }, ..Default::default() };
     let same = output::same_run(&loaded, seed);
-    let result = output::run_into(&out, existing(a.force, a.out.as_ref(), &same), &loaded, seed, options)?;
+    let result = output::run_into(&out, existing(a.force, a.out.as_ref(), &same), &loaded, seed, options, !a.quiet)?;
     if !a.quiet {
         out!(
             "{} (seed {seed}): {:.0} s simulated, stopped by {}",
@@ -566,7 +570,7 @@ fn uplink_cmd(a: &UplinkArgs) -> Result<()> {
 }
 
 /// Writes a command's report directory whole ([`write_out`]), its manifest naming the
-/// command, then prints `lines` and where the report is.
+/// command, then prints `lines` and where the report is (unless `quiet`).
 fn write_report(
     command: &str,
     given: Option<&PathBuf>,
@@ -574,6 +578,7 @@ fn write_report(
     mut report: Report,
     extra: Vec<preyswarm_report::OutFile>,
     lines: &[String],
+    quiet: bool,
 ) -> Result<()> {
     report.manifest["command"] = serde_json::json!(command);
     let mut files = report.files();
@@ -586,10 +591,12 @@ fn write_report(
         &same,
         files.iter().map(|f| (f.path.as_str(), f.bytes.as_slice())),
     )?;
-    for l in lines {
-        out!("{l}");
+    if !quiet {
+        for l in lines {
+            out!("{l}");
+        }
+        out!("report in {}/ (index.html, report.md, figures/, tables/, manifest.json)", dir.display());
     }
-    out!("report in {}/ (index.html, report.md, figures/, tables/, manifest.json)", dir.display());
     Ok(())
 }
 
@@ -602,6 +609,36 @@ fn command_dir(command: &str) -> &'static str {
         "calibrate" => "calibration",
         _ => "runs/model",
     }
+}
+
+/// What a report found, line by line: E0's fit, E2's headline results with their
+/// intervals, and each hypothesis's outcome and evidence.
+fn headline(report: &Report) -> Vec<String> {
+    let mut lines = Vec::new();
+    let table = |name: &str| report.sections.iter().flat_map(|s| &s.tables).find(|t| t.name == name);
+    if let Some(fit) = table("e0_fit")
+        && let (Some(mean), Some(t_l)) = (fit.cell(0, "mean_s"), fit.cell(0, "t_l_s"))
+    {
+        lines.push(format!("E0: mean time to find a prey {mean} s; the T_L it implies (geometric median) is {t_l} s"));
+    }
+    if let Some(h) = table("e2_headline") {
+        for k in 0..h.rows.len() {
+            let cell = |c| h.cell(k, c).unwrap_or("");
+            lines.push(format!("{}: {}", cell("result"), cell("value")));
+        }
+    }
+    if let Some(h) = table("hypotheses") {
+        for k in 0..h.rows.len() {
+            let cell = |c| h.cell(k, c).unwrap_or("");
+            lines.push(format!(
+                "{}: {} ({})",
+                cell("hypothesis"),
+                cell("outcome"),
+                preyswarm_report::plain(cell("evidence"))
+            ));
+        }
+    }
+    lines
 }
 
 fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
@@ -640,26 +677,8 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
         let at = report.sections.iter().position(|s| s.id == "model").unwrap_or(report.sections.len());
         report.sections.insert(at, section);
     }
-    let table = |name: &str| report.sections.iter().flat_map(|s| &s.tables).find(|t| t.name == name);
-    if let Some(fit) = table("e0_fit")
-        && let (Some(mean), Some(t_l)) = (fit.cell(0, "mean_s"), fit.cell(0, "t_l_s"))
-    {
-        lines.push(format!(
-            "E0: mean time to find a prey {mean} s; the T_L this arena implies (geometric median) is {t_l} s"
-        ));
-    }
-    if let Some(h) = table("hypotheses") {
-        for k in 0..h.rows.len() {
-            let cell = |c| h.cell(k, c).unwrap_or("");
-            lines.push(format!(
-                "{}: {} ({})",
-                cell("hypothesis"),
-                cell("outcome"),
-                preyswarm_report::plain(cell("evidence"))
-            ));
-        }
-    }
-    write_report("reproduce", a.out.as_ref(), a.force, report, vec![], &lines)?;
+    lines.extend(headline(&report));
+    write_report("reproduce", a.out.as_ref(), a.force, report, vec![], &lines, a.quiet)?;
     if !a.quiet {
         eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
     }
@@ -676,21 +695,14 @@ fn analyse_cmd(a: &AnalyseArgs) -> Result<()> {
             manifest: serde_json::json!({ "provenance": preyswarm_sim::provenance::block() }),
         }
     } else {
-        reproduce::analyse_dirs(&a.base, &a.control, a.seed)?
+        reproduce::analyse_dirs(&a.base, &a.control, a.seed, a.quiet)?
     };
-    let mut lines = Vec::new();
     if let Some(section) = e0 {
-        if let Some(fit) = section.tables.iter().find(|t| t.name == "e0_fit")
-            && let (Some(mean), Some(t_l)) = (fit.cell(0, "mean_s"), fit.cell(0, "t_l_s"))
-        {
-            lines.push(format!(
-                "E0: mean time to find a prey {mean} s; the T_L it implies (geometric median) is {t_l} s"
-            ));
-        }
         report.manifest["e0_trials"] = serde_json::json!(a.e0.as_ref().map(|p| p.display().to_string()));
         report.sections.insert(0, section);
     }
-    write_report("analyse", a.out.as_ref(), a.force, report, vec![], &lines)
+    let lines = headline(&report);
+    write_report("analyse", a.out.as_ref(), a.force, report, vec![], &lines, a.quiet)
 }
 
 fn model_cmd(a: &ModelArgs) -> Result<()> {
@@ -766,7 +778,7 @@ fn sensitivity_cmd(a: &SensitivityArgs) -> Result<()> {
         let top: Vec<String> = ranked.iter().take(3).map(|(m, k)| format!("{k} ({m:.3})")).collect();
         lines.push(format!("{out}: largest mu* {}", top.join(", ")));
     }
-    write_report("sensitivity", a.out.as_ref(), a.force, report, vec![], &lines)?;
+    write_report("sensitivity", a.out.as_ref(), a.force, report, vec![], &lines, a.quiet)?;
     if !a.quiet {
         eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
     }
@@ -849,7 +861,7 @@ fn calibrate_cmd(a: &CalibrateArgs) -> Result<()> {
         found.refits.len()
     ));
     lines.push("calibrated configurations: calibrated-*.toml".into());
-    write_report("calibrate", a.out.as_ref(), a.force, report, extra, &lines)?;
+    write_report("calibrate", a.out.as_ref(), a.force, report, extra, &lines, a.quiet)?;
     if !a.quiet {
         eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
     }
@@ -883,7 +895,7 @@ fn main() -> ExitCode {
         }
         Command::Config(a) => a.source.load().map(|l| match a.explain {
             true => out!("{}", l.config.explain(a.markdown).trim_end()),
-            false => out!("{}", l.config.to_toml().trim_end()),
+            false => out!("{}", l.config.to_commented_toml().trim_end()),
         }),
         Command::Bench(a) => bench_cmd(a),
         Command::Uplink(a) => uplink_cmd(a),

@@ -58,7 +58,7 @@ pub struct SweepArgs {
     /// default 1); the results do not depend on it.
     #[arg(long, value_parser = crate::threads)]
     threads: Option<usize>,
-    /// No progress line.
+    /// Print nothing but errors: no progress, no results on the terminal.
     #[arg(short, long)]
     quiet: bool,
 }
@@ -112,6 +112,9 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<()> {
         let runs = (0..s.plan.run_count()).filter(|&i| shard.holds(i)).count() as u64;
         let m = manifest(&s, Some(shard), runs);
         write_whole(&dir.join("manifest.json"), format!("{}\n", serde_json::to_string_pretty(&m)?).as_bytes())?;
+        if a.quiet {
+            return Ok(());
+        }
         crate::out!(
             "shard {}/{} of {}: {made} runs made in {seconds:.1} s, {runs} in the shard; merge the shards with `preyswarm merge DIR... --out DIR`",
             shard.k,
@@ -124,6 +127,9 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<()> {
     finish(&dir, &s, &records)?;
     let rate = if seconds > 0.0 { made as f64 / seconds } else { 0.0 };
     let what = if s.plan.paired.is_some() { "pairs" } else { "runs" };
+    if a.quiet {
+        return Ok(());
+    }
     crate::out!(
         "{} {what} ({made} made now, {rate:.1} a second) in {} (results.csv, results.parquet, summary.csv, figures/, manifest.json)",
         records.len(),

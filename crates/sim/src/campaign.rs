@@ -14,10 +14,6 @@ use preyswarm_world::rng::{Stream, stream, stream_seed};
 use rand::RngExt;
 #[cfg(feature = "parallel")]
 use rayon::prelude::*;
-use std::io::{IsTerminal, Write};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
 
 /// The experiments of a campaign, for seeding.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -50,53 +46,7 @@ pub fn draw_team(master: u64, pair: u64, pool: u32, team: u32) -> Vec<u32> {
     t
 }
 
-/// A progress line on standard error: runs done, runs in all, the rate, and an estimate of
-/// the time left. Silent when standard error is not a terminal, or when asked to be.
-pub struct Progress {
-    total: usize,
-    done: AtomicUsize,
-    start: Instant,
-    show: bool,
-    last: Mutex<Instant>,
-}
-
-impl Progress {
-    /// A progress line for `total` runs; `quiet` silences it.
-    pub fn new(total: usize, quiet: bool) -> Progress {
-        let now = Instant::now();
-        Progress {
-            total,
-            done: AtomicUsize::new(0),
-            start: now,
-            show: !quiet && std::io::stderr().is_terminal(),
-            last: Mutex::new(now),
-        }
-    }
-
-    /// One more run is done.
-    pub fn tick(&self) {
-        let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
-        if !self.show {
-            return;
-        }
-        let mut last = self.last.lock().expect("progress lock");
-        if done < self.total && last.elapsed().as_millis() < 100 {
-            return;
-        }
-        *last = Instant::now();
-        let elapsed = self.start.elapsed().as_secs_f64();
-        let left = elapsed / done as f64 * (self.total - done) as f64;
-        let width = 30;
-        let filled = width * done / self.total.max(1);
-        let bar: String = "#".repeat(filled) + &"-".repeat(width - filled);
-        let mut err = std::io::stderr().lock();
-        let rate = done as f64 / elapsed.max(1e-9);
-        let _ = write!(err, "\r[{bar}] {done}/{} runs, {rate:.1} a second, about {left:.0} s left ", self.total);
-        if done == self.total {
-            let _ = writeln!(err);
-        }
-    }
-}
+pub use crate::progress::Progress;
 
 /// Runs every (configuration, seed) on `threads` threads (all cores when `None`), turns
 /// each result into what the caller keeps with `keep(index, configuration, result)` on the

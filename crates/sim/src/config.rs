@@ -691,4 +691,37 @@ impl Config {
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a configuration always serialises")
     }
+
+    /// [`Config::to_toml`] with a comment above each key (or above the table of a
+    /// distribution) giving its meaning, unit, allowed values and provenance, from the
+    /// parameter registry: what `preyswarm config` prints. It loads back to the same
+    /// configuration.
+    pub fn to_commented_toml(&self) -> String {
+        let registry: std::collections::BTreeMap<String, &Param> = Config::registry().into_iter().collect();
+        let comment = |p: &Param| {
+            let unit = if p.unit.is_empty() { String::new() } else { format!(" [{}]", p.unit) };
+            let allowed = p.bounds.map(|b| format!("; allowed {}", b.interval())).unwrap_or_default();
+            format!("# {}{unit}{allowed}; {}\n", p.meaning, p.provenance)
+        };
+        let mut out = String::from(
+            "# preyswarm configuration: each key with its meaning, [unit], allowed values and provenance.\n\n",
+        );
+        let mut section = String::new();
+        for line in self.to_toml().lines() {
+            let trimmed = line.trim();
+            if let Some(name) = trimmed.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+                section = name.to_string();
+                if let Some(p) = registry.get(&section) {
+                    out.push_str(&comment(p));
+                }
+            } else if let Some((key, _)) = trimmed.split_once(" = ")
+                && let Some(p) = registry.get(&format!("{section}.{key}"))
+            {
+                out.push_str(&comment(p));
+            }
+            out.push_str(line);
+            out.push('\n');
+        }
+        out
+    }
 }

@@ -28,6 +28,7 @@ pub mod config;
 pub mod outdir;
 pub mod output;
 pub mod presets;
+pub mod progress;
 pub mod provenance;
 pub mod record;
 pub mod run;

@@ -133,13 +133,17 @@ impl std::error::Error for RunIntoError {}
 /// it: memory does not grow with the run's length. The rows go to a scratch file in the
 /// unfinished directory, and once the logs have reached the base, into `timeseries.csv`
 /// with their retrievals and duty time. The result's [`RunResult::timeseries`] is empty.
+/// With `progress`, a terminal shows the simulated time, then the rows written
+/// ([`crate::progress`]).
 pub fn run_into(
     dir: &Path,
     existing: Existing<'_>,
     loaded: &Loaded,
     seed: u64,
     options: crate::RunOptions,
+    progress: bool,
 ) -> Result<RunResult, RunIntoError> {
+    use crate::progress::Progress;
     use crate::timeseries::{TimeseriesWriter, read_row, write_row};
     use std::io::{BufReader, BufWriter, Write as _};
     let staging = crate::outdir::Staging::begin(dir, existing).map_err(RunIntoError::Out)?;
@@ -150,7 +154,12 @@ pub fn run_into(
     let scratch = staging.path().join(".timeseries.rows");
     let mut rows = BufWriter::new(std::fs::File::create(&scratch).map_err(io(&scratch))?);
     let mut failed: Option<std::io::Error> = None;
+    let duration = loaded.config.run.duration.ceil() as u64;
+    let bar = Progress::counted("run", duration, "simulated s", !progress);
     let result = crate::run::run_streaming(&loaded.config, seed, options, &mut |row| {
+        if row.time_s % 64 == 0 {
+            bar.set(row.time_s as u64);
+        }
         if failed.is_none()
             && let Err(e) = write_row(&row, &mut rows)
         {
@@ -158,6 +167,8 @@ pub fn run_into(
         }
     })
     .map_err(RunIntoError::Run)?;
+    bar.set(result.duration_s.round() as u64);
+    bar.finish();
     if let Some(e) = failed {
         return Err(io(&scratch)(e));
     }
@@ -169,10 +180,15 @@ pub fn run_into(
     let mut out = TimeseriesWriter::new(BufWriter::new(file), names).map_err(io(&path))?;
     let mut input = BufReader::new(std::fs::File::open(&scratch).map_err(io(&scratch))?);
     let mut fill = crate::run::RowFiller::new(&result);
+    let rows_bar = Progress::counted("write", result.duration_s.floor() as u64 + 1, "rows", !progress);
     while let Some(mut row) = read_row(&mut input, result.robots.len()).map_err(io(&scratch))? {
         fill.fill(&mut row);
         out.row(&row).map_err(io(&path))?;
+        if row.time_s % 1024 == 0 {
+            rows_bar.set(row.time_s as u64 + 1);
+        }
     }
+    rows_bar.finish();
     let file = out.finish().and_then(|w| w.into_inner().map_err(|e| e.into_error())).map_err(io(&path))?;
     file.sync_all().map_err(io(&path))?;
     std::fs::remove_file(&scratch).map_err(io(&scratch))?;

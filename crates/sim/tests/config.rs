@@ -19,6 +19,44 @@ fn every_preset_loads_and_validates() {
 }
 
 #[test]
+fn the_commented_toml_loads_back_to_the_same_configuration_and_comments_every_key() {
+    let sets =
+        ["traits.speed={ dist = \"uniform\", min = 0.9, max = 1.1 }".to_string(), "uplink.loss=0.25".to_string()];
+    for name in presets::names() {
+        for sets in [&[][..], &sets[..]] {
+            let l = Loaded::preset(name, sets).unwrap();
+            let text = l.config.to_commented_toml();
+            let back = Loaded::from_text(&text, Source::File("commented.toml".into()), &[]).unwrap();
+            assert_eq!(back.config, l.config, "{name} {sets:?}");
+            assert_eq!(back.config.to_commented_toml(), text, "{name}: printing again changes nothing");
+            // Every key of the registry that the file holds has its comment just above it.
+            let lines: Vec<&str> = text.lines().collect();
+            let mut section = String::new();
+            let mut commented = 0;
+            for (k, line) in lines.iter().enumerate() {
+                if let Some(s) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+                    section = s.to_string();
+                }
+                let key = match line.split_once(" = ") {
+                    Some((key, _)) if !line.starts_with('#') => format!("{section}.{key}"),
+                    _ if line.starts_with('[') => section.clone(),
+                    _ => continue,
+                };
+                if let Some((_, p)) = preyswarm_sim::Config::registry().into_iter().find(|(k, _)| *k == key) {
+                    let above = lines[k - 1];
+                    assert!(above.starts_with("# ") && above.contains(p.meaning), "{name}: {key}: {above}");
+                    if !p.unit.is_empty() {
+                        assert!(above.contains(&format!("[{}]", p.unit)), "{name}: {key} lacks its unit: {above}");
+                    }
+                    commented += 1;
+                }
+            }
+            assert!(commented >= preyswarm_sim::Config::registry().len() - 2, "{name}: {commented} comments");
+        }
+    }
+}
+
+#[test]
 fn the_resolved_toml_loads_back_to_the_same_configuration() {
     for name in presets::names() {
         let l = Loaded::preset(name, &[]).unwrap();

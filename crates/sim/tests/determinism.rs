@@ -52,7 +52,7 @@ fn a_run_streamed_to_its_directory_writes_the_same_bytes_as_one_kept_in_memory()
         let held = run(&loaded.config, 3, options).unwrap();
         let (a, b) = (tmp(&format!("{preset}-held")), tmp(&format!("{preset}-streamed")));
         output::write_run(&a, output::Existing::Refuse, &loaded, &held).unwrap();
-        let streamed = output::run_into(&b, output::Existing::Refuse, &loaded, 3, options).unwrap();
+        let streamed = output::run_into(&b, output::Existing::Refuse, &loaded, 3, options, false).unwrap();
         assert!(streamed.timeseries.is_empty(), "nothing is held");
         for f in output::RUN_FILES.iter().chain(&["trajectory.bin"]) {
             assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{preset}: {f}");

@@ -183,7 +183,7 @@ pub fn run_campaign(o: &ReproduceOptions, with_e1: bool) -> Result<Campaign, Rep
     let keep = |i: usize, _: &Checked, r: preyswarm_sim::RunResult| RunLogs::from_result(&r, &format!("run {}", i + 1));
     // With T_L from E0, E0 runs first and the rest waits for its answer.
     let (mut early, t_l) = if o.t_l_from_e0 {
-        let progress = Progress::new(n0, o.quiet);
+        let progress = Progress::new("E0", n0, o.quiet);
         let e0 = run_all(&e0_jobs, RunOptions::default(), o.threads, &progress, keep)?;
         let times: Vec<f64> = analysis::e0::found(&e0, e0_cap_s);
         if times.is_empty() {
@@ -214,7 +214,7 @@ pub fn run_campaign(o: &ReproduceOptions, with_e1: bool) -> Result<Campaign, Rep
         jobs.push((preset("thesis-control", o, &with(&[members(&team)]))?, seed));
         teams.push(team);
     }
-    let progress = Progress::new(jobs.len(), o.quiet);
+    let progress = Progress::new("campaign", jobs.len(), o.quiet);
     let mut logs = run_all(&jobs, RunOptions::default(), o.threads, &progress, keep)?.into_iter();
     let e0: Vec<RunLogs> = match early.take() {
         Some(e0) => e0,

@@ -16,7 +16,7 @@ pub fn ranges(o: &ReproduceOptions, campaigns: u32) -> Result<(Section, Vec<Metr
     if campaigns == 0 || campaigns > 100_000 {
         return Err(ReproduceError::Invalid(format!("--campaigns {campaigns}: from 1 to 100000")));
     }
-    let progress = Progress::new(campaigns as usize, o.quiet);
+    let progress = Progress::counted("campaigns", campaigns as u64, "campaigns", o.quiet);
     let all: Vec<Metrics> = (0..campaigns as u64)
         .into_par_iter()
         .map(|k| {

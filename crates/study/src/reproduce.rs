@@ -85,7 +85,7 @@ pub fn analyse_e0(path: &std::path::Path) -> Result<Section, ReproduceError> {
 }
 
 /// The E2 analyses of run directories: the i-th base with the i-th control.
-pub fn analyse_dirs(base: &[PathBuf], control: &[PathBuf], seed: u64) -> Result<Report, ReproduceError> {
+pub fn analyse_dirs(base: &[PathBuf], control: &[PathBuf], seed: u64, quiet: bool) -> Result<Report, ReproduceError> {
     if base.is_empty() || base.len() != control.len() {
         return Err(ReproduceError::Invalid(format!(
             "give as many --control directories as --base directories (got {} and {}); the i-th of each make a pair",
@@ -94,23 +94,26 @@ pub fn analyse_dirs(base: &[PathBuf], control: &[PathBuf], seed: u64) -> Result<
         )));
     }
     // One directory in two places would pair a run with itself or count it twice.
-    let all: Vec<&PathBuf> = base.iter().chain(control).collect();
-    for (i, a) in all.iter().enumerate() {
-        let same = |b: &PathBuf| match (a.canonicalize(), b.canonicalize()) {
-            (Ok(x), Ok(y)) => x == y,
-            _ => *a == b,
-        };
-        if let Some(b) = all[i + 1..].iter().find(|b| same(b)) {
+    let mut seen: std::collections::HashMap<PathBuf, &PathBuf> = std::collections::HashMap::new();
+    for d in base.iter().chain(control) {
+        let key = d.canonicalize().unwrap_or_else(|_| d.clone());
+        if let Some(first) = seen.insert(key, d) {
             return Err(ReproduceError::Invalid(format!(
                 "{} and {} are the same run directory; every base and control run must be a run of its own",
-                a.display(),
-                b.display()
+                first.display(),
+                d.display()
             )));
         }
     }
-    let read = |d: &PathBuf| RunLogs::read_dir(d);
+    let progress = preyswarm_sim::progress::Progress::counted("read", 2 * base.len() as u64, "run directories", quiet);
+    let read = |d: &PathBuf| {
+        let logs = RunLogs::read_dir(d);
+        progress.tick();
+        logs
+    };
     let b: Vec<RunLogs> = base.iter().map(read).collect::<Result<_, _>>()?;
     let c: Vec<RunLogs> = control.iter().map(read).collect::<Result<_, _>>()?;
+    progress.finish();
     let pairs: Vec<Pair<'_>> = b.iter().zip(&c).map(|(base, control)| Pair { base, control }).collect();
     let (e2, findings) = analysis::e2(&pairs, seed);
     let mut sections: Vec<Section> = e2;

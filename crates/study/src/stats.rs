@@ -127,6 +127,134 @@ pub fn paired_permutation(diffs: &[f64], exact_up_to: usize, resamples: u64, see
     }
 }
 
+/// The index of the bootstrap's stream among the analyses' ([`Stream::Statistics`]); each
+/// bootstrap of a report adds its own `index` to it.
+const BOOTSTRAP: u64 = 1 << 8;
+/// The index of the division test's permutations among the analyses' streams.
+const DIVISION: u64 = 2;
+
+/// Wilson's score interval at 95 % for a proportion of `k` successes in `n` trials
+/// (`None` without trials). Unlike the normal approximation it stays in [0, 1] and keeps
+/// its coverage near 0 and 1.
+pub fn wilson95(k: u64, n: u64) -> Option<(f64, f64)> {
+    if n == 0 {
+        return None;
+    }
+    let z = 1.959_963_984_540_054_f64;
+    let (n, p) = (n as f64, k as f64 / n as f64);
+    let centre = (p + z * z / (2.0 * n)) / (1.0 + z * z / n);
+    let half = z / (1.0 + z * z / n) * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt();
+    Some(((centre - half).max(0.0), (centre + half).min(1.0)))
+}
+
+/// A percentile bootstrap 95 % interval of a statistic of `n` units (pairs, colonies):
+/// `resamples` draws of `n` units with replacement from `seed` (its stream `index`), the
+/// statistic of each (`None`, as for a resample without data, is left out), and the 2.5 %
+/// and 97.5 % quantiles of those. `None` when no resample has a value.
+pub fn bootstrap95(
+    n: usize,
+    resamples: u32,
+    seed: u64,
+    index: u64,
+    mut statistic: impl FnMut(&[usize]) -> Option<f64>,
+) -> Option<(f64, f64)> {
+    if n == 0 {
+        return None;
+    }
+    let mut rng = stream(seed, Stream::Statistics, BOOTSTRAP + index);
+    let mut draw = vec![0usize; n];
+    let mut values = Vec::with_capacity(resamples as usize);
+    for _ in 0..resamples {
+        for d in draw.iter_mut() {
+            *d = rng.random_range(0..n);
+        }
+        if let Some(v) = statistic(&draw).filter(|v| v.is_finite()) {
+            values.push(v);
+        }
+    }
+    if values.is_empty() {
+        return None;
+    }
+    values.sort_by(f64::total_cmp);
+    Some((quantile(&values, 0.025), quantile(&values, 0.975)))
+}
+
+/// The test of division within colonies: do the robots of one colony end more different
+/// from one another than robots of different colonies?
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DivisionTest {
+    /// Colonies with at least two robots, the ones compared.
+    pub colonies: usize,
+    /// W, the mean over colonies of the sample variance of their robots' values.
+    pub within: f64,
+    /// S², the sample variance of every robot's value pooled: W's expectation when robots
+    /// are dealt to colonies at random.
+    pub pooled: f64,
+    /// The effect, W / S²: above 1 the colonies divide (their robots differ more than
+    /// robots of different colonies), 1 is no relation, below 1 whole colonies end alike.
+    pub ratio: f64,
+    /// Percentile bootstrap 95 % interval of the ratio over colonies.
+    pub ci: Option<(f64, f64)>,
+    /// One-sided p-value: the share of random deals of the robots to colonies (colony sizes
+    /// kept; the observed deal included) whose W is at least the observed.
+    pub p: f64,
+    /// Deals counted, the observed one included.
+    pub permutations: u64,
+}
+
+/// Mean within-group sample variance of `values` cut into consecutive groups of `sizes`.
+fn within_variance(values: &[f64], sizes: &[usize]) -> f64 {
+    let (mut at, mut sum) = (0, 0.0);
+    for &k in sizes {
+        let g = &values[at..at + k];
+        at += k;
+        let m = g.iter().sum::<f64>() / k as f64;
+        sum += g.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (k - 1) as f64;
+    }
+    sum / sizes.len() as f64
+}
+
+/// The [`DivisionTest`] of `groups` (each colony's values; colonies of fewer than two
+/// robots are left out): `permutations` random deals and `resamples` bootstrap draws,
+/// from `seed`. `None` with fewer than two colonies to compare, or when every robot has
+/// the same value.
+pub fn division_test(groups: &[Vec<f64>], permutations: u64, resamples: u32, seed: u64) -> Option<DivisionTest> {
+    let groups: Vec<&Vec<f64>> = groups.iter().filter(|g| g.len() >= 2).collect();
+    let sizes: Vec<usize> = groups.iter().map(|g| g.len()).collect();
+    let mut values: Vec<f64> = groups.iter().flat_map(|g| g.iter().copied()).collect();
+    let pooled = sd(&values).powi(2);
+    if groups.len() < 2 || pooled.is_nan() || pooled <= 0.0 {
+        return None;
+    }
+    let within = within_variance(&values, &sizes);
+    let tol = 1e-12 * pooled;
+    let mut rng = stream(seed, Stream::Statistics, DIVISION);
+    let mut at_least = 1u64;
+    for _ in 0..permutations {
+        for i in (1..values.len()).rev() {
+            let j = rng.random_range(0..=i);
+            values.swap(i, j);
+        }
+        at_least += (within_variance(&values, &sizes) >= within - tol) as u64;
+    }
+    let ci = bootstrap95(groups.len(), resamples, seed, DIVISION, |draw| {
+        let picked: Vec<&Vec<f64>> = draw.iter().map(|&i| groups[i]).collect();
+        let v: Vec<f64> = picked.iter().flat_map(|g| g.iter().copied()).collect();
+        let s2 = sd(&v).powi(2);
+        let sizes: Vec<usize> = picked.iter().map(|g| g.len()).collect();
+        (s2 > 0.0).then(|| within_variance(&v, &sizes) / s2)
+    });
+    Some(DivisionTest {
+        colonies: groups.len(),
+        within,
+        pooled,
+        ratio: within / pooled,
+        ci,
+        p: at_least as f64 / (permutations + 1) as f64,
+        permutations: permutations + 1,
+    })
+}
+
 /// Pearson's χ² test of homogeneity.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ChiSquare {
@@ -318,6 +446,89 @@ mod tests {
 
     fn close(a: f64, b: f64, tol: f64) -> bool {
         (a - b).abs() <= tol * b.abs().max(1e-300)
+    }
+
+    #[test]
+    fn wilson_interval_matches_scipy() {
+        // scipy.stats.binomtest(k, n).proportion_ci(method='wilson')
+        for (k, n, lo, hi) in [
+            (5, 10, 0.236593090512564, 0.7634069094874361),
+            (0, 20, 0.0, 0.16112515805281935),
+            (780, 1000, 0.7532805086371257, 0.8045765066109634),
+            (3, 3, 0.4385029682449546, 1.0),
+            (17, 60, 0.18506828428432712, 0.40767285164391187),
+        ] {
+            let (a, b) = wilson95(k, n).unwrap();
+            assert!(close(a, lo, 1e-9) || (lo == 0.0 && a.abs() < 1e-15), "{k}/{n}: {a} vs {lo}");
+            assert!(close(b, hi, 1e-9), "{k}/{n}: {b} vs {hi}");
+        }
+        assert_eq!(wilson95(0, 0), None);
+    }
+
+    #[test]
+    fn the_bootstrap_interval_brackets_the_mean_and_narrows_with_more_units() {
+        let x: Vec<f64> = (0..400).map(|i| ((i * 37) % 100) as f64).collect();
+        let mean_of = |d: &[usize]| Some(d.iter().map(|&i| x[i]).sum::<f64>() / d.len() as f64);
+        let (lo, hi) = bootstrap95(x.len(), 2000, 1, 0, mean_of).unwrap();
+        let m = mean(&x);
+        // The normal interval: mean ± 1.96 sd / √n.
+        let half = 1.96 * sd(&x) / (x.len() as f64).sqrt();
+        assert!(lo < m && m < hi, "{lo} {m} {hi}");
+        assert!(((hi - lo) / (2.0 * half) - 1.0).abs() < 0.1, "{lo} {hi} against ±{half}");
+        let small = bootstrap95(40, 2000, 1, 0, |d| Some(d.iter().map(|&i| x[i]).sum::<f64>() / d.len() as f64));
+        let (a, b) = small.unwrap();
+        assert!(b - a > 2.0 * (hi - lo), "ten times fewer units, a wider interval");
+        assert_eq!(bootstrap95(x.len(), 2000, 1, 0, mean_of), Some((lo, hi)), "seeded");
+        assert_ne!(bootstrap95(x.len(), 2000, 2, 0, mean_of), Some((lo, hi)), "another seed, another draw");
+    }
+
+    #[test]
+    fn the_division_test_tells_divided_colonies_from_alike_ones_and_from_no_relation() {
+        // Each colony has two foragers and two loafers: the most divided.
+        let divided: Vec<Vec<f64>> = (0..30).map(|i| vec![0.05, 0.05, 0.001, 0.001 + i as f64 * 1e-5]).collect();
+        let d = division_test(&divided, 999, 500, 1).unwrap();
+        assert!(d.ratio > 1.2 && d.p < 0.01 && d.ci.unwrap().0 > 1.0, "{d:?}");
+        // Every colony ends alike inside, but colonies differ: no division, though the
+        // pooled values are bimodal.
+        let alike: Vec<Vec<f64>> = (0..30).map(|i| vec![if i % 2 == 0 { 0.05 } else { 0.001 }; 4]).collect();
+        let a = division_test(&alike, 999, 500, 1).unwrap();
+        assert!(a.ratio < 0.01 && a.p > 0.99 && a.ci.unwrap().1 < 1.0, "{a:?}");
+        // Robots dealt at random: W/S² near 1, and the interval holds 1.
+        let mut rng = stream(9, Stream::Statistics, 0);
+        let random: Vec<Vec<f64>> =
+            (0..300).map(|_| (0..4).map(|_| if rng.random_bool(0.3) { 0.05 } else { 0.001 }).collect()).collect();
+        let r = division_test(&random, 999, 500, 1).unwrap();
+        let (lo, hi) = r.ci.unwrap();
+        assert!(lo < 1.0 && 1.0 < hi && (r.ratio - 1.0).abs() < 0.1 && r.p > 0.01, "{r:?}");
+        // W and S² by hand for two colonies.
+        let two = division_test(&[vec![1.0, 3.0], vec![2.0, 6.0]], 99, 10, 1).unwrap();
+        // Variances 2 and 8, W = 5; S² of 1, 3, 2, 6 = (9 + 1 + 4 + 4) ... mean 3: (4 + 0 + 1 + 9) / 3.
+        assert!(close(two.within, 5.0, 1e-12) && close(two.pooled, 14.0 / 3.0, 1e-12), "{two:?}");
+        assert_eq!(division_test(&[vec![1.0, 1.0], vec![1.0, 1.0]], 99, 10, 1), None, "no spread");
+        assert_eq!(division_test(&[vec![1.0, 2.0], vec![3.0]], 99, 10, 1), None, "one colony to compare");
+    }
+
+    #[test]
+    fn the_division_test_p_value_matches_exact_enumeration_of_the_deals() {
+        // 3 colonies of 2 from 6 values: 6! deals, enumerated by hand below.
+        let groups = vec![vec![0.0, 5.0], vec![1.0, 4.0], vec![2.0, 2.5]];
+        let all: Vec<f64> = groups.iter().flatten().copied().collect();
+        let obs = within_variance(&all, &[2, 2, 2]);
+        let mut perm: Vec<usize> = (0..6).collect();
+        let (mut ge, mut total) = (0u64, 0u64);
+        loop {
+            let v: Vec<f64> = perm.iter().map(|&i| all[i]).collect();
+            ge += (within_variance(&v, &[2, 2, 2]) >= obs - 1e-12) as u64;
+            total += 1;
+            // Next permutation in lexicographic order.
+            let Some(i) = (0..5).rev().find(|&i| perm[i] < perm[i + 1]) else { break };
+            let j = (i + 1..6).rev().find(|&j| perm[j] > perm[i]).unwrap();
+            perm.swap(i, j);
+            perm[i + 1..].reverse();
+        }
+        let exact = ge as f64 / total as f64;
+        let mc = division_test(&groups, 200_000, 10, 3).unwrap();
+        assert!((mc.p - exact).abs() < 0.005, "Monte Carlo {} against exact {exact}", mc.p);
     }
 
     #[test]

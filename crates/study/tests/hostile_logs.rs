@@ -76,12 +76,12 @@ fn contradictory_or_impossible_run_directories_are_refused() {
 fn a_directory_given_twice_is_refused() {
     let root = scratch("twice");
     let (b, c) = (run_dir(&root, "b", 1), run_dir(&root, "c", 2));
-    assert!(analyse_dirs(std::slice::from_ref(&b), std::slice::from_ref(&c), 1).is_ok());
-    let e = analyse_dirs(std::slice::from_ref(&b), std::slice::from_ref(&b), 1).unwrap_err().to_string();
+    assert!(analyse_dirs(std::slice::from_ref(&b), std::slice::from_ref(&c), 1, true).is_ok());
+    let e = analyse_dirs(std::slice::from_ref(&b), std::slice::from_ref(&b), 1, true).unwrap_err().to_string();
     assert!(e.contains("same run directory"), "{e}");
     // Also through another spelling of the path.
     let other = root.join(".").join("b");
-    let e = analyse_dirs(&[b.clone(), c.clone()], &[c.clone(), other], 1).unwrap_err().to_string();
+    let e = analyse_dirs(&[b.clone(), c.clone()], &[c.clone(), other], 1, true).unwrap_err().to_string();
     assert!(e.contains("same run directory"), "{e}");
 }
 

@@ -98,7 +98,7 @@ fn analysing_written_run_directories_gives_the_same_tables_as_the_runs_themselve
     }
     let pairs: Vec<Pair<'_>> = in_process.chunks(2).map(|c| Pair { base: &c[0], control: &c[1] }).collect();
     let (direct, _) = analysis::e2(&pairs, 1);
-    let read = analyse_dirs(&bases, &controls, 1).unwrap();
+    let read = analyse_dirs(&bases, &controls, 1, true).unwrap();
     let t_direct = tables(&direct);
     let t_read: Vec<(String, String)> = tables(&read.sections).into_iter().filter(|t| t.0 != "hypotheses").collect();
     assert_eq!(t_read, t_direct);
@@ -136,11 +136,11 @@ fn a_malformed_log_is_reported_with_its_file_and_line() {
     std::fs::create_dir_all(dir.join("c")).unwrap();
     std::fs::write(dir.join("b/events.csv"), "time_s,robot,event\n1.0,Mind1,exit\n2.0,Mind1,grab\n").unwrap();
     std::fs::write(dir.join("c/events.csv"), "time_s,robot,event\n1.0,Mind1,exit\n").unwrap();
-    let e = analyse_dirs(&[dir.join("b")], &[dir.join("c")], 1).unwrap_err().to_string();
+    let e = analyse_dirs(&[dir.join("b")], &[dir.join("c")], 1, true).unwrap_err().to_string();
     assert!(e.contains("b/events.csv:3: unknown event `grab`"), "{e}");
-    let e = analyse_dirs(&[dir.join("b")], &[], 1).unwrap_err().to_string();
+    let e = analyse_dirs(&[dir.join("b")], &[], 1, true).unwrap_err().to_string();
     assert!(e.contains("as many --control"), "{e}");
-    let e = analyse_dirs(&[dir.join("nope")], &[dir.join("c")], 1).unwrap_err().to_string();
+    let e = analyse_dirs(&[dir.join("nope")], &[dir.join("c")], 1, true).unwrap_err().to_string();
     assert!(e.contains("nope/events.csv: cannot read"), "{e}");
 }
 

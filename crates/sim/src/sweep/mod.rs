@@ -285,7 +285,7 @@ impl Sweep {
             }
         }
         let points = self.plan.points();
-        let progress = Progress::new(todo.len(), quiet);
+        let progress = Progress::new("sweep", todo.len(), quiet);
         let one = |&i: &u64| -> Result<(), SweepError> {
             let record = self.record(&points, i, &hash)?;
             write_record(&Sweep::record_path(dir, i), &record)?;

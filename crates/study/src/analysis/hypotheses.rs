@@ -20,18 +20,7 @@ pub fn hypotheses(e: &E2Findings) -> Section {
         "one-sided sign test on final ν, p < 0.05".into(),
         verdict(h1_data, h1, "no run with duty time in one of the setups"),
     ]);
-    let h2 = e.pairs > 0 && e.split_pairs as f64 >= 0.8 * e.pairs as f64;
-    t.push(vec![
-        "Adaptation splits the colony into foragers and loafers".into(),
-        format!(
-            "{} of {} pairs have both a forager and a loafer; {:.0} % of final P_l at or below {FORAGER_BOUNDARY}",
-            e.split_pairs,
-            e.pairs,
-            100.0 * e.loafer_share
-        ),
-        "both classes present in at least 80 % of pairs".into(),
-        verdict(e.pairs > 0, h2, "no pairs"),
-    ]);
+    t.push(h2_row(e));
     // The test compares robots: with one robot, or none that ever left, there is nothing to compare.
     let h3_data = e.chi2.df > 0 && e.chi2.p.is_finite();
     let h3 = e.chi2.p < 0.05;
@@ -44,10 +33,129 @@ pub fn hypotheses(e: &E2Findings) -> Section {
     Section {
         id: "hypotheses".into(),
         title: "The three hypotheses".into(),
-        paragraphs: vec!["Each hypothesis is judged by the criterion in the table on this campaign alone; the simulation was not tuned towards any outcome. With ten pairs, as in the thesis, the tests have little power: `--pairs` raises it.".into()],
-        tables: vec![t],
+        paragraphs: vec![
+            "Each hypothesis is judged by the criterion in the table on this campaign alone; the simulation was not tuned towards any outcome. With ten pairs, as in the thesis, the tests have little power: `--pairs` raises it.".into(),
+            "H2 is judged by a test of division within colonies, not by how many pairs hold both classes: that share moves with the seed around any fixed threshold, and pooling every robot's P_l would find two classes even where whole colonies end alike. The test asks whether the robots of one colony end further apart than robots dealt to colonies at random (the permutation test and the effect W/S² of the task-allocation section). H2 is borderline when the effect's 95 % interval holds 1, the value of no division; the pair share stays as description.".into(),
+        ],
+        tables: vec![headline(e), t],
         figures: vec![],
     }
+}
+
+/// H2: a division of the colony into foragers and loafers, by the division test.
+fn h2_row(e: &E2Findings) -> Vec<String> {
+    let share = format!(
+        "{} of {} pairs have both a forager and a loafer; {:.0} % of final P_l at or below {FORAGER_BOUNDARY}",
+        e.split_pairs,
+        e.pairs,
+        100.0 * e.loafer_share
+    );
+    let criterion = "permutation test of the within-colony spread of final P_l, p < 0.05, with the effect W/S²'s 95 % interval above 1 (no division: 1); below 1, not supported; holding 1, borderline".to_string();
+    let Some(d) = e.division else {
+        return vec![
+            "Adaptation splits the colony into foragers and loafers".into(),
+            share,
+            criterion,
+            "no data: fewer than two colonies of two robots, or no spread in P_l".into(),
+        ];
+    };
+    let interval = d.ci.map_or("no interval".into(), |(a, b)| format!("95 % interval {a:.3}–{b:.3}"));
+    let outcome = match d.ci {
+        Some((lo, _)) if lo > 1.0 && d.p < 0.05 => "supported".to_string(),
+        Some((_, hi)) if hi < 1.0 => "not supported".to_string(),
+        _ => format!("borderline (W/S² {:.3}, {interval}, p = {:.4})", d.ratio, d.p),
+    };
+    vec![
+        "Adaptation splits the colony into foragers and loafers".into(),
+        format!(
+            "within-colony spread W/S² = {:.3} ({interval}) over {} colonies, permutation p = {:.4} ({} deals); {share}",
+            d.ratio, d.colonies, d.p, d.permutations
+        ),
+        criterion,
+        outcome,
+    ]
+}
+
+/// The headline results of E2, each with its interval: what `reproduce` and `analyse`
+/// print.
+fn headline(e: &E2Findings) -> Table {
+    let mut t =
+        Table::new("e2_headline", "The headline results of E2, each with its interval.", &["result", "value"], true);
+    let ci = |c: Option<(f64, f64)>| c.map_or(String::new(), |(a, b)| format!(" (95 % CI {a:.3}–{b:.3})"));
+    let per_hour =
+        |v: f64, c| if v.is_finite() { format!("{v:.3} prey per robot-hour{}", ci(c)) } else { "no data".into() };
+    t.push(vec!["final ν, base (VDR)".into(), per_hour(e.final_nu.0, e.final_nu_ci[0])]);
+    t.push(vec!["final ν, control".into(), per_hour(e.final_nu.1, e.final_nu_ci[1])]);
+    let ratio = e.final_nu.0 / e.final_nu.1;
+    t.push(vec![
+        "ratio of final ν, base/control".into(),
+        if ratio.is_finite() { format!("{ratio:.3}{}", ci(e.final_nu_ci[2])) } else { "no data".into() },
+    ]);
+    let s = e.final_sign;
+    t.push(vec![
+        "sign test, final ν base > control".into(),
+        format!(
+            "base higher in {} of {} pairs ({} ties), p = {:.4}",
+            s.positive,
+            s.positive + s.negative + s.ties,
+            s.ties,
+            s.p
+        ),
+    ]);
+    let p = e.performance;
+    t.push(vec![
+        "permutation test, prey retrieved base − control".into(),
+        format!(
+            "mean difference {:+.2} per pair; p = {:.4} (two-sided), {:.4} (base more); {}",
+            p.mean_diff,
+            p.p_two_sided,
+            p.p_greater,
+            if p.exact { "exact".to_string() } else { format!("{} random sign flips", p.resamples) }
+        ),
+    ]);
+    let (below, all) = e.loafers;
+    t.push(vec![
+        "loafers' share of final P_l".into(),
+        match crate::stats::wilson95(below, all) {
+            Some((a, b)) => format!(
+                "{:.1} % of {all} (Wilson 95 % CI {:.1}–{:.1} %)",
+                100.0 * below as f64 / all as f64,
+                100.0 * a,
+                100.0 * b
+            ),
+            None => "no data".into(),
+        },
+    ]);
+    t.push(vec![
+        "division within colonies".into(),
+        match e.division {
+            Some(d) => format!("W/S² = {:.3}{}, permutation p = {:.4}", d.ratio, ci(d.ci), d.p),
+            None => "no data".into(),
+        },
+    ]);
+    t.push(vec![
+        "χ², forager probability across robots".into(),
+        format!("χ² = {:.3}, df = {}, p = {:.4}", e.chi2.statistic, e.chi2.df, e.chi2.p),
+    ]);
+    let a = e.activity;
+    let pm = |m: Option<f64>, s: Option<f64>| match (m, s) {
+        (Some(m), Some(s)) => format!("{m:.2} ± {s:.2} sd"),
+        (Some(m), None) => format!("{m:.2}"),
+        _ => "no data".into(),
+    };
+    t.push(vec![
+        "robots searching, 1000–2400 s".into(),
+        format!("base {}, control {}", pm(a.searching.0, a.searching_sd.0), pm(a.searching.1, a.searching_sd.1)),
+    ]);
+    t.push(vec![
+        "prey in the arena, 1000–2400 s".into(),
+        format!(
+            "base {}, control {}",
+            pm(a.prey_in_arena.0, a.prey_in_arena_sd.0),
+            pm(a.prey_in_arena.1, a.prey_in_arena_sd.1)
+        ),
+    ]);
+    t
 }
 
 /// The outcome of a hypothesis: "no data" (and why) when its test could not be computed,
@@ -64,10 +172,22 @@ fn verdict(data: bool, holds: bool, why_none: &str) -> String {
 mod tests {
     use super::*;
     use crate::analysis::e2::activity::Activity;
-    use crate::stats::{ChiSquare, PermutationTest, SignTest};
+    use crate::stats::{ChiSquare, DivisionTest, PermutationTest, SignTest};
 
     fn findings(pairs: usize, nu: (f64, f64), df: u32, p: f64) -> E2Findings {
+        let division = (pairs > 1).then_some(DivisionTest {
+            colonies: pairs,
+            within: 2.0,
+            pooled: 1.0,
+            ratio: 2.0,
+            ci: Some((1.5, 2.5)),
+            p: 0.001,
+            permutations: 1000,
+        });
         E2Findings {
+            final_nu_ci: [None; 3],
+            loafers: (pairs as u64, 2 * pairs as u64),
+            division,
             final_sign: SignTest { positive: pairs as u32, negative: 0, ties: 0, p: 0.001 },
             final_nu: nu,
             pairs,
@@ -84,12 +204,17 @@ mod tests {
             },
             retrieved: (0.0, 0.0),
             retrieved_fraction: (None, None),
-            activity: Activity { searching: (None, None), prey_in_arena: (None, None) },
+            activity: Activity {
+                searching: (None, None),
+                prey_in_arena: (None, None),
+                searching_sd: (None, None),
+                prey_in_arena_sd: (None, None),
+            },
         }
     }
 
     fn outcomes(e: &E2Findings) -> Vec<String> {
-        let t = &hypotheses(e).tables[0];
+        let t = &hypotheses(e).tables[1];
         (0..3).map(|r| t.cell(r, "outcome").unwrap().to_string()).collect()
     }
 
@@ -103,5 +228,32 @@ mod tests {
         let one_robot = outcomes(&findings(10, (5.0, 4.0), 0, 1.0));
         assert!(one_robot[2].starts_with("no data") && one_robot[0] == "supported", "{one_robot:?}");
         assert_eq!(outcomes(&findings(10, (5.0, 4.0), 3, 0.5))[2], "not supported");
+    }
+
+    #[test]
+    fn h2_follows_the_division_tests_interval_and_is_borderline_only_when_it_holds_1() {
+        let with = |ratio: f64, ci: (f64, f64), p: f64| {
+            let mut e = findings(1000, (5.0, 4.0), 3, 0.001);
+            e.division = Some(DivisionTest {
+                colonies: 1000,
+                within: ratio,
+                pooled: 1.0,
+                ratio,
+                ci: Some(ci),
+                p,
+                permutations: 10000,
+            });
+            outcomes(&e)[1].clone()
+        };
+        assert_eq!(with(1.3, (1.2, 1.4), 0.0001), "supported");
+        assert_eq!(with(0.7, (0.6, 0.8), 1.0), "not supported");
+        let b = with(1.02, (0.97, 1.07), 0.2);
+        assert!(b.starts_with("borderline") && b.contains("0.970–1.070") && b.contains("p = 0.2000"), "{b}");
+        // The interval above 1 but the permutation test not significant: borderline too.
+        assert!(with(1.1, (1.01, 1.2), 0.08).starts_with("borderline"));
+        // The pair share no longer decides: few split pairs, a clear division.
+        let mut e = findings(1000, (5.0, 4.0), 3, 0.001);
+        e.split_pairs = 100;
+        assert_eq!(outcomes(&e)[1], "supported");
     }
 }

@@ -148,22 +148,20 @@ pub fn calibrate(plan: &Plan, data: &Data, progress: &dyn Fn(&Evaluation)) -> Re
     })
 }
 
-/// A progress line for a calibration: evaluations made, the best distance so far, elapsed
-/// time. Silent when standard error is not a terminal or when asked to be.
+/// The progress of a calibration on a terminal: evaluations made, the best distance so
+/// far, elapsed time ([`preyswarm_sim::progress`]). Silent when standard error is not a
+/// terminal or when asked to be.
 pub struct Progress {
-    show: bool,
-    start: Instant,
+    bar: preyswarm_sim::progress::Progress,
     /// Evaluations so far and the main fit's best distance.
     state: std::sync::Mutex<(usize, f64)>,
 }
 
 impl Progress {
-    /// A progress line; `quiet` silences it.
+    /// A progress spinner; `quiet` silences it.
     pub fn new(quiet: bool) -> Progress {
-        use std::io::IsTerminal;
         Progress {
-            show: !quiet && std::io::stderr().is_terminal(),
-            start: Instant::now(),
+            bar: preyswarm_sim::progress::Progress::open("calibrate", quiet),
             state: std::sync::Mutex::new((0, f64::INFINITY)),
         }
     }
@@ -175,21 +173,12 @@ impl Progress {
         if e.fit == 0 {
             s.1 = s.1.min(e.cost);
         }
-        if self.show {
-            let what = if e.fit == 0 { "fit".to_string() } else { format!("refit {}", e.fit) };
-            eprint!(
-                "\r{what}: {} evaluations, best distance {:.3}, {:.0} s ",
-                s.0,
-                s.1,
-                self.start.elapsed().as_secs_f64()
-            );
-        }
+        let what = if e.fit == 0 { "fit".to_string() } else { format!("refit {}", e.fit) };
+        self.bar.message(format!("{what}: {} evaluations, best distance {:.3}", s.0, s.1));
     }
 
-    /// Ends the line.
+    /// Ends the spinner.
     pub fn finish(&self) {
-        if self.show {
-            eprintln!();
-        }
+        self.bar.finish();
     }
 }

@@ -144,7 +144,7 @@ pub fn simulate(plan: &Plan, sets: &[String], seed: u64) -> Result<Simulated, Ca
         E0(Option<f64>),
         Colony(ColonyObs),
     }
-    let progress = Progress::new(jobs.len(), true);
+    let progress = Progress::hidden();
     let options = RunOptions::default();
     let outs = run_all(&jobs, options, None, &progress, |i, _, r| {
         if i < n0 {

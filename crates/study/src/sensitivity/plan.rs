@@ -324,7 +324,7 @@ impl Plan {
             self.sobol.factors.len()
         };
         let n_sobol = if self.sobol.n == 0 { 0 } else { self.sobol.n as usize * (k_sobol.min(d - 1) + 3) };
-        let progress = Progress::new(xm.len() + n_sobol, quiet);
+        let progress = Progress::counted("sensitivity", (xm.len() + n_sobol) as u64, "campaigns", quiet);
         let ym = evaluate(self, &factors, &xm, &progress)?;
         let morris: Vec<Vec<Morris>> =
             (0..self.outputs.len()).map(|k| morris_indices(&xm, &column(&ym, k), d, self.morris.levels)).collect();

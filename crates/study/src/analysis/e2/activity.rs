@@ -14,6 +14,32 @@ pub struct Activity {
     pub searching: (Option<f64>, Option<f64>),
     /// Prey in the arena.
     pub prey_in_arena: (Option<f64>, Option<f64>),
+    /// Standard deviation over runs of each run's average of robots searching, base and
+    /// control.
+    pub searching_sd: (Option<f64>, Option<f64>),
+    /// Standard deviation over runs of each run's average of prey in the arena.
+    pub prey_in_arena_sd: (Option<f64>, Option<f64>),
+}
+
+/// The 1000–2400 s window of the activity averages.
+const WINDOW: (f64, f64) = (1000.0, 2400.0);
+
+/// The standard deviation over runs of each run's average over [`WINDOW`] (`None` with
+/// fewer than two runs with values there).
+fn sd_over_runs(tgrid: &[f64], series: &[Vec<Option<f64>>]) -> Option<f64> {
+    let per_run: Vec<f64> = series
+        .iter()
+        .filter_map(|s| {
+            let w: Vec<f64> = tgrid
+                .iter()
+                .zip(s)
+                .filter(|(t, _)| (WINDOW.0..=WINDOW.1).contains(*t))
+                .filter_map(|(_, v)| *v)
+                .collect();
+            (!w.is_empty()).then(|| stats::mean(&w))
+        })
+        .collect();
+    (per_run.len() >= 2).then(|| stats::sd(&per_run))
 }
 
 /// The activity section and its averages.
@@ -63,17 +89,33 @@ pub fn activity(e: &E2<'_>) -> (Section, Activity) {
         ]);
     }
     let window = |v: &[(f64, f64)]| {
-        let w: Vec<f64> = v.iter().filter(|x| x.0 >= 1000.0 && x.0 <= 2400.0).map(|x| x.1).collect();
+        let w: Vec<f64> = v.iter().filter(|x| (WINDOW.0..=WINDOW.1).contains(&x.0)).map(|x| x.1).collect();
         (!w.is_empty()).then(|| stats::mean(&w))
     };
     let mut avg = Table::new(
         "e2_activity_average",
-        "Averages over 1000–2400 s of the mean curves.",
-        &["quantity", "base", "control"],
+        "Averages over 1000–2400 s of the mean curves, and the standard deviation over runs of each run's own average.",
+        &["quantity", "base", "base_sd", "control", "control_sd"],
         true,
     );
-    avg.push(vec!["robots searching".into(), opt(window(&msb), 3), opt(window(&msc), 3)]);
-    avg.push(vec!["prey in the arena".into(), opt(window(&mpb), 3), opt(window(&mpc), 3)]);
+    let sds = [
+        (sd_over_runs(tgrid, &search_b), sd_over_runs(tgrid, &search_c)),
+        (sd_over_runs(tgrid, &prey_b), sd_over_runs(tgrid, &prey_c)),
+    ];
+    avg.push(vec![
+        "robots searching".into(),
+        opt(window(&msb), 3),
+        opt(sds[0].0, 3),
+        opt(window(&msc), 3),
+        opt(sds[0].1, 3),
+    ]);
+    avg.push(vec![
+        "prey in the arena".into(),
+        opt(window(&mpb), 3),
+        opt(sds[1].0, 3),
+        opt(window(&mpc), 3),
+        opt(sds[1].1, 3),
+    ]);
     let team = pairs.first().map_or(4, |p| p.base.robots.len()) as f64;
     let s_plot = Plot::new("Robots searching", "time (s)", "robots searching", (0.0, duration), (0.0, team + 0.5))
         .with(Item::Band { label: None, points: bsb, color: PALETTE[0].into() })
@@ -86,16 +128,25 @@ pub fn activity(e: &E2<'_>) -> (Section, Activity) {
         .with(Item::Band { label: None, points: bpc, color: PALETTE[1].into() })
         .with(line("base (VDR)", mpb.clone(), PALETTE[0]))
         .with(dashed("control (P_l = 1)", mpc.clone(), PALETTE[1]));
-    let found = Activity { searching: (window(&msb), window(&msc)), prey_in_arena: (window(&mpb), window(&mpc)) };
+    let found = Activity {
+        searching: (window(&msb), window(&msc)),
+        prey_in_arena: (window(&mpb), window(&mpc)),
+        searching_sd: sds[0],
+        prey_in_arena_sd: sds[1],
+    };
+    let pm = |m: Option<f64>, s: Option<f64>| match (m, s) {
+        (Some(m), Some(s)) => format!("{m:.2} (sd {s:.2} over runs)"),
+        (m, _) => opt(m, 2),
+    };
     let section = Section {
         id: "e2-activity".into(),
         title: "E2 — Activity".into(),
         paragraphs: vec![format!(
             "Over 1000–2400 s, on average {} robots search in the base runs against {} in the control runs, with {} and {} prey lying in the arena.",
-            opt(window(&msb), 2),
-            opt(window(&msc), 2),
-            opt(window(&mpb), 2),
-            opt(window(&mpc), 2)
+            pm(window(&msb), sds[0].0),
+            pm(window(&msc), sds[0].1),
+            pm(window(&mpb), sds[1].0),
+            pm(window(&mpc), sds[1].1)
         )],
         tables: vec![avg, act],
         figures: vec![Figure {

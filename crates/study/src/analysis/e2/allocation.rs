@@ -4,7 +4,7 @@
 use super::{E2, FORAGER_BOUNDARY};
 use crate::analysis::common::f;
 use crate::logs::{natural, p_at};
-use crate::stats::quantile;
+use crate::stats::{self, quantile};
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, line};
 use preyswarm_robot::CYCLES_PER_S;
 use std::collections::BTreeMap;
@@ -16,12 +16,21 @@ pub struct Allocation {
     pub split_pairs: usize,
     /// Share of final P_l observations at or below the boundary.
     pub loafer_share: f64,
+    /// Final P_l observations at or below the boundary, and in all.
+    pub loafers: (u64, u64),
+    /// The test of division within colonies on the base runs' final P_l (`None` with
+    /// fewer than two colonies of two robots, or no spread at all).
+    pub division: Option<stats::DivisionTest>,
     /// Per robot of the pool (by its natural sort key): runs, runs as forager, as loafer.
     pub per_robot: BTreeMap<(String, u64), [u64; 3]>,
 }
 
-/// The task-allocation section.
-pub fn allocation(e: &E2<'_>) -> (Section, Allocation) {
+/// Random deals of the division test, and bootstrap resamples of its effect.
+const DIVISION_DEALS: u64 = 9999;
+const DIVISION_RESAMPLES: u32 = 2000;
+
+/// The task-allocation section; `seed` seeds the division test's deals and bootstrap.
+pub fn allocation(e: &E2<'_>, seed: u64) -> (Section, Allocation) {
     let (pairs, duration, n) = (e.pairs, e.duration, e.pairs.len());
     let mut pl_final = Table::new(
         "e2_pl_final",
@@ -38,6 +47,7 @@ pub fn allocation(e: &E2<'_>) -> (Section, Allocation) {
         true,
     );
     let mut all_final = Vec::new();
+    let mut colonies: Vec<Vec<f64>> = Vec::with_capacity(n);
     let mut per_robot: BTreeMap<(String, u64), [u64; 3]> = BTreeMap::new();
     let end_cycle = (duration * CYCLES_PER_S as f64) as u32;
     let mut split = 0;
@@ -46,9 +56,11 @@ pub fn allocation(e: &E2<'_>) -> (Section, Allocation) {
         pairs.iter().map(|p| p.base.robots.iter().map(|r| p.base.replay_p_leave(r)).collect()).collect();
     for (i, p) in pairs.iter().enumerate() {
         let (mut fo, mut lo) = (0, 0);
+        let mut colony = Vec::with_capacity(p.base.robots.len());
         for (r, replay) in p.base.robots.iter().zip(&replays[i]) {
             let v = p_at(replay, end_cycle);
             all_final.push(v);
+            colony.push(v);
             let forager = v > FORAGER_BOUNDARY;
             if forager {
                 fo += 1
@@ -66,6 +78,7 @@ pub fn allocation(e: &E2<'_>) -> (Section, Allocation) {
             e[0] += 1;
             e[if forager { 1 } else { 2 }] += 1;
         }
+        colonies.push(colony);
         if fo > 0 && lo > 0 {
             split += 1;
         }
@@ -73,6 +86,29 @@ pub fn allocation(e: &E2<'_>) -> (Section, Allocation) {
     }
     let below = all_final.iter().filter(|&&v| v <= FORAGER_BOUNDARY).count();
     let share = if all_final.is_empty() { 0.0 } else { below as f64 / all_final.len() as f64 };
+    let share_ci = stats::wilson95(below as u64, all_final.len() as u64);
+    let division = stats::division_test(&colonies, DIVISION_DEALS, DIVISION_RESAMPLES, seed);
+    let mut div_t = Table::new(
+        "e2_division",
+        &format!(
+            "Division within colonies: W, the mean over the base runs of the variance of their robots' P_l at {duration:.0} s; S², the variance of all those P_l pooled (W's expectation if robots were dealt to colonies at random); the effect W/S² with its bootstrap 95 % interval over pairs; and the one-sided permutation p-value, the share of {} random deals of the robots to colonies (sizes kept, the observed deal included) with W at least the observed.",
+            DIVISION_DEALS + 1
+        ),
+        &["colonies", "within_variance", "pooled_variance", "ratio", "ci_low", "ci_high", "p", "deals"],
+        true,
+    );
+    if let Some(d) = &division {
+        div_t.push(vec![
+            d.colonies.to_string(),
+            format!("{:.6e}", d.within),
+            format!("{:.6e}", d.pooled),
+            f(d.ratio, 4),
+            d.ci.map_or(String::new(), |c| f(c.0, 4)),
+            d.ci.map_or(String::new(), |c| f(c.1, 4)),
+            f(d.p, 5),
+            d.permutations.to_string(),
+        ]);
+    }
     let p_max = pairs.first().map_or(0.05, |p| p.base.leaving.p_max);
     let bins = 20usize;
     let width = p_max / bins as f64;
@@ -133,12 +169,30 @@ pub fn allocation(e: &E2<'_>) -> (Section, Allocation) {
     let allocation = Section {
         id: "e2-allocation".into(),
         title: "E2 — Task allocation".into(),
-        paragraphs: vec![format!(
-            "At {duration:.0} s, {below} of {} robot observations in the base runs ({:.0} %) have P_l at or below {FORAGER_BOUNDARY} (loafers); {split} of {n} pairs contain both a forager and a loafer.",
-            all_final.len(),
-            100.0 * share
-        )],
-        tables: vec![alloc, over, pl_final],
+        paragraphs: vec![
+            format!(
+                "At {duration:.0} s, {below} of {} robot observations in the base runs ({:.0} %{}) have P_l at or below {FORAGER_BOUNDARY} (loafers); {split} of {n} pairs contain both a forager and a loafer.",
+                all_final.len(),
+                100.0 * share,
+                share_ci.map_or(String::new(), |(a, b)| format!(
+                    ", Wilson 95 % interval {:.0}–{:.0} %, which treats the robots of a pair as independent",
+                    100.0 * a,
+                    100.0 * b
+                ))
+            ),
+            match &division {
+                Some(d) => format!(
+                    "Division within colonies: the robots of one colony end {} from one another than robots of different colonies — W/S² = {:.3}{} over {} colonies, permutation p = {:.4}. The test deals the same robots to colonies at random: whole colonies ending alike (all foragers in one, all loafers in another) give W/S² below 1 even though the pooled P_l are bimodal, and robots whose fate does not depend on their colony give 1; only a division inside the colonies, where one robot's foraging goes with another's loafing, lifts it above 1.",
+                    if d.ratio >= 1.0 { "more different" } else { "less different" },
+                    d.ratio,
+                    d.ci.map_or(String::new(), |(a, b)| format!(" (95 % interval {a:.3}–{b:.3})")),
+                    d.colonies,
+                    d.p
+                ),
+                None => "Division within colonies: no test (fewer than two colonies of two robots, or every robot ended with the same P_l).".into(),
+            },
+        ],
+        tables: vec![alloc, div_t, over, pl_final],
         figures: vec![Figure {
             name: "e2_allocation".into(),
             caption: format!(
@@ -148,5 +202,14 @@ pub fn allocation(e: &E2<'_>) -> (Section, Allocation) {
             columns: 2,
         }],
     };
-    (allocation, Allocation { split_pairs: split, loafer_share: share, per_robot })
+    (
+        allocation,
+        Allocation {
+            split_pairs: split,
+            loafer_share: share,
+            loafers: (below as u64, all_final.len() as u64),
+            division,
+            per_robot,
+        },
+    )
 }

@@ -13,12 +13,18 @@ pub struct Efficiency {
     pub final_sign: stats::SignTest,
     /// Mean final ν of base and control runs, prey per robot-hour.
     pub final_nu: (f64, f64),
+    /// Bootstrap 95 % intervals over pairs of the mean final ν, base and control, and of
+    /// their ratio.
+    pub final_nu_ci: [Option<(f64, f64)>; 3],
     /// First time from which base ν exceeds control ν significantly at 95 %.
     pub significant_from_s: Option<f64>,
 }
 
-/// The efficiency section.
-pub fn efficiency(e: &E2<'_>) -> (Section, Efficiency) {
+/// Bootstrap resamples of the final ν's intervals.
+const RESAMPLES: u32 = 2000;
+
+/// The efficiency section; `seed` seeds the bootstrap of the final ν's intervals.
+pub fn efficiency(e: &E2<'_>, seed: u64) -> (Section, Efficiency) {
     let (pairs, duration, n) = (e.pairs, e.duration, e.pairs.len());
     let (grid, tgrid, base_c, ctrl_c) = (&e.grid, &e.tgrid, &e.base, &e.control);
     let nu_b: Vec<Vec<Option<f64>>> = base_c.iter().map(|c| c.nu_per_hour()).collect();
@@ -74,6 +80,20 @@ pub fn efficiency(e: &E2<'_>) -> (Section, Efficiency) {
     let fb: Vec<f64> = final_b.iter().flatten().copied().collect();
     let fc: Vec<f64> = final_c.iter().flatten().copied().collect();
     let (mfb, mfc) = (stats::mean(&fb), stats::mean(&fc));
+    // Resampling pairs keeps each pair's base and control together.
+    let mean_of = |v: &[Option<f64>], draw: &[usize]| {
+        let x: Vec<f64> = draw.iter().filter_map(|&i| v[i]).collect();
+        (!x.is_empty()).then(|| stats::mean(&x))
+    };
+    let ci = [
+        stats::bootstrap95(n, RESAMPLES, seed, 1, |d| mean_of(&final_b, d)),
+        stats::bootstrap95(n, RESAMPLES, seed, 2, |d| mean_of(&final_c, d)),
+        stats::bootstrap95(n, RESAMPLES, seed, 3, |d| Some(mean_of(&final_b, d)? / mean_of(&final_c, d)?)),
+    ];
+    let interval = |c: Option<(f64, f64)>, digits: usize| match c {
+        Some((a, b)) => format!(" (95 % CI {a:.digits$}–{b:.digits$})"),
+        None => String::new(),
+    };
     let mut final_table = Table::new(
         "e2_nu_final",
         &format!("ν at {duration:.0} s in each pair, prey per robot-hour, and the ratio base/control."),
@@ -89,6 +109,22 @@ pub fn efficiency(e: &E2<'_>) -> (Section, Efficiency) {
         final_table.push(vec![(i + 1).to_string(), team.join(" "), opt(final_b[i], 3), opt(final_c[i], 3), ratio]);
     }
     final_table.push(vec!["mean".into(), String::new(), f(mfb, 3), f(mfc, 3), f(mfb / mfc, 3)]);
+    let mut ci_table = Table::new(
+        "e2_nu_final_ci",
+        &format!(
+            "Mean ν at {duration:.0} s of each setup and their ratio, with percentile bootstrap 95 % intervals over pairs ({RESAMPLES} resamples of the pairs, seeded by the master seed)."
+        ),
+        &["quantity", "value", "ci_low", "ci_high"],
+        true,
+    );
+    for (name, v, c) in [("base_nu", mfb, ci[0]), ("control_nu", mfc, ci[1]), ("ratio", mfb / mfc, ci[2])] {
+        ci_table.push(vec![
+            name.into(),
+            f(v, 4),
+            c.map_or(String::new(), |c| f(c.0, 4)),
+            c.map_or(String::new(), |c| f(c.1, 4)),
+        ]);
+    }
     let ymax = bb.iter().chain(&bc).map(|x| x.2).fold(0.0, f64::max).max(0.1) * 1.1;
     let mut nu_plot = Plot::new(
         "Efficiency ν over time",
@@ -117,8 +153,11 @@ pub fn efficiency(e: &E2<'_>) -> (Section, Efficiency) {
         "{n} pairs of runs of {duration:.0} s. In each pair the base run uses VDR and the control run a constant P_l = 1; both have the same four robots of the pool and replay exactly the same prey (common random numbers). ν is computed from the logs: prey retrieved by t over the colony duty time by t (the sum over robots of the time from each exit to the next retrieval or timeout, a trip under way counted up to t)."
     )];
     eff_par.push(format!(
-        "At {duration:.0} s: mean ν {mfb:.3} (base) against {mfc:.3} (control) prey per robot-hour, a ratio of {:.2}; base higher in {} pairs, control in {}, {} ties; one-sided sign test p = {:.4}. {}",
+        "At {duration:.0} s: mean ν {mfb:.3}{} (base) against {mfc:.3}{} (control) prey per robot-hour, a ratio of {:.3}{}; base higher in {} pairs, control in {}, {} ties; one-sided sign test p = {:.4}. {}",
+        interval(ci[0], 3),
+        interval(ci[1], 3),
         mfb / mfc,
+        interval(ci[2], 3),
         final_sign.positive,
         final_sign.negative,
         final_sign.ties,
@@ -135,7 +174,7 @@ pub fn efficiency(e: &E2<'_>) -> (Section, Efficiency) {
         id: "e2-efficiency".into(),
         title: "E2 — Efficiency".into(),
         paragraphs: eff_par,
-        tables: vec![final_table, nu_table],
+        tables: vec![ci_table, final_table, nu_table],
         figures: vec![Figure {
             name: "e2_nu".into(),
             caption: "Left: ν(t), mean over pairs (lines) ± one standard deviation (bands), base (VDR) against control (P_l = 1). Right: p-value of the one-sided exact sign test at each time; the dashed line marks 0.05.".into(),
@@ -143,5 +182,5 @@ pub fn efficiency(e: &E2<'_>) -> (Section, Efficiency) {
             columns: 2,
         }],
     };
-    (efficiency, Efficiency { final_sign, final_nu: (mfb, mfc), significant_from_s: from })
+    (efficiency, Efficiency { final_sign, final_nu: (mfb, mfc), final_nu_ci: ci, significant_from_s: from })
 }

@@ -67,6 +67,9 @@ pub struct E2Findings {
     pub final_sign: stats::SignTest,
     /// Mean final ν of base and control runs, prey per robot-hour.
     pub final_nu: (f64, f64),
+    /// Bootstrap 95 % intervals over pairs of the mean final ν, base and control, and of
+    /// their ratio.
+    pub final_nu_ci: [Option<(f64, f64)>; 3],
     /// First time from which base ν exceeds control ν significantly at 95 %.
     pub significant_from_s: Option<f64>,
     /// Pairs whose base run has at least one forager and one loafer.
@@ -75,6 +78,10 @@ pub struct E2Findings {
     pub pairs: usize,
     /// Share of final P_l observations below the boundary.
     pub loafer_share: f64,
+    /// Final P_l observations at or below the boundary, and in all.
+    pub loafers: (u64, u64),
+    /// The test of division within colonies on the base runs' final P_l.
+    pub division: Option<stats::DivisionTest>,
     /// χ² test of homogeneity of the forager probability over the pool.
     pub chi2: stats::ChiSquare,
     /// Permutation test on prey retrieved, base minus control.
@@ -127,21 +134,24 @@ impl<'a> E2<'a> {
 
 /// E2: efficiency, performance, activity, task allocation and individual capabilities, in
 /// that order, and the findings the hypotheses are judged on. `seed` seeds the Monte Carlo
-/// permutation test when there are too many pairs to enumerate.
+/// permutation tests and the bootstrap intervals.
 pub fn e2(pairs: &[Pair<'_>], seed: u64) -> (Vec<Section>, E2Findings) {
     let e = E2::new(pairs);
-    let (efficiency, eff) = efficiency::efficiency(&e);
+    let (efficiency, eff) = efficiency::efficiency(&e, seed);
     let (performance, perf) = performance::performance(&e, seed);
     let (activity, act) = activity::activity(&e);
-    let (allocation, alloc) = allocation::allocation(&e);
+    let (allocation, alloc) = allocation::allocation(&e, seed);
     let (individuals, chi) = individuals::individuals(&alloc.per_robot);
     let findings = E2Findings {
         final_sign: eff.final_sign,
         final_nu: eff.final_nu,
+        final_nu_ci: eff.final_nu_ci,
         significant_from_s: eff.significant_from_s,
         split_pairs: alloc.split_pairs,
         pairs: pairs.len(),
         loafer_share: alloc.loafer_share,
+        loafers: alloc.loafers,
+        division: alloc.division,
         chi2: chi,
         performance: perf.test,
         retrieved: perf.retrieved,
