@@ -57,12 +57,15 @@ def _table(text, pyarrow):
 
 def run(preset_or_path, seed=None, set=None, pyarrow=False):
     """Runs one experiment (a preset's name or a configuration file's path) and returns
-    ``{"events", "timeseries", "summary"}``: the same numbers ``preyswarm run`` writes.
-    ``set`` is a dict of configuration keys to values (or a list of ``key=value``)."""
-    events, timeseries, summary = _preyswarm.run(str(preset_or_path), seed, _sets(set))
+    ``{"events", "timeseries", "robots", "summary"}``: the same numbers ``preyswarm run``
+    writes. ``robots`` is the long form, one row per robot per second (``time_s``,
+    ``robot``, ``state``, ``p_leave``), which concatenates across runs whatever their
+    teams. ``set`` is a dict of configuration keys to values (or a list of ``key=value``)."""
+    events, timeseries, robots, summary = _preyswarm.run(str(preset_or_path), seed, _sets(set))
     return {
         "events": _table(events, pyarrow),
         "timeseries": _table(timeseries, pyarrow),
+        "robots": _table(robots, pyarrow),
         "summary": json.loads(summary),
     }
 
@@ -75,8 +78,8 @@ def sweep(plan, out, resume=False, threads=None, pyarrow=False):
 
 
 def read(path, pyarrow=False):
-    """Reads any preyswarm directory: a run's (``events``, ``timeseries``, ``summary``,
-    ``manifest``), a sweep's (``results`` from Parquet, ``summary``, ``manifest``), or a
+    """Reads any preyswarm directory: a run's (``events``, ``timeseries``, ``robots`` from
+    ``robot_timeseries.csv``, ``summary``, ``manifest``), a sweep's (``results`` from Parquet, ``summary``, ``manifest``), or a
     report's (every table under ``tables/`` by name, ``manifest``)."""
     path = os.fspath(path)
     join = lambda *p: os.path.join(path, *p)  # noqa: E731
@@ -97,6 +100,8 @@ def read(path, pyarrow=False):
         out = {"events": _table(open(join("events.csv"), encoding="utf-8-sig").read(), pyarrow)}
         if os.path.exists(join("timeseries.csv")):
             out["timeseries"] = _table(open(join("timeseries.csv")).read(), pyarrow)
+        if os.path.exists(join("robot_timeseries.csv")):
+            out["robots"] = _table(open(join("robot_timeseries.csv")).read(), pyarrow)
         if os.path.exists(join("summary.json")):
             out["summary"] = json.load(open(join("summary.json")))
         out["manifest"] = manifest

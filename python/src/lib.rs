@@ -19,7 +19,7 @@ fn load(preset_or_path: &str, sets: &[String]) -> PyResult<Loaded> {
 }
 
 /// Runs one experiment and returns its files' texts: (events.csv, timeseries.csv,
-/// summary.json), the same bytes `preyswarm run` writes.
+/// robot_timeseries.csv, summary.json), the same bytes `preyswarm run` writes.
 #[pyfunction]
 #[pyo3(signature = (preset_or_path, seed=None, sets=Vec::new()))]
 fn run(
@@ -27,17 +27,18 @@ fn run(
     preset_or_path: &str,
     seed: Option<u64>,
     sets: Vec<String>,
-) -> PyResult<(String, String, String)> {
+) -> PyResult<(String, String, String, String)> {
     let loaded = load(preset_or_path, &sets)?;
     let seed = seed.unwrap_or(loaded.config.run.seed);
     let result = py
         .detach(|| run_sim(&loaded.config, seed, RunOptions::default()))
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let events = output::events_csv(&result);
-    let timeseries =
-        preyswarm_sim::timeseries::timeseries_csv(&result.timeseries, result.robots.iter().map(|r| r.name.as_str()));
+    let names = || result.robots.iter().map(|r| r.name.as_str());
+    let timeseries = preyswarm_sim::timeseries::timeseries_csv(&result.timeseries, names());
+    let robots = preyswarm_sim::timeseries::robot_timeseries_csv(&result.timeseries, names());
     let summary = serde_json::to_string_pretty(&output::summary_json(&result)).expect("JSON serialises");
-    Ok((events, timeseries, summary))
+    Ok((events, timeseries, robots, summary))
 }
 
 /// Runs the sweep of the plan file `plan` into `out` (resuming what is there with

@@ -25,10 +25,21 @@ def test_a_run_is_the_cli_run_of_the_same_seed(tmp_path):
     on_disk = preyswarm.read(tmp_path / "r")
     pd.testing.assert_frame_equal(r["events"], on_disk["events"])
     pd.testing.assert_frame_equal(r["timeseries"], on_disk["timeseries"])
+    pd.testing.assert_frame_equal(r["robots"], on_disk["robots"])
     assert r["summary"] == on_disk["summary"]
+    # The long form pivots back to the wide table's P_l columns, and counts its states.
+    wide = r["robots"].pivot(index="time_s", columns="robot", values="p_leave")
+    for name in wide.columns:
+        assert (wide[name].to_numpy() == r["timeseries"][f"pl_{name}"].to_numpy()).all()
+    counts = r["robots"].groupby(["time_s", "state"]).size().unstack(fill_value=0)
+    assert (counts["rest"].to_numpy() == r["timeseries"]["rest"].to_numpy()).all()
     assert on_disk["manifest"]["seed"] == 7
     assert r["timeseries"]["time_s"].dtype.kind == "i" and r["timeseries"]["nu"].dtype.kind == "f"
     assert pd.api.types.is_string_dtype(r["events"]["robot"])
+    # Runs of different teams concatenate in the long form.
+    other = preyswarm.run("thesis-efficiency", seed=8, set={"colony.robots": 3, "run.duration": 100})
+    both = pd.concat([r["robots"].assign(run=1), other["robots"].assign(run=2)])
+    assert set(both.groupby("run")["robot"].nunique()) == {6, 3}
 
 
 def test_overrides_of_every_kind_and_bad_ones_refused():

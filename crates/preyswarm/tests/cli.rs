@@ -73,6 +73,26 @@ fn run_writes_a_complete_run_directory() {
     );
     assert_eq!(ts.lines().count(), 2402);
     assert!(ts.lines().skip(1).all(|l| l.split(',').count() == 16));
+    // The long form holds the same colony: each second's states counted, and each robot's
+    // P_l, are the wide table's.
+    let long = text(&dir.join("robot_timeseries.csv"));
+    let mut long_lines = long.lines();
+    assert_eq!(long_lines.next(), Some("time_s,robot,state,p_leave"));
+    let long_rows: Vec<Vec<&str>> = long_lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(long_rows.len(), 4 * 2401);
+    let states = ["rest", "search", "retrieve", "deposit", "give_up"];
+    for (k, wide) in ts.lines().skip(1).enumerate() {
+        let w: Vec<&str> = wide.split(',').collect();
+        let these = &long_rows[4 * k..4 * k + 4];
+        for (j, r) in these.iter().enumerate() {
+            assert_eq!((r[0], r[1]), (w[0], format!("Mind{}", j + 1).as_str()), "second {k}");
+            assert_eq!(r[3], w[12 + j], "second {k}: P_l of {}", r[1]);
+        }
+        for (i, s) in states.iter().enumerate() {
+            let n = these.iter().filter(|r| r[2] == *s).count();
+            assert_eq!(n.to_string(), w[1 + i], "second {k}: robots in {s}");
+        }
+    }
     let summary: serde_json::Value = serde_json::from_str(&text(&dir.join("summary.json"))).unwrap();
     assert_eq!(summary["seed"], 3);
     assert_eq!(summary["robots"].as_array().unwrap().len(), 4);
@@ -90,7 +110,7 @@ fn run_writes_a_complete_run_directory() {
     // Nothing half-written is left behind.
     let names: Vec<String> =
         std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-    assert_eq!(names.len(), 4, "{names:?}");
+    assert_eq!(names.len(), 5, "{names:?}");
 }
 
 #[test]

@@ -56,6 +56,15 @@ pub enum Item {
         /// Colour.
         color: String,
     },
+    /// Vertical interval bars with caps: (x, low, high), such as 95 % confidence intervals.
+    Intervals {
+        /// Legend entry.
+        label: Option<String>,
+        /// The intervals.
+        intervals: Vec<(f64, f64, f64)>,
+        /// Colour.
+        color: String,
+    },
     /// A vertical reference line.
     VLine {
         /// Legend entry.
@@ -228,7 +237,11 @@ impl Frame {
 impl Plot {
     fn draw(&self, out: &mut String, ox: f64, oy: f64, id: usize) {
         let _ = write!(out, r#"<g transform="translate(0,{oy:.1})">"#);
-        let fr = Frame { ox, pw: W - L - R, ph: H - T - B, x: self.x, y: self.y };
+        let mut fr = Frame { ox, pw: W - L - R, ph: H - T - B, x: self.x, y: self.y };
+        let legend = self.legend();
+        if !legend.is_empty() {
+            fr.y = self.drawn_y(&fr, legend_size(&legend));
+        }
         self.draw_axes(out, &fr);
         let _ = write!(
             out,
@@ -243,7 +256,7 @@ impl Plot {
         }
         out.push_str("</g>");
         if !legend.is_empty() {
-            draw_legend(out, &legend, &fr);
+            draw_legend(out, &legend, &fr, &self.items);
         }
         out.push_str("</g>");
     }
@@ -382,6 +395,22 @@ fn draw_item(out: &mut String, item: &Item, fr: &Frame, legend: &mut Legend) {
                 legend.push((l.clone(), color.clone(), Key::Point));
             }
         }
+        Item::Intervals { label, intervals, color } => {
+            for &(x, lo, hi) in intervals {
+                let (x, a, b) = (sx(x), sy(lo), sy(hi));
+                let _ = write!(
+                    out,
+                    r##"<path d="M{x:.2},{a:.2}L{x:.2},{b:.2}M{:.2},{a:.2}L{:.2},{a:.2}M{:.2},{b:.2}L{:.2},{b:.2}" stroke="{color}" stroke-width="1.5" fill="none"/>"##,
+                    x - 4.0,
+                    x + 4.0,
+                    x - 4.0,
+                    x + 4.0
+                );
+            }
+            if let Some(l) = label {
+                legend.push((l.clone(), color.clone(), Key::Line));
+            }
+        }
         Item::VLine { label, x, color } => {
             let _ = write!(
                 out,
@@ -408,15 +437,177 @@ fn draw_item(out: &mut String, item: &Item, fr: &Frame, legend: &mut Legend) {
     }
 }
 
-/// The legend box in the panel's top right corner.
-fn draw_legend(out: &mut String, legend: &Legend, fr: &Frame) {
-    let (ox, pw) = (fr.ox, fr.pw);
+/// A rectangle in figure coordinates: x, y, width, height.
+pub type Rect = (f64, f64, f64, f64);
+
+/// The size of a legend box.
+fn legend_size(legend: &Legend) -> (f64, f64) {
     let width = legend.iter().map(|l| l.0.chars().count()).max().unwrap_or(0) as f64 * 6.6 + 40.0;
-    let (lx, ly) = (ox + L + pw - width - 8.0, T + 8.0);
+    (width, legend.len() as f64 * 18.0 + 6.0)
+}
+
+/// Points along everything `item` draws, in figure coordinates, inside the plotting area:
+/// what a legend must not hide. Lines and bands are sampled every few pixels, bars over
+/// their area.
+fn footprint(item: &Item, fr: &Frame, out: &mut Vec<(f64, f64)>) {
+    let inside = |p: (f64, f64)| p.0 >= fr.ox + L && p.0 <= fr.ox + L + fr.pw && p.1 >= T && p.1 <= T + fr.ph;
+    let segment = |a: (f64, f64), b: (f64, f64), out: &mut Vec<(f64, f64)>| {
+        let n = (((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt() / 3.0).ceil().clamp(1.0, 2000.0) as usize;
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            let p = (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1));
+            if inside(p) {
+                out.push(p);
+            }
+        }
+    };
+    let (sx, sy) = (|x: f64| fr.sx(x), |y: f64| fr.sy(y));
+    match item {
+        Item::Line { points, step, .. } => {
+            for w in points.windows(2) {
+                let (a, b) = ((sx(w[0].0), sy(w[0].1)), (sx(w[1].0), sy(w[1].1)));
+                if *step {
+                    segment(a, (b.0, a.1), out);
+                    segment((b.0, a.1), b, out);
+                } else {
+                    segment(a, b, out);
+                }
+            }
+            if let [p] = points.as_slice() {
+                segment((sx(p.0), sy(p.1)), (sx(p.0), sy(p.1)), out);
+            }
+        }
+        Item::Band { points, .. } => {
+            for &(x, lo, hi) in points {
+                segment((sx(x), sy(lo)), (sx(x), sy(hi)), out);
+            }
+        }
+        Item::Bars { bars, .. } => {
+            for &(a, b, h) in bars {
+                let (xa, xb) = (sx(a), sx(b));
+                let (ya, yb) = (sy(h.max(fr.y.0)), sy(0f64.max(fr.y.0)));
+                let mut x = xa;
+                while x <= xb {
+                    segment((x, ya), (x, yb), out);
+                    x += 3.0;
+                }
+                segment((xb, ya), (xb, yb), out);
+            }
+        }
+        Item::Points { points, .. } => {
+            for &(x, y) in points {
+                let (x, y) = (sx(x), sy(y));
+                segment((x - 3.2, y), (x + 3.2, y), out);
+                segment((x, y - 3.2), (x, y + 3.2), out);
+            }
+        }
+        Item::Intervals { intervals, .. } => {
+            for &(x, lo, hi) in intervals {
+                segment((sx(x), sy(lo)), (sx(x), sy(hi)), out);
+            }
+        }
+        Item::VLine { x, .. } => segment((sx(*x), T), (sx(*x), T + fr.ph), out),
+        Item::HLine { y, .. } => segment((fr.ox + L, sy(*y)), (fr.ox + L + fr.pw, sy(*y)), out),
+    }
+}
+
+/// How many of `points` fall in `r`, grown by a margin of 2 px.
+fn covered(points: &[(f64, f64)], r: Rect) -> usize {
+    points
+        .iter()
+        .filter(|p| p.0 >= r.0 - 2.0 && p.0 <= r.0 + r.2 + 2.0 && p.1 >= r.1 - 2.0 && p.1 <= r.1 + r.3 + 2.0)
+        .count()
+}
+
+/// Where a legend of `size` goes in the plotting area of `fr`: the first of the corners and
+/// edge midpoints (top right first) that hides none of `points`, or else the one that
+/// hides fewest.
+fn legend_place(size: (f64, f64), fr: &Frame, points: &[(f64, f64)]) -> (Rect, usize) {
+    let (w, h) = size;
+    let (left, right) = (fr.ox + L + 8.0, fr.ox + L + fr.pw - w - 8.0);
+    let (top, bottom) = (T + 8.0, T + fr.ph - h - 8.0);
+    let (mid_x, mid_y) = ((left + right) / 2.0, (top + bottom) / 2.0);
+    let spots = [
+        (right, top),
+        (left, top),
+        (mid_x, top),
+        (right, bottom),
+        (left, bottom),
+        (mid_x, bottom),
+        (right, mid_y),
+        (left, mid_y),
+    ];
+    let mut best = ((right, top, w, h), usize::MAX);
+    for (x, y) in spots {
+        let r = (x, y, w, h);
+        let n = covered(points, r);
+        if n < best.1 {
+            best = (r, n);
+        }
+        if n == 0 {
+            break;
+        }
+    }
+    best
+}
+
+impl Plot {
+    /// The legend's entries, as drawing adds them.
+    fn legend(&self) -> Legend {
+        let mut legend = Legend::new();
+        let fr = Frame { ox: 0.0, pw: W - L - R, ph: H - T - B, x: self.x, y: self.y };
+        let mut sink = String::new();
+        for item in &self.items {
+            draw_item(&mut sink, item, &fr, &mut legend);
+        }
+        legend
+    }
+
+    /// The y range the panel is drawn with: its own, or, when every place for the legend
+    /// would hide data, one with headroom above the data for it.
+    fn drawn_y(&self, fr: &Frame, size: (f64, f64)) -> (f64, f64) {
+        let mut points = Vec::new();
+        for item in &self.items {
+            footprint(item, fr, &mut points);
+        }
+        if legend_place(size, fr, &points).1 == 0 {
+            return self.y;
+        }
+        let (y0, y1) = self.y;
+        let room = (size.1 + 16.0) / fr.ph;
+        (y0, y0 + (y1 - y0) / (1.0 - room).max(0.2))
+    }
+
+    /// The legend's box on the panel as drawn alone (its frame at x = 0), and how many
+    /// sampled points of the data it hides; `None` without a legend. For tests of the
+    /// figures: it should hide none.
+    pub fn legend_box(&self) -> Option<(Rect, usize)> {
+        let legend = self.legend();
+        if legend.is_empty() {
+            return None;
+        }
+        let size = legend_size(&legend);
+        let mut fr = Frame { ox: 0.0, pw: W - L - R, ph: H - T - B, x: self.x, y: self.y };
+        fr.y = self.drawn_y(&fr, size);
+        let mut points = Vec::new();
+        for item in &self.items {
+            footprint(item, &fr, &mut points);
+        }
+        Some(legend_place(size, &fr, &points))
+    }
+}
+
+/// The legend box where it hides the least of the data.
+fn draw_legend(out: &mut String, legend: &Legend, fr: &Frame, items: &[Item]) {
+    let size = legend_size(legend);
+    let mut points = Vec::new();
+    for item in items {
+        footprint(item, fr, &mut points);
+    }
+    let ((lx, ly, width, height), _) = legend_place(size, fr, &points);
     let _ = write!(
         out,
-        r##"<rect x="{lx:.1}" y="{ly:.1}" width="{width:.1}" height="{:.1}" fill="white" fill-opacity="0.88" stroke="#bbb"/>"##,
-        legend.len() as f64 * 18.0 + 6.0
+        r##"<rect x="{lx:.1}" y="{ly:.1}" width="{width:.1}" height="{height:.1}" fill="white" fill-opacity="0.88" stroke="#bbb"/>"##
     );
     for (k, (label, color, kind)) in legend.iter().enumerate() {
         let y = ly + 15.0 + k as f64 * 18.0;
@@ -511,6 +702,50 @@ pub fn render_grid(panels: &[Plot], columns: usize) -> Rendered {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The legend rectangle an SVG of one panel draws (the first white box).
+    fn drawn_legend(svg: &str) -> (f64, f64) {
+        let at = svg.find(r#"fill="white" fill-opacity="0.88""#).expect("a legend box");
+        let rect = &svg[svg[..at].rfind("<rect").unwrap()..at];
+        let num = |k: &str| -> f64 {
+            let i = rect.find(&format!("{k}=\"")).unwrap() + k.len() + 2;
+            rect[i..].split('"').next().unwrap().parse().unwrap()
+        };
+        (num("x"), num("y"))
+    }
+
+    #[test]
+    fn the_legend_goes_where_it_hides_no_data_and_the_drawing_puts_it_there() {
+        // A rising line fills the top right: the legend moves to the top left.
+        let rising =
+            Plot::new("p", "x", "y", (0.0, 1.0), (0.0, 1.0)).with(line("a", vec![(0.0, 0.0), (1.0, 1.0)], "#000"));
+        let ((x, y, _, _), hidden) = rising.legend_box().unwrap();
+        assert_eq!(hidden, 0);
+        assert!(x < L + 20.0 && y < T + 20.0, "top left: {x} {y}");
+        assert_eq!(drawn_legend(&svg(&[rising])), ((x * 10.0).round() / 10.0, (y * 10.0).round() / 10.0));
+        // A falling one leaves the top right free, where legends go first.
+        let falling =
+            Plot::new("p", "x", "y", (0.0, 1.0), (0.0, 1.0)).with(line("a", vec![(0.0, 1.0), (1.0, 0.0)], "#000"));
+        let ((x, _, _, _), hidden) = falling.legend_box().unwrap();
+        assert!(hidden == 0 && x > W / 2.0, "{x}");
+        // Bars over the whole panel leave no free place: the y range grows to make room
+        // above them, and the legend hides nothing.
+        let bars = (0..20).map(|k| (k as f64 / 20.0, (k + 1) as f64 / 20.0, 0.95)).collect();
+        let full = Plot::new("p", "x", "y", (0.0, 1.0), (0.0, 1.0)).with(Item::Bars {
+            label: Some("b".into()),
+            bars,
+            color: "#000".into(),
+        });
+        let (_, hidden) = full.legend_box().unwrap();
+        assert_eq!(hidden, 0, "headroom made");
+        let fr = Frame { ox: 0.0, pw: W - L - R, ph: H - T - B, x: full.x, y: full.y };
+        let top = full.drawn_y(&fr, legend_size(&full.legend())).1;
+        assert!(top > 1.05, "the y axis reaches above the data: {top}");
+        // Without a label there is no legend.
+        let bare =
+            Plot::new("p", "x", "y", (0.0, 1.0), (0.0, 1.0)).with(line("", vec![(0.0, 0.0), (1.0, 1.0)], "#000"));
+        assert_eq!(bare.legend_box(), None);
+    }
 
     #[test]
     fn ticks_are_round_numbers_inside_the_range() {

@@ -13,7 +13,8 @@ use serde_json::json;
 use std::path::Path;
 
 /// The files of a run directory, in the order they are written.
-pub const RUN_FILES: [&str; 4] = ["events.csv", "timeseries.csv", "summary.json", "manifest.json"];
+pub const RUN_FILES: [&str; 5] =
+    ["events.csv", "timeseries.csv", "robot_timeseries.csv", "summary.json", "manifest.json"];
 
 /// `events.csv`: one row per logged event.
 pub fn events_csv(result: &RunResult) -> String {
@@ -91,19 +92,28 @@ pub fn write_files<'a>(
 
 /// Writes a whole run directory (with `trajectory.bin` when the run was recorded).
 pub fn write_run(dir: &Path, existing: Existing<'_>, loaded: &Loaded, result: &RunResult) -> Result<(), OutDirError> {
-    let timeseries = timeseries_csv(&result.timeseries, result.robots.iter().map(|r| r.name.as_str()));
-    let files = run_files(loaded, result, Some(timeseries));
+    let names = || result.robots.iter().map(|r| r.name.as_str());
+    let timeseries = timeseries_csv(&result.timeseries, names());
+    let long = crate::timeseries::robot_timeseries_csv(&result.timeseries, names());
+    let files = run_files(loaded, result, Some((timeseries, long)));
     write_files(dir, existing, files.iter().map(|(n, b)| (*n, b.as_slice())))
 }
 
-/// The files of a run directory, in writing order: `events.csv`, `timeseries.csv` (if
-/// given: [`run_into`] streams it itself), `summary.json`, `manifest.json`, and
-/// `trajectory.bin` when the run was recorded.
-fn run_files(loaded: &Loaded, result: &RunResult, timeseries: Option<String>) -> Vec<(&'static str, Vec<u8>)> {
+/// The files of a run directory, in writing order: `events.csv`, `timeseries.csv` and
+/// `robot_timeseries.csv` (if given: [`run_into`] streams them itself), `summary.json`,
+/// `manifest.json`, and `trajectory.bin` when the run was recorded.
+fn run_files(
+    loaded: &Loaded,
+    result: &RunResult,
+    timeseries: Option<(String, String)>,
+) -> Vec<(&'static str, Vec<u8>)> {
     let mut files = vec![(RUN_FILES[0], events_csv(result).into_bytes())];
-    files.extend(timeseries.map(|t| (RUN_FILES[1], t.into_bytes())));
-    files.push((RUN_FILES[2], pretty(&summary_json(result))));
-    files.push((RUN_FILES[3], pretty(&manifest_json(loaded, result.seed))));
+    if let Some((wide, long)) = timeseries {
+        files.push((RUN_FILES[1], wide.into_bytes()));
+        files.push((RUN_FILES[2], long.into_bytes()));
+    }
+    files.push((RUN_FILES[3], pretty(&summary_json(result))));
+    files.push((RUN_FILES[4], pretty(&manifest_json(loaded, result.seed))));
     files.extend(result.trajectory.clone().map(|t| ("trajectory.bin", t)));
     files
 }
@@ -144,7 +154,7 @@ pub fn run_into(
     progress: bool,
 ) -> Result<RunResult, RunIntoError> {
     use crate::progress::Progress;
-    use crate::timeseries::{TimeseriesWriter, read_row, write_row};
+    use crate::timeseries::{RobotTimeseriesWriter, TimeseriesWriter, read_row, write_row};
     use std::io::{BufReader, BufWriter, Write as _};
     let staging = crate::outdir::Staging::begin(dir, existing).map_err(RunIntoError::Out)?;
     let io = |p: &Path| {
@@ -176,14 +186,18 @@ pub fn run_into(
     drop(rows);
     let path = staging.path().join(RUN_FILES[1]);
     let file = std::fs::File::create(&path).map_err(io(&path))?;
-    let names = result.robots.iter().map(|r| r.name.as_str());
-    let mut out = TimeseriesWriter::new(BufWriter::new(file), names).map_err(io(&path))?;
+    let names = || result.robots.iter().map(|r| r.name.as_str());
+    let mut out = TimeseriesWriter::new(BufWriter::new(file), names()).map_err(io(&path))?;
+    let long_path = staging.path().join(RUN_FILES[2]);
+    let file = std::fs::File::create(&long_path).map_err(io(&long_path))?;
+    let mut long = RobotTimeseriesWriter::new(BufWriter::new(file), names()).map_err(io(&long_path))?;
     let mut input = BufReader::new(std::fs::File::open(&scratch).map_err(io(&scratch))?);
     let mut fill = crate::run::RowFiller::new(&result);
     let rows_bar = Progress::counted("write", result.duration_s.floor() as u64 + 1, "rows", !progress);
     while let Some(mut row) = read_row(&mut input, result.robots.len()).map_err(io(&scratch))? {
         fill.fill(&mut row);
         out.row(&row).map_err(io(&path))?;
+        long.row(&row).map_err(io(&long_path))?;
         if row.time_s % 1024 == 0 {
             rows_bar.set(row.time_s as u64 + 1);
         }
@@ -191,6 +205,8 @@ pub fn run_into(
     rows_bar.finish();
     let file = out.finish().and_then(|w| w.into_inner().map_err(|e| e.into_error())).map_err(io(&path))?;
     file.sync_all().map_err(io(&path))?;
+    let file = long.finish().and_then(|w| w.into_inner().map_err(|e| e.into_error())).map_err(io(&long_path))?;
+    file.sync_all().map_err(io(&long_path))?;
     std::fs::remove_file(&scratch).map_err(io(&scratch))?;
     let files = run_files(loaded, &result, None);
     staging.write(files.iter().map(|(n, b)| (*n, b.as_slice()))).map_err(RunIntoError::Out)?;

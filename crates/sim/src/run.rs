@@ -190,7 +190,7 @@ pub const MAX_TIMESERIES_BYTES: f64 = 1e9;
 pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult, RunError> {
     if options.timeseries {
         // One row per second: its counts, and a P_l per robot.
-        let row_bytes = 88.0 + 8.0 * config.colony.robots as f64;
+        let row_bytes = 112.0 + 9.0 * config.colony.robots as f64;
         let longest = (MAX_TIMESERIES_BYTES / row_bytes).floor();
         if config.run.duration > longest {
             return Err(RunError::TooLongToHold { duration_s: config.run.duration, longest_s: longest });

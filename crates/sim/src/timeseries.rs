@@ -27,6 +27,8 @@ pub struct Row {
     pub duty_time_s: f64,
     /// Each robot's leaving probability.
     pub p_leave: Vec<f64>,
+    /// Each robot's state.
+    pub robot_states: Vec<State>,
 }
 
 impl Row {
@@ -46,6 +48,7 @@ impl Row {
             retrievals: 0,
             duty_time_s: 0.0,
             p_leave: sim.controllers.iter().map(|c| c.leaving_probability()).collect(),
+            robot_states: sim.controllers.iter().map(|c| c.state()).collect(),
         }
     }
 
@@ -112,6 +115,45 @@ impl<W: std::io::Write> TimeseriesWriter<W> {
     }
 }
 
+/// `robot_timeseries.csv` of `rows`: the long form, one line per robot per second
+/// (`time_s,robot,state,p_leave`), which a data frame reads whatever the team.
+pub fn robot_timeseries_csv<'a>(rows: &[Row], names: impl IntoIterator<Item = &'a str>) -> String {
+    let mut w = RobotTimeseriesWriter::new(Vec::new(), names).expect("writing to memory cannot fail");
+    for row in rows {
+        w.row(row).expect("writing to memory cannot fail");
+    }
+    csv_text(w.w)
+}
+
+/// Writes `robot_timeseries.csv` one row of the colony (one line per robot) at a time.
+pub struct RobotTimeseriesWriter<W: std::io::Write> {
+    w: csv::Writer<W>,
+    names: Vec<String>,
+}
+
+impl<W: std::io::Write> RobotTimeseriesWriter<W> {
+    /// A writer for the robots `names`, in the colony's order; writes the header.
+    pub fn new<'a>(out: W, names: impl IntoIterator<Item = &'a str>) -> std::io::Result<Self> {
+        let mut w = csv_writer(out);
+        w.write_record(["time_s", "robot", "state", "p_leave"])?;
+        Ok(RobotTimeseriesWriter { w, names: names.into_iter().map(String::from).collect() })
+    }
+
+    /// Writes the colony's row: one line per robot.
+    pub fn row(&mut self, row: &Row) -> std::io::Result<()> {
+        let t = row.time_s.to_string();
+        for ((name, state), p) in self.names.iter().zip(&row.robot_states).zip(&row.p_leave) {
+            self.w.write_record([t.as_str(), name, state.name(), p.to_string().as_str()])?;
+        }
+        Ok(())
+    }
+
+    /// Flushes what is buffered and gives the output back.
+    pub fn finish(self) -> std::io::Result<W> {
+        self.w.into_inner().map_err(|e| e.into_error())
+    }
+}
+
 /// Writes `row` in a fixed binary layout, for a run that streams its rows to a scratch
 /// file before their retrievals and duty time are known ([`read_row`] reads it back).
 pub fn write_row(row: &Row, w: &mut impl std::io::Write) -> std::io::Result<()> {
@@ -122,6 +164,8 @@ pub fn write_row(row: &Row, w: &mut impl std::io::Write) -> std::io::Result<()> 
     for p in &row.p_leave {
         w.write_all(&p.to_le_bytes())?;
     }
+    let states: Vec<u8> = row.robot_states.iter().map(|s| s.index() as u8).collect();
+    w.write_all(&states)?;
     Ok(())
 }
 
@@ -139,6 +183,9 @@ pub fn read_row(r: &mut impl std::io::Read, robots: usize) -> std::io::Result<Op
         r.read_exact(&mut b)?;
         p_leave.push(f64::from_le_bytes(b));
     }
+    let mut states = vec![0u8; robots];
+    r.read_exact(&mut states)?;
+    let robot_states = states.iter().map(|&k| State::ALL[(k as usize).min(State::ALL.len() - 1)]).collect();
     Ok(Some(Row {
         time_s: c(0),
         states: [c(1), c(2), c(3), c(4), c(5)],
@@ -148,6 +195,7 @@ pub fn read_row(r: &mut impl std::io::Read, robots: usize) -> std::io::Result<Op
         retrievals: 0,
         duty_time_s: 0.0,
         p_leave,
+        robot_states,
     }))
 }
 

@@ -179,76 +179,140 @@ pub fn bootstrap95(
     Some((quantile(&values, 0.025), quantile(&values, 0.975)))
 }
 
-/// The test of division within colonies: do the robots of one colony end more different
-/// from one another than robots of different colonies?
+/// The test of division within colonies: do the robots of one colony end further apart
+/// from one another than their own records elsewhere would make them?
+///
+/// Robots differ (some retrieve better, so end as foragers more often), and a colony is a
+/// set of distinct robots: both spread a colony's values without any division of labour.
+/// So the null deals each robot's values among its own runs, keeping who is in which
+/// colony: it keeps each robot's own distribution and breaks only the link between
+/// teammates' fates. A division (one robot's foraging going with another's loafing) makes
+/// teammates' values negatively correlated, and W larger than under that null.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DivisionTest {
     /// Colonies with at least two robots, the ones compared.
     pub colonies: usize,
     /// W, the mean over colonies of the sample variance of their robots' values.
     pub within: f64,
-    /// S², the sample variance of every robot's value pooled: W's expectation when robots
-    /// are dealt to colonies at random.
-    pub pooled: f64,
-    /// The effect, W / S²: above 1 the colonies divide (their robots differ more than
-    /// robots of different colonies), 1 is no relation, below 1 whole colonies end alike.
-    pub ratio: f64,
-    /// Percentile bootstrap 95 % interval of the ratio over colonies.
+    /// E₀[W], W's expectation under the null: for each colony, the mean of its robots'
+    /// own variances plus the spread of their own means, averaged over colonies.
+    pub expected: f64,
+    /// The effect ρ = 1 − W / E₀[W], the correlation between teammates' values beyond
+    /// what each robot brings: below 0 the colonies divide, 0 is no relation, above 0 whole
+    /// colonies end alike.
+    pub rho: f64,
+    /// Percentile bootstrap 95 % interval of ρ over colonies.
     pub ci: Option<(f64, f64)>,
-    /// One-sided p-value: the share of random deals of the robots to colonies (colony sizes
-    /// kept; the observed deal included) whose W is at least the observed.
+    /// One-sided p-value: the share of deals under the null (the observed one included)
+    /// whose W is at least the observed.
     pub p: f64,
     /// Deals counted, the observed one included.
     pub permutations: u64,
 }
 
-/// Mean within-group sample variance of `values` cut into consecutive groups of `sizes`.
-fn within_variance(values: &[f64], sizes: &[usize]) -> f64 {
-    let (mut at, mut sum) = (0, 0.0);
-    for &k in sizes {
-        let g = &values[at..at + k];
-        at += k;
-        let m = g.iter().sum::<f64>() / k as f64;
-        sum += g.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (k - 1) as f64;
+/// One colony's robots: (robot identity, value).
+pub type Colony = Vec<(usize, f64)>;
+
+/// Mean over `colonies` of their sample variances.
+fn within_variance(colonies: &[&Colony]) -> f64 {
+    let mut sum = 0.0;
+    for c in colonies {
+        let m = c.iter().map(|x| x.1).sum::<f64>() / c.len() as f64;
+        sum += c.iter().map(|x| (x.1 - m).powi(2)).sum::<f64>() / (c.len() - 1) as f64;
     }
-    sum / sizes.len() as f64
+    sum / colonies.len() as f64
 }
 
-/// The [`DivisionTest`] of `groups` (each colony's values; colonies of fewer than two
-/// robots are left out): `permutations` random deals and `resamples` bootstrap draws,
-/// from `seed`. `None` with fewer than two colonies to compare, or when every robot has
-/// the same value.
-pub fn division_test(groups: &[Vec<f64>], permutations: u64, resamples: u32, seed: u64) -> Option<DivisionTest> {
-    let groups: Vec<&Vec<f64>> = groups.iter().filter(|g| g.len() >= 2).collect();
-    let sizes: Vec<usize> = groups.iter().map(|g| g.len()).collect();
-    let mut values: Vec<f64> = groups.iter().flat_map(|g| g.iter().copied()).collect();
-    let pooled = sd(&values).powi(2);
-    if groups.len() < 2 || pooled.is_nan() || pooled <= 0.0 {
+/// E₀[W] of `colonies` (see [`DivisionTest::expected`]), each robot's mean and variance
+/// (over its runs, n in the denominator) taken from `colonies` themselves.
+fn expected_within(colonies: &[&Colony], robots: usize) -> f64 {
+    let mut n = vec![0.0f64; robots];
+    let (mut s1, mut s2) = (vec![0.0f64; robots], vec![0.0f64; robots]);
+    for c in colonies {
+        for &(r, v) in c.iter() {
+            n[r] += 1.0;
+            s1[r] += v;
+            s2[r] += v * v;
+        }
+    }
+    let mean = |r: usize| s1[r] / n[r];
+    let var = |r: usize| (s2[r] / n[r] - mean(r).powi(2)).max(0.0);
+    let mut sum = 0.0;
+    for c in colonies {
+        let k = c.len() as f64;
+        let m = c.iter().map(|x| mean(x.0)).sum::<f64>() / k;
+        let own = c.iter().map(|x| var(x.0)).sum::<f64>() / k;
+        let between = c.iter().map(|x| (mean(x.0) - m).powi(2)).sum::<f64>() / (k - 1.0);
+        sum += own + between;
+    }
+    sum / colonies.len() as f64
+}
+
+/// The [`DivisionTest`] of `colonies` (robot identities below `robots`; colonies of fewer
+/// than two robots are left out): `permutations` deals under the null and `resamples`
+/// bootstrap draws, from `seed`. `None` with fewer than two colonies, or when the null
+/// leaves nothing to deal (no robot whose values differ between its runs).
+pub fn division_test(
+    colonies: &[Colony],
+    robots: usize,
+    permutations: u64,
+    resamples: u32,
+    seed: u64,
+) -> Option<DivisionTest> {
+    let kept: Vec<&Colony> = colonies.iter().filter(|c| c.len() >= 2).collect();
+    if kept.len() < 2 || kept.iter().flat_map(|c| c.iter()).any(|x| x.0 >= robots) {
         return None;
     }
-    let within = within_variance(&values, &sizes);
-    let tol = 1e-12 * pooled;
+    let within = within_variance(&kept);
+    let expected = expected_within(&kept, robots);
+    // Nothing to deal: every robot ended alike in all its runs, so W is E₀[W].
+    if !(expected > 0.0)
+        || (within - expected).abs() <= 1e-12 * expected && {
+            let mut first: Vec<Option<f64>> = vec![None; robots];
+            kept.iter().flat_map(|c| c.iter()).all(|&(r, v)| *first[r].get_or_insert(v) == v)
+        }
+    {
+        return None;
+    }
+    // Each robot's values, and where each of its places is.
+    let mut values: Vec<Vec<f64>> = vec![Vec::new(); robots];
+    for c in &kept {
+        for &(r, v) in c.iter() {
+            values[r].push(v);
+        }
+    }
+    let mut dealt: Vec<Colony> = kept.iter().map(|c| (*c).clone()).collect();
+    let tol = 1e-12 * expected;
     let mut rng = stream(seed, Stream::Statistics, DIVISION);
     let mut at_least = 1u64;
+    let mut next = vec![0usize; robots];
     for _ in 0..permutations {
-        for i in (1..values.len()).rev() {
-            let j = rng.random_range(0..=i);
-            values.swap(i, j);
+        for v in values.iter_mut() {
+            for i in (1..v.len()).rev() {
+                let j = rng.random_range(0..=i);
+                v.swap(i, j);
+            }
         }
-        at_least += (within_variance(&values, &sizes) >= within - tol) as u64;
+        next.iter_mut().for_each(|n| *n = 0);
+        for c in dealt.iter_mut() {
+            for x in c.iter_mut() {
+                x.1 = values[x.0][next[x.0]];
+                next[x.0] += 1;
+            }
+        }
+        let refs: Vec<&Colony> = dealt.iter().collect();
+        at_least += (within_variance(&refs) >= within - tol) as u64;
     }
-    let ci = bootstrap95(groups.len(), resamples, seed, DIVISION, |draw| {
-        let picked: Vec<&Vec<f64>> = draw.iter().map(|&i| groups[i]).collect();
-        let v: Vec<f64> = picked.iter().flat_map(|g| g.iter().copied()).collect();
-        let s2 = sd(&v).powi(2);
-        let sizes: Vec<usize> = picked.iter().map(|g| g.len()).collect();
-        (s2 > 0.0).then(|| within_variance(&v, &sizes) / s2)
+    let ci = bootstrap95(kept.len(), resamples, seed, DIVISION, |draw| {
+        let picked: Vec<&Colony> = draw.iter().map(|&i| kept[i]).collect();
+        let e = expected_within(&picked, robots);
+        (e > 0.0).then(|| 1.0 - within_variance(&picked) / e)
     });
     Some(DivisionTest {
-        colonies: groups.len(),
+        colonies: kept.len(),
         within,
-        pooled,
-        ratio: within / pooled,
+        expected,
+        rho: 1.0 - within / expected,
         ci,
         p: at_least as f64 / (permutations + 1) as f64,
         permutations: permutations + 1,
@@ -482,53 +546,95 @@ mod tests {
         assert_ne!(bootstrap95(x.len(), 2000, 2, 0, mean_of), Some((lo, hi)), "another seed, another draw");
     }
 
-    #[test]
-    fn the_division_test_tells_divided_colonies_from_alike_ones_and_from_no_relation() {
-        // Each colony has two foragers and two loafers: the most divided.
-        let divided: Vec<Vec<f64>> = (0..30).map(|i| vec![0.05, 0.05, 0.001, 0.001 + i as f64 * 1e-5]).collect();
-        let d = division_test(&divided, 999, 500, 1).unwrap();
-        assert!(d.ratio > 1.2 && d.p < 0.01 && d.ci.unwrap().0 > 1.0, "{d:?}");
-        // Every colony ends alike inside, but colonies differ: no division, though the
-        // pooled values are bimodal.
-        let alike: Vec<Vec<f64>> = (0..30).map(|i| vec![if i % 2 == 0 { 0.05 } else { 0.001 }; 4]).collect();
-        let a = division_test(&alike, 999, 500, 1).unwrap();
-        assert!(a.ratio < 0.01 && a.p > 0.99 && a.ci.unwrap().1 < 1.0, "{a:?}");
-        // Robots dealt at random: W/S² near 1, and the interval holds 1.
-        let mut rng = stream(9, Stream::Statistics, 0);
-        let random: Vec<Vec<f64>> =
-            (0..300).map(|_| (0..4).map(|_| if rng.random_bool(0.3) { 0.05 } else { 0.001 }).collect()).collect();
-        let r = division_test(&random, 999, 500, 1).unwrap();
-        let (lo, hi) = r.ci.unwrap();
-        assert!(lo < 1.0 && 1.0 < hi && (r.ratio - 1.0).abs() < 0.1 && r.p > 0.01, "{r:?}");
-        // W and S² by hand for two colonies.
-        let two = division_test(&[vec![1.0, 3.0], vec![2.0, 6.0]], 99, 10, 1).unwrap();
-        // Variances 2 and 8, W = 5; S² of 1, 3, 2, 6 = (9 + 1 + 4 + 4) ... mean 3: (4 + 0 + 1 + 9) / 3.
-        assert!(close(two.within, 5.0, 1e-12) && close(two.pooled, 14.0 / 3.0, 1e-12), "{two:?}");
-        assert_eq!(division_test(&[vec![1.0, 1.0], vec![1.0, 1.0]], 99, 10, 1), None, "no spread");
-        assert_eq!(division_test(&[vec![1.0, 2.0], vec![3.0]], 99, 10, 1), None, "one colony to compare");
+    /// Colonies of 4 drawn from a pool of 6, with each robot's value from `value(colony,
+    /// robot, its place among the colony's members, rng)`.
+    fn colonies(
+        n: usize,
+        seed: u64,
+        mut value: impl FnMut(usize, usize, usize, &mut preyswarm_world::rng::StreamRng) -> f64,
+    ) -> Vec<Colony> {
+        let mut rng = stream(seed, Stream::Statistics, 7);
+        (0..n)
+            .map(|i| {
+                let mut pool: Vec<usize> = (0..6).collect();
+                for k in 0..4 {
+                    let j = rng.random_range(k..6);
+                    pool.swap(k, j);
+                }
+                let mut places: Vec<usize> = (0..4).collect();
+                for k in (1..4).rev() {
+                    let j = rng.random_range(0..=k);
+                    places.swap(k, j);
+                }
+                (0..4).map(|k| (pool[k], value(i, pool[k], places[k], &mut rng))).collect()
+            })
+            .collect()
     }
 
     #[test]
-    fn the_division_test_p_value_matches_exact_enumeration_of_the_deals() {
-        // 3 colonies of 2 from 6 values: 6! deals, enumerated by hand below.
-        let groups = vec![vec![0.0, 5.0], vec![1.0, 4.0], vec![2.0, 2.5]];
-        let all: Vec<f64> = groups.iter().flatten().copied().collect();
-        let obs = within_variance(&all, &[2, 2, 2]);
-        let mut perm: Vec<usize> = (0..6).collect();
-        let (mut ge, mut total) = (0u64, 0u64);
-        loop {
-            let v: Vec<f64> = perm.iter().map(|&i| all[i]).collect();
-            ge += (within_variance(&v, &[2, 2, 2]) >= obs - 1e-12) as u64;
-            total += 1;
-            // Next permutation in lexicographic order.
-            let Some(i) = (0..5).rev().find(|&i| perm[i] < perm[i + 1]) else { break };
-            let j = (i + 1..6).rev().find(|&j| perm[j] > perm[i]).unwrap();
-            perm.swap(i, j);
-            perm[i + 1..].reverse();
+    fn the_division_test_finds_divided_colonies_and_not_robots_that_differ() {
+        // In every colony two robots forage and two loaf, whoever they are: divided.
+        let divided = colonies(300, 1, |_, _, place, _| if place < 2 { 0.05 } else { 0.0015 });
+        let d = division_test(&divided, 6, 999, 500, 1).unwrap();
+        assert!(d.rho < -0.3 && d.p < 0.01 && d.ci.unwrap().1 < -0.2, "{d:?}");
+        // Robots 0 and 1 are the better ones: they forage 80 % of their runs, the others
+        // 10 %, each run on its own. Teams of distinct robots spread the colonies' values,
+        // but teammates' fates are unrelated: no division.
+        let able = colonies(
+            2000,
+            2,
+            |_, r, _, rng| if rng.random_bool(if r < 2 { 0.8 } else { 0.1 }) { 0.05 } else { 0.0015 },
+        );
+        let a = division_test(&able, 6, 999, 500, 1).unwrap();
+        let (lo, hi) = a.ci.unwrap();
+        assert!(lo < 0.0 && 0.0 < hi && a.rho.abs() < 0.04 && a.p > 0.01, "{a:?}");
+        // Pooling the robots instead (the plain variance of all values as W's
+        // expectation) would have called that a division.
+        let all: Vec<f64> = able.iter().flatten().map(|x| x.1).collect();
+        assert!(a.within / sd(&all).powi(2) > 1.03, "the confound this test removes");
+        // Whole colonies end alike: teammates correlated, no division.
+        let alike =
+            colonies(300, 3, |i, _, _, rng| if i % 2 == 0 { 0.05 } else { 0.0015 + rng.random::<f64>() * 1e-4 });
+        let s = division_test(&alike, 6, 999, 500, 1).unwrap();
+        assert!(s.rho > 0.5 && s.p > 0.99 && s.ci.unwrap().0 > 0.3, "{s:?}");
+        assert_eq!(
+            division_test(&[vec![(0, 1.0), (1, 1.0)], vec![(0, 1.0), (1, 1.0)]], 2, 99, 10, 1),
+            None,
+            "nothing to deal"
+        );
+        assert_eq!(division_test(&[vec![(0, 1.0), (1, 2.0)], vec![(2, 3.0)]], 3, 99, 10, 1), None, "one colony");
+    }
+
+    #[test]
+    fn the_expected_within_variance_is_the_mean_of_deals_and_the_p_value_their_exact_share() {
+        // Three colonies; robot 0 in all three, robot 1 in two, robots 2 and 3 once.
+        let c: Vec<Colony> =
+            vec![vec![(0, 0.0), (1, 5.0)], vec![(0, 4.0), (1, 1.0), (2, 2.0)], vec![(0, 3.0), (3, 2.5)]];
+        // Every deal: robot 0's three values in 3! orders, robot 1's two in 2.
+        let (v0, v1) = ([0.0, 4.0, 3.0], [5.0, 1.0]);
+        let obs = within_variance(&c.iter().collect::<Vec<_>>());
+        let (mut sum, mut ge, mut n) = (0.0, 0u64, 0u64);
+        for p in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+            for q in [[0, 1], [1, 0]] {
+                let d: Vec<Colony> = vec![
+                    vec![(0, v0[p[0]]), (1, v1[q[0]])],
+                    vec![(0, v0[p[1]]), (1, v1[q[1]]), (2, 2.0)],
+                    vec![(0, v0[p[2]]), (3, 2.5)],
+                ];
+                let w = within_variance(&d.iter().collect::<Vec<_>>());
+                sum += w;
+                ge += (w >= obs - 1e-12) as u64;
+                n += 1;
+            }
         }
-        let exact = ge as f64 / total as f64;
-        let mc = division_test(&groups, 200_000, 10, 3).unwrap();
-        assert!((mc.p - exact).abs() < 0.005, "Monte Carlo {} against exact {exact}", mc.p);
+        let t = division_test(&c, 4, 100_000, 10, 5).unwrap();
+        assert!(close(t.expected, sum / n as f64, 1e-12), "{} against the deals' mean {}", t.expected, sum / n as f64);
+        assert!(
+            (t.p - ge as f64 / n as f64).abs() < 0.005,
+            "Monte Carlo {} against exact {}",
+            t.p,
+            ge as f64 / n as f64
+        );
     }
 
     #[test]

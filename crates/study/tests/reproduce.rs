@@ -100,7 +100,7 @@ fn analysing_written_run_directories_gives_the_same_tables_as_the_runs_themselve
     let (direct, _) = analysis::e2(&pairs, 1);
     let read = analyse_dirs(&bases, &controls, 1, true).unwrap();
     let t_direct = tables(&direct);
-    let t_read: Vec<(String, String)> = tables(&read.sections).into_iter().filter(|t| t.0 != "hypotheses").collect();
+    let t_read: Vec<(String, String)> = tables(&read.sections).into_iter().filter(|t| t.0 != "hypotheses" && t.0 != "e2_headline").collect();
     assert_eq!(t_read, t_direct);
     // Not only the tables: every paragraph and figure of every section is the same.
     assert_eq!(&read.sections[..direct.len()], &direct[..]);
@@ -291,4 +291,73 @@ fn a_set_of_a_key_the_campaign_controls_is_refused_not_ignored() {
     }
     // And the campaign itself refuses before running anything.
     assert!(reproduce(&with(&["colony.members=[1]"], false)).is_err());
+}
+
+#[test]
+fn no_legend_hides_data_in_any_figure_of_the_report() {
+    for (seed, pairs) in [(1, 10), (2, 40)] {
+        let r = reproduce(&ReproduceOptions { pairs, seed, quiet: true, ..Default::default() }).unwrap();
+        let mut legends = 0;
+        for s in &r.sections {
+            for f in &s.figures {
+                for (k, p) in f.panels.iter().enumerate() {
+                    if let Some((rect, hidden)) = p.legend_box() {
+                        legends += 1;
+                        assert_eq!(
+                            hidden, 0,
+                            "seed {seed}: {} panel {k} ({}): the legend at {rect:?} hides data",
+                            f.name, p.title
+                        );
+                    }
+                }
+            }
+        }
+        assert!(legends >= 8, "seed {seed}: {legends} legends");
+    }
+}
+
+#[test]
+fn h2_is_judged_by_the_division_test_and_every_headline_has_its_interval() {
+    let r = reproduce(&ReproduceOptions { pairs: 40, seed: 3, quiet: true, ..Default::default() }).unwrap();
+    let t = |name: &str| r.sections.iter().flat_map(|s| &s.tables).find(|t| t.name == name).unwrap().clone();
+    let division = t("e2_division");
+    let rho: f64 = division.cell(0, "rho").unwrap().parse().unwrap();
+    let (lo, hi): (f64, f64) =
+        (division.cell(0, "ci_low").unwrap().parse().unwrap(), division.cell(0, "ci_high").unwrap().parse().unwrap());
+    assert!(lo <= rho && rho <= hi, "{lo} {rho} {hi}");
+    let h = t("hypotheses");
+    let outcome = h.cell(1, "outcome").unwrap();
+    let boundary = preyswarm_study::analysis::hypotheses::DIVISION_BOUNDARY;
+    let expected = if hi < boundary {
+        "supported"
+    } else if lo > boundary {
+        "not supported"
+    } else {
+        "borderline"
+    };
+    assert!(outcome.starts_with(expected), "{outcome} for {lo}..{hi}");
+    assert!(h.cell(1, "evidence").unwrap().contains("ρ ="), "{:?}", h.cell(1, "evidence"));
+    let head = t("e2_headline");
+    for k in 0..3 {
+        assert!(head.cell(k, "value").unwrap().contains("95 % CI"), "{:?}", head.rows[k]);
+    }
+    let ci = t("e2_nu_final_ci");
+    for k in 0..3 {
+        let v: Vec<f64> =
+            ["value", "ci_low", "ci_high"].iter().map(|c| ci.cell(k, c).unwrap().parse().unwrap()).collect();
+        assert!(v[1] <= v[0] && v[0] <= v[2], "{:?}", ci.rows[k]);
+    }
+    assert!(t("e2_activity_average").cell(0, "base_sd").unwrap().parse::<f64>().unwrap() > 0.0);
+    // Per robot: n, a Wilson interval around the share.
+    let ind = t("e2_individuals");
+    for k in 0..ind.rows.len() {
+        let n: u64 = ind.cell(k, "runs").unwrap().parse().unwrap();
+        if n == 0 {
+            assert_eq!(ind.cell(k, "forager_share"), Some(""), "no data is not 0");
+            continue;
+        }
+        let v: Vec<f64> =
+            ["forager_share", "ci_low", "ci_high"].iter().map(|c| ind.cell(k, c).unwrap().parse().unwrap()).collect();
+        assert!(v[1] <= v[0] && v[0] <= v[2], "{:?}", ind.rows[k]);
+    }
 }

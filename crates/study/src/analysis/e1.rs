@@ -18,16 +18,46 @@ pub fn all_reached_p_min(run: &RunLogs) -> Option<f64> {
     last
 }
 
-/// E1: each robot's P_l over time under VDR and FDR, with the prey left.
+/// The panel of each robot's wait from its run's last retrieval to P_min, VDR beside FDR.
+fn wait_panel(run: &RunLogs, waits: &[(&str, Option<f64>, Vec<Option<f64>>)]) -> Plot {
+    let names: Vec<String> = run.robots.iter().map(|r| r.name.clone()).collect();
+    let longest = waits.iter().flat_map(|w| w.2.iter().flatten()).cloned().fold(0.0, f64::max);
+    let mut plot = Plot::new(
+        "From the last retrieval to P_min",
+        "robot",
+        "time after the last retrieval (s)",
+        (0.4, names.len() as f64 + 0.6),
+        (0.0, (longest * 1.2).max(10.0)),
+    )
+    .categories(&names);
+    for (k, (rule, last, wait)) in waits.iter().enumerate() {
+        let offset = if k == 0 { -0.36 } else { 0.02 };
+        let bars: Vec<(f64, f64, f64)> = wait
+            .iter()
+            .enumerate()
+            .filter_map(|(i, w)| w.map(|w| (i as f64 + 1.0 + offset, i as f64 + 1.34 + offset, w.max(0.0))))
+            .collect();
+        let label = match last {
+            Some(l) => format!("{rule} (last retrieval at {l:.0} s)"),
+            None => format!("{rule} (no retrieval)"),
+        };
+        plot = plot.with(Item::Bars { label: Some(label), bars, color: PALETTE[k].into() });
+    }
+    plot
+}
+
+/// E1: each robot's P_l over time under VDR and FDR, and how long after the last
+/// retrieval each reached P_min.
 pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
     let mut table = Table::new(
         "e1_p_min",
         "When each robot's P_l first reached P_min (replayed from its log with the run's rule), and its outcomes.",
-        &["rule", "robot", "reached_p_min_s", "retrievals", "timeouts", "final_p_l"],
+        &["rule", "robot", "reached_p_min_s", "after_last_retrieval_s", "retrievals", "timeouts", "final_p_l"],
         true,
     );
     let mut panels = Vec::new();
-    let mut prey_panels = Vec::new();
+    // Per rule: the last retrieval, and each robot's wait from it to P_min.
+    let mut waits: Vec<(&str, Option<f64>, Vec<Option<f64>>)> = Vec::new();
     let mut paragraphs = vec![format!(
         "Four robots, {initial_prey} prey placed at the start and none added (presets `thesis-vdr` and `thesis-fdr`, same seed, so the same robots and the same prey). P_l is replayed from each robot's log with the rule and constants the robot reported."
     )];
@@ -42,6 +72,12 @@ pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
             (0.0, run.leaving.p_max * 1.1),
         );
         let mut reached = Vec::new();
+        let last_retrieval = run
+            .robots
+            .iter()
+            .flat_map(|r| r.events.iter().filter(|e| e.kind == EventKind::Retrieval).map(|e| e.time_s()))
+            .reduce(f64::max);
+        let mut wait = Vec::new();
         for (k, r) in run.robots.iter().enumerate() {
             let replay = run.replay_p_leave(r);
             let mut pts: Vec<(f64, f64)> = replay.iter().map(|&(c, p)| (seconds(c as u64), p)).collect();
@@ -49,11 +85,14 @@ pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
             // The robot's own P_min, as its header reported it.
             let t_min = reached_p_min(&replay, r.leaving.p_min).map(|c| seconds(c as u64));
             reached.push(t_min);
+            let after = t_min.zip(last_retrieval).map(|(t, l)| t - l);
+            wait.push(after);
             let count = |kind| r.events.iter().filter(|e| e.kind == kind).count();
             table.push(vec![
                 name.into(),
                 r.name.clone(),
                 opt(t_min, 1),
+                opt(after, 1),
                 count(EventKind::Retrieval).to_string(),
                 count(EventKind::Timeout).to_string(),
                 f(replay.last().map_or(0.0, |x| x.1), 4),
@@ -61,21 +100,12 @@ pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
             plot = plot.with(steps(&r.name, pts, PALETTE[k % PALETTE.len()]));
         }
         plot = plot.with(Item::HLine { label: Some("P_min".into()), y: p_min, color: PALETTE[7].into() });
+        if let Some(l) = last_retrieval {
+            plot = plot.with(Item::VLine { label: Some("last retrieval".into()), x: l, color: PALETTE[2].into() });
+        }
         panels.push(plot);
-        let grid: Vec<u32> = (0..=end as u32).step_by(5).collect();
-        let c = curves(run, &grid);
-        let left: Vec<(f64, f64)> =
-            grid.iter().zip(&c.retrievals).map(|(&t, &r)| (t as f64, initial_prey.saturating_sub(r) as f64)).collect();
-        prey_panels.push(
-            Plot::new(
-                &format!("{name}: prey left"),
-                "time (s)",
-                "prey left in the arena",
-                (0.0, end),
-                (0.0, initial_prey as f64 + 0.5),
-            )
-            .with(steps("prey left", left, PALETTE[2])),
-        );
+        let c = curves(run, &[end as u32]);
+        waits.push((name, last_retrieval, wait));
         let all = reached.iter().all(|r| r.is_some());
         let last = reached.iter().flatten().cloned().fold(0.0, f64::max);
         paragraphs.push(format!(
@@ -90,7 +120,7 @@ pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
     if let Some(n) = lost_note(&[("VDR", vdr), ("FDR", fdr)]) {
         paragraphs.push(n);
     }
-    panels.extend(prey_panels);
+    panels.push(wait_panel(vdr, &waits));
     Section {
         id: "e1".into(),
         title: "E1 — Fixed against Variable Delta Rule".into(),
@@ -98,7 +128,7 @@ pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
         tables: vec![table],
         figures: vec![Figure {
             name: "e1_p_leave".into(),
-            caption: "Top: each robot's leaving probability over time under VDR (left) and FDR (right), replayed from its log; the dashed line is P_min. Bottom: prey left in the arena (initial prey minus retrievals logged).".into(),
+            caption: "Top: each robot's leaving probability over time under VDR (left) and FDR (right), replayed from its log; the dashed lines mark P_min and the run's last retrieval. Bottom: how long after the last retrieval each robot's P_l reached P_min under each rule (no bar: it never did) — where the rules differ, since both retrieve the same prey before P_l falls.".into(),
             panels,
             columns: 2,
         }],

@@ -35,12 +35,17 @@ pub fn hypotheses(e: &E2Findings) -> Section {
         title: "The three hypotheses".into(),
         paragraphs: vec![
             "Each hypothesis is judged by the criterion in the table on this campaign alone; the simulation was not tuned towards any outcome. With ten pairs, as in the thesis, the tests have little power: `--pairs` raises it.".into(),
-            "H2 is judged by a test of division within colonies, not by how many pairs hold both classes: that share moves with the seed around any fixed threshold, and pooling every robot's P_l would find two classes even where whole colonies end alike. The test asks whether the robots of one colony end further apart than robots dealt to colonies at random (the permutation test and the effect W/S² of the task-allocation section). H2 is borderline when the effect's 95 % interval holds 1, the value of no division; the pair share stays as description.".into(),
+            format!("H2 is judged by a test of division within colonies, not by how many pairs hold both classes: that share moves with the seed around any fixed threshold, and pooling every robot's P_l would find two classes even where whole colonies end alike. The test (in the task-allocation section) measures ρ, the correlation between teammates' final P_l beyond what each robot brings: a division of labour, one robot foraging because another loafs, makes it negative. H2 is supported when ρ's 95 % interval lies below {DIVISION_BOUNDARY}, Cohen's small effect for a correlation, not supported when it lies above, and borderline when it holds {DIVISION_BOUNDARY}; the pair share stays as description."),
         ],
         tables: vec![headline(e), t],
         figures: vec![],
     }
 }
+
+/// The smallest division H2 calls one: teammates' correlation ρ of −0.1, Cohen's small
+/// effect for a correlation. Against ρ = 0 itself, a verdict on a colony with no division
+/// at all would flip in one campaign in twenty however many pairs it has.
+pub const DIVISION_BOUNDARY: f64 = -0.1;
 
 /// H2: a division of the colony into foragers and loafers, by the division test.
 fn h2_row(e: &E2Findings) -> Vec<String> {
@@ -50,26 +55,28 @@ fn h2_row(e: &E2Findings) -> Vec<String> {
         e.pairs,
         100.0 * e.loafer_share
     );
-    let criterion = "permutation test of the within-colony spread of final P_l, p < 0.05, with the effect W/S²'s 95 % interval above 1 (no division: 1); below 1, not supported; holding 1, borderline".to_string();
+    let criterion = format!(
+        "teammates' correlation ρ of final P_l beyond each robot's own (the division test): supported if its 95 % interval lies below {DIVISION_BOUNDARY} (a division at least small by Cohen's scale), not supported if above, borderline if it holds {DIVISION_BOUNDARY}"
+    );
     let Some(d) = e.division else {
         return vec![
             "Adaptation splits the colony into foragers and loafers".into(),
             share,
             criterion,
-            "no data: fewer than two colonies of two robots, or no spread in P_l".into(),
+            "no data: fewer than two colonies of two robots, or no robot whose P_l differs between its runs".into(),
         ];
     };
-    let interval = d.ci.map_or("no interval".into(), |(a, b)| format!("95 % interval {a:.3}–{b:.3}"));
+    let interval = d.ci.map_or("no interval".into(), |(a, b)| format!("95 % interval {a:.3} to {b:.3}"));
     let outcome = match d.ci {
-        Some((lo, _)) if lo > 1.0 && d.p < 0.05 => "supported".to_string(),
-        Some((_, hi)) if hi < 1.0 => "not supported".to_string(),
-        _ => format!("borderline (W/S² {:.3}, {interval}, p = {:.4})", d.ratio, d.p),
+        Some((_, hi)) if hi < DIVISION_BOUNDARY => "supported".to_string(),
+        Some((lo, _)) if lo > DIVISION_BOUNDARY => "not supported".to_string(),
+        _ => format!("borderline (ρ = {:.3}, {interval})", d.rho),
     };
     vec![
         "Adaptation splits the colony into foragers and loafers".into(),
         format!(
-            "within-colony spread W/S² = {:.3} ({interval}) over {} colonies, permutation p = {:.4} ({} deals); {share}",
-            d.ratio, d.colonies, d.p, d.permutations
+            "teammates' correlation ρ = {:.3} ({interval}) over {} colonies, p = {:.4} for ρ below 0 ({} deals); {share}",
+            d.rho, d.colonies, d.p, d.permutations
         ),
         criterion,
         outcome,
@@ -129,7 +136,7 @@ fn headline(e: &E2Findings) -> Table {
     t.push(vec![
         "division within colonies".into(),
         match e.division {
-            Some(d) => format!("W/S² = {:.3}{}, permutation p = {:.4}", d.ratio, ci(d.ci), d.p),
+            Some(d) => format!("teammates' correlation ρ = {:.3}{}, p = {:.4} for ρ below 0", d.rho, ci(d.ci), d.p),
             None => "no data".into(),
         },
     ]);
@@ -177,10 +184,10 @@ mod tests {
     fn findings(pairs: usize, nu: (f64, f64), df: u32, p: f64) -> E2Findings {
         let division = (pairs > 1).then_some(DivisionTest {
             colonies: pairs,
-            within: 2.0,
-            pooled: 1.0,
-            ratio: 2.0,
-            ci: Some((1.5, 2.5)),
+            within: 1.3,
+            expected: 1.0,
+            rho: -0.3,
+            ci: Some((-0.35, -0.25)),
             p: 0.001,
             permutations: 1000,
         });
@@ -231,26 +238,20 @@ mod tests {
     }
 
     #[test]
-    fn h2_follows_the_division_tests_interval_and_is_borderline_only_when_it_holds_1() {
-        let with = |ratio: f64, ci: (f64, f64), p: f64| {
+    fn h2_follows_the_division_tests_interval_and_is_borderline_only_when_it_holds_the_boundary() {
+        let with = |rho: f64, ci: (f64, f64), p: f64| {
             let mut e = findings(1000, (5.0, 4.0), 3, 0.001);
-            e.division = Some(DivisionTest {
-                colonies: 1000,
-                within: ratio,
-                pooled: 1.0,
-                ratio,
-                ci: Some(ci),
-                p,
-                permutations: 10000,
-            });
+            let (within, expected) = (1.0 - rho, 1.0);
+            e.division =
+                Some(DivisionTest { colonies: 1000, within, expected, rho, ci: Some(ci), p, permutations: 10000 });
             outcomes(&e)[1].clone()
         };
-        assert_eq!(with(1.3, (1.2, 1.4), 0.0001), "supported");
-        assert_eq!(with(0.7, (0.6, 0.8), 1.0), "not supported");
-        let b = with(1.02, (0.97, 1.07), 0.2);
-        assert!(b.starts_with("borderline") && b.contains("0.970–1.070") && b.contains("p = 0.2000"), "{b}");
-        // The interval above 1 but the permutation test not significant: borderline too.
-        assert!(with(1.1, (1.01, 1.2), 0.08).starts_with("borderline"));
+        assert_eq!(with(-0.2, (-0.25, -0.15), 0.0001), "supported");
+        assert_eq!(with(0.01, (-0.02, 0.04), 0.3), "not supported");
+        // Significantly below 0, but less than a small effect: not supported either.
+        assert_eq!(with(-0.04, (-0.06, -0.02), 0.001), "not supported");
+        let b = with(-0.1, (-0.13, -0.07), 0.0001);
+        assert!(b.starts_with("borderline") && b.contains("-0.130 to -0.070"), "{b}");
         // The pair share no longer decides: few split pairs, a clear division.
         let mut e = findings(1000, (5.0, 4.0), 3, 0.001);
         e.split_pairs = 100;

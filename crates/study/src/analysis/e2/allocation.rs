@@ -47,7 +47,9 @@ pub fn allocation(e: &E2<'_>, seed: u64) -> (Section, Allocation) {
         true,
     );
     let mut all_final = Vec::new();
-    let mut colonies: Vec<Vec<f64>> = Vec::with_capacity(n);
+    let mut colonies: Vec<stats::Colony> = Vec::with_capacity(n);
+    // Each robot's identity across pairs: its name.
+    let mut ids: BTreeMap<&str, usize> = BTreeMap::new();
     let mut per_robot: BTreeMap<(String, u64), [u64; 3]> = BTreeMap::new();
     let end_cycle = (duration * CYCLES_PER_S as f64) as u32;
     let mut split = 0;
@@ -60,7 +62,8 @@ pub fn allocation(e: &E2<'_>, seed: u64) -> (Section, Allocation) {
         for (r, replay) in p.base.robots.iter().zip(&replays[i]) {
             let v = p_at(replay, end_cycle);
             all_final.push(v);
-            colony.push(v);
+            let next = ids.len();
+            colony.push((*ids.entry(r.name.as_str()).or_insert(next), v));
             let forager = v > FORAGER_BOUNDARY;
             if forager {
                 fo += 1
@@ -87,22 +90,22 @@ pub fn allocation(e: &E2<'_>, seed: u64) -> (Section, Allocation) {
     let below = all_final.iter().filter(|&&v| v <= FORAGER_BOUNDARY).count();
     let share = if all_final.is_empty() { 0.0 } else { below as f64 / all_final.len() as f64 };
     let share_ci = stats::wilson95(below as u64, all_final.len() as u64);
-    let division = stats::division_test(&colonies, DIVISION_DEALS, DIVISION_RESAMPLES, seed);
+    let division = stats::division_test(&colonies, ids.len(), DIVISION_DEALS, DIVISION_RESAMPLES, seed);
     let mut div_t = Table::new(
         "e2_division",
         &format!(
-            "Division within colonies: W, the mean over the base runs of the variance of their robots' P_l at {duration:.0} s; S², the variance of all those P_l pooled (W's expectation if robots were dealt to colonies at random); the effect W/S² with its bootstrap 95 % interval over pairs; and the one-sided permutation p-value, the share of {} random deals of the robots to colonies (sizes kept, the observed deal included) with W at least the observed.",
+            "Division within colonies: W, the mean over the base runs of the variance of their robots' P_l at {duration:.0} s; E0[W], its expectation when each robot's P_l are dealt at random among its own runs (each robot keeps its own distribution and its colonies; only the link between teammates' fates is broken); the effect ρ = 1 − W/E0[W], the correlation between teammates beyond what each robot brings (below 0: divided colonies), with its bootstrap 95 % interval over pairs; and the one-sided p-value, the share of {} such deals (the observed one included) with W at least the observed.",
             DIVISION_DEALS + 1
         ),
-        &["colonies", "within_variance", "pooled_variance", "ratio", "ci_low", "ci_high", "p", "deals"],
+        &["colonies", "within_variance", "expected_within_variance", "rho", "ci_low", "ci_high", "p", "deals"],
         true,
     );
     if let Some(d) = &division {
         div_t.push(vec![
             d.colonies.to_string(),
             format!("{:.6e}", d.within),
-            format!("{:.6e}", d.pooled),
-            f(d.ratio, 4),
+            format!("{:.6e}", d.expected),
+            f(d.rho, 4),
             d.ci.map_or(String::new(), |c| f(c.0, 4)),
             d.ci.map_or(String::new(), |c| f(c.1, 4)),
             f(d.p, 5),
@@ -182,14 +185,13 @@ pub fn allocation(e: &E2<'_>, seed: u64) -> (Section, Allocation) {
             ),
             match &division {
                 Some(d) => format!(
-                    "Division within colonies: the robots of one colony end {} from one another than robots of different colonies — W/S² = {:.3}{} over {} colonies, permutation p = {:.4}. The test deals the same robots to colonies at random: whole colonies ending alike (all foragers in one, all loafers in another) give W/S² below 1 even though the pooled P_l are bimodal, and robots whose fate does not depend on their colony give 1; only a division inside the colonies, where one robot's foraging goes with another's loafing, lifts it above 1.",
-                    if d.ratio >= 1.0 { "more different" } else { "less different" },
-                    d.ratio,
-                    d.ci.map_or(String::new(), |(a, b)| format!(" (95 % interval {a:.3}–{b:.3})")),
+                    "Division within colonies: teammates' final P_l are correlated at ρ = {:.3}{} beyond what each robot brings, over {} colonies; one-sided p = {:.4} for a division (ρ below 0). Robots that differ in ability, and teams of distinct robots, spread a colony's P_l by themselves, and pooling every robot's P_l would find two classes even where whole colonies end alike; so the test deals each robot's own P_l among its own runs, which keeps both, and asks whether one robot's foraging goes with its teammates' loafing.",
+                    d.rho,
+                    d.ci.map_or(String::new(), |(a, b)| format!(" (95 % interval {a:.3} to {b:.3})")),
                     d.colonies,
                     d.p
                 ),
-                None => "Division within colonies: no test (fewer than two colonies of two robots, or every robot ended with the same P_l).".into(),
+                None => "Division within colonies: no test (fewer than two colonies of two robots, or no robot whose P_l differs between its runs).".into(),
             },
         ],
         tables: vec![alloc, div_t, over, pl_final],
