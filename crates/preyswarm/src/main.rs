@@ -680,7 +680,7 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
     lines.extend(headline(&report));
     write_report("reproduce", a.out.as_ref(), a.force, report, vec![], &lines, a.quiet)?;
     if !a.quiet {
-        eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
+        out!("done in {:.1} s", start.elapsed().as_secs_f64());
     }
     Ok(())
 }
@@ -780,7 +780,7 @@ fn sensitivity_cmd(a: &SensitivityArgs) -> Result<()> {
     }
     write_report("sensitivity", a.out.as_ref(), a.force, report, vec![], &lines, a.quiet)?;
     if !a.quiet {
-        eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
+        out!("done in {:.1} s", start.elapsed().as_secs_f64());
     }
     Ok(())
 }
@@ -863,7 +863,7 @@ fn calibrate_cmd(a: &CalibrateArgs) -> Result<()> {
     lines.push("calibrated configurations: calibrated-*.toml".into());
     write_report("calibrate", a.out.as_ref(), a.force, report, extra, &lines, a.quiet)?;
     if !a.quiet {
-        eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
+        out!("done in {:.1} s", start.elapsed().as_secs_f64());
     }
     Ok(())
 }

@@ -192,10 +192,10 @@ fn presets_lists_every_preset() {
 fn reproduce_writes_the_report_and_analyse_reads_run_directories() {
     let d = tmp("reproduce");
     let out = d.join("report");
-    let o = preyswarm(&["reproduce", "--pairs", "2", "--seed", "4", "-q", "--out", out.to_str().unwrap()]);
+    let o = preyswarm(&["reproduce", "--pairs", "2", "--seed", "4", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("Adapting P_l raises efficiency:"), "{stdout}");
+    assert!(stdout.contains("Adapting P_l raises efficiency:") && stdout.contains("final ν, control"), "{stdout}");
     for f in [
         "index.html",
         "report.md",

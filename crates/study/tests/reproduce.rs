@@ -100,7 +100,8 @@ fn analysing_written_run_directories_gives_the_same_tables_as_the_runs_themselve
     let (direct, _) = analysis::e2(&pairs, 1);
     let read = analyse_dirs(&bases, &controls, 1, true).unwrap();
     let t_direct = tables(&direct);
-    let t_read: Vec<(String, String)> = tables(&read.sections).into_iter().filter(|t| t.0 != "hypotheses" && t.0 != "e2_headline").collect();
+    let t_read: Vec<(String, String)> =
+        tables(&read.sections).into_iter().filter(|t| t.0 != "hypotheses" && t.0 != "e2_headline").collect();
     assert_eq!(t_read, t_direct);
     // Not only the tables: every paragraph and figure of every section is the same.
     assert_eq!(&read.sections[..direct.len()], &direct[..]);

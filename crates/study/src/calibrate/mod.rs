@@ -106,7 +106,7 @@ impl Calibration {
 
     /// Seconds spent in the main fit, on the curvature's probes and in the refits.
     pub fn seconds(&self) -> (f64, f64, f64) {
-        (self.fit.seconds, self.curvature_seconds, self.refits.iter().map(|r| r.seconds).sum())
+        (self.fit.seconds, self.curvature_seconds, self.refits.iter().map(|r| r.seconds).fold(0.0, |a, b| a + b))
     }
 }
 
