@@ -136,7 +136,12 @@ fn headline(e: &E2Findings) -> Table {
     t.push(vec![
         "division within colonies".into(),
         match e.division {
-            Some(d) => format!("teammates' correlation ρ = {:.3}{}, p = {:.4} for ρ below 0", d.rho, ci(d.ci), d.p),
+            Some(d) => format!(
+                "teammates' correlation ρ = {:.3}{}, p = {:.4} for ρ below 0",
+                d.rho,
+                d.ci.map_or(String::new(), |(a, b)| format!(" (95 % CI {a:.3} to {b:.3})")),
+                d.p
+            ),
             None => "no data".into(),
         },
     ]);
