@@ -329,7 +329,9 @@ fn h2_is_judged_by_the_division_test_and_every_headline_has_its_interval() {
     let h = t("hypotheses");
     let outcome = h.cell(1, "outcome").unwrap();
     let boundary = preyswarm_study::analysis::hypotheses::DIVISION_BOUNDARY;
-    let expected = if hi < boundary {
+    let expected = if division.cell(0, "colonies").unwrap().parse::<usize>().unwrap() < 30 {
+        "undetermined"
+    } else if hi < boundary {
         "supported"
     } else if lo > boundary {
         "not supported"

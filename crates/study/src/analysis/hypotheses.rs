@@ -47,6 +47,10 @@ pub fn hypotheses(e: &E2Findings) -> Section {
 /// at all would flip in one campaign in twenty however many pairs it has.
 pub const DIVISION_BOUNDARY: f64 = -0.1;
 
+/// The fewest colonies whose bootstrap interval of ρ H2 trusts: a percentile bootstrap
+/// of a variance ratio over a handful of colonies is far too narrow.
+pub const DIVISION_MIN_COLONIES: usize = 30;
+
 /// H2: a division of the colony into foragers and loafers, by the division test.
 fn h2_row(e: &E2Findings) -> Vec<String> {
     let share = format!(
@@ -56,7 +60,7 @@ fn h2_row(e: &E2Findings) -> Vec<String> {
         100.0 * e.loafer_share
     );
     let criterion = format!(
-        "teammates' correlation ρ of final P_l beyond each robot's own (the division test): supported if its 95 % interval lies below {DIVISION_BOUNDARY} (a division at least small by Cohen's scale), not supported if above, borderline if it holds {DIVISION_BOUNDARY}"
+        "teammates' correlation ρ of final P_l beyond each robot's own (the division test): supported if its 95 % interval lies below {DIVISION_BOUNDARY} (a division at least small by Cohen's scale), not supported if above, borderline if it holds {DIVISION_BOUNDARY}; undetermined with fewer than {DIVISION_MIN_COLONIES} colonies"
     );
     let Some(d) = e.division else {
         return vec![
@@ -68,6 +72,10 @@ fn h2_row(e: &E2Findings) -> Vec<String> {
     };
     let interval = d.ci.map_or("no interval".into(), |(a, b)| format!("95 % interval {a:.3} to {b:.3}"));
     let outcome = match d.ci {
+        _ if d.colonies < DIVISION_MIN_COLONIES => format!(
+            "undetermined: {} colonies are too few for ρ's interval (at least {DIVISION_MIN_COLONIES}); ρ = {:.3}",
+            d.colonies, d.rho
+        ),
         Some((_, hi)) if hi < DIVISION_BOUNDARY => "supported".to_string(),
         Some((lo, _)) if lo > DIVISION_BOUNDARY => "not supported".to_string(),
         _ => format!("borderline (ρ = {:.3}, {interval})", d.rho),
@@ -188,7 +196,7 @@ mod tests {
 
     fn findings(pairs: usize, nu: (f64, f64), df: u32, p: f64) -> E2Findings {
         let division = (pairs > 1).then_some(DivisionTest {
-            colonies: pairs,
+            colonies: 1000,
             within: 1.3,
             expected: 1.0,
             rho: -0.3,
@@ -257,6 +265,18 @@ mod tests {
         assert_eq!(with(-0.04, (-0.06, -0.02), 0.001), "not supported");
         let b = with(-0.1, (-0.13, -0.07), 0.0001);
         assert!(b.starts_with("borderline") && b.contains("-0.130 to -0.070"), "{b}");
+        // Ten colonies are too few to judge, whatever the interval says.
+        let mut few = findings(10, (5.0, 4.0), 3, 0.001);
+        few.division = Some(DivisionTest {
+            colonies: 10,
+            within: 0.7,
+            expected: 1.0,
+            rho: 0.3,
+            ci: Some((0.04, 0.4)),
+            p: 0.9,
+            permutations: 10000,
+        });
+        assert!(outcomes(&few)[1].starts_with("undetermined: 10 colonies"), "{:?}", outcomes(&few));
         // The pair share no longer decides: few split pairs, a clear division.
         let mut e = findings(1000, (5.0, 4.0), 3, 0.001);
         e.split_pairs = 100;
