@@ -194,10 +194,10 @@ pub struct DivisionTest {
     pub colonies: usize,
     /// W, the mean over colonies of the sample variance of their robots' values.
     pub within: f64,
-    /// E₀[W], W's expectation under the null: for each colony, the mean of its robots'
+    /// `E₀[W]`, W's expectation under the null: for each colony, the mean of its robots'
     /// own variances plus the spread of their own means, averaged over colonies.
     pub expected: f64,
-    /// The effect ρ = 1 − W / E₀[W], the correlation between teammates' values beyond
+    /// The effect ρ = 1 − W / `E₀[W]`, the correlation between teammates' values beyond
     /// what each robot brings: below 0 the colonies divide, 0 is no relation, above 0 whole
     /// colonies end alike.
     pub rho: f64,
@@ -223,7 +223,7 @@ fn within_variance(colonies: &[&Colony]) -> f64 {
     sum / colonies.len() as f64
 }
 
-/// E₀[W] of `colonies` (see [`DivisionTest::expected`]), each robot's mean and variance
+/// `E₀[W]` of `colonies` (see [`DivisionTest::expected`]), each robot's mean and variance
 /// (over its runs, n in the denominator) taken from `colonies` themselves.
 fn expected_within(colonies: &[&Colony], robots: usize) -> f64 {
     let mut n = vec![0.0f64; robots];
@@ -265,13 +265,11 @@ pub fn division_test(
     }
     let within = within_variance(&kept);
     let expected = expected_within(&kept, robots);
-    // Nothing to deal: every robot ended alike in all its runs, so W is E₀[W].
-    if !(expected > 0.0)
-        || (within - expected).abs() <= 1e-12 * expected && {
-            let mut first: Vec<Option<f64>> = vec![None; robots];
-            kept.iter().flat_map(|c| c.iter()).all(|&(r, v)| *first[r].get_or_insert(v) == v)
-        }
-    {
+    // Nothing to deal when every robot ended alike in all its runs: every deal is the
+    // observed one.
+    let mut first: Vec<Option<f64>> = vec![None; robots];
+    let fixed = kept.iter().flat_map(|c| c.iter()).all(|&(r, v)| *first[r].get_or_insert(v) == v);
+    if fixed || expected.is_nan() || expected <= 0.0 {
         return None;
     }
     // Each robot's values, and where each of its places is.

@@ -364,3 +364,23 @@ fn h2_is_judged_by_the_division_test_and_every_headline_has_its_interval() {
         assert!(v[1] <= v[0] && v[0] <= v[2], "{:?}", ind.rows[k]);
     }
 }
+
+/// The H2 verdict at 1000 pairs under master seeds 1 to 5 (about 3.5 minutes on two
+/// cores: run by `.ci/run`, or with `--ignored`).
+#[test]
+#[ignore = "3.5 minutes on two cores; .ci/run runs it"]
+fn the_h2_verdict_at_1000_pairs_is_the_same_for_master_seeds_1_to_5() {
+    let mut verdicts = Vec::new();
+    for seed in 1..=5 {
+        let r = reproduce(&ReproduceOptions { pairs: 1000, seed, quiet: true, ..Default::default() }).unwrap();
+        let h = r.sections.iter().flat_map(|s| &s.tables).find(|t| t.name == "hypotheses").unwrap();
+        let d = r.sections.iter().flat_map(|s| &s.tables).find(|t| t.name == "e2_division").unwrap();
+        let outcome = h.cell(1, "outcome").unwrap().to_string();
+        // The verdict, its test and p-value are in the report.
+        assert!(d.cell(0, "p").is_some_and(|p| p.parse::<f64>().is_ok()), "seed {seed}: {:?}", d.rows);
+        let verdict = outcome.split(' ').next().unwrap().to_string();
+        verdicts.push((seed, verdict, outcome));
+    }
+    let first = &verdicts[0].1;
+    assert!(verdicts.iter().all(|v| &v.1 == first), "{verdicts:#?}");
+}

@@ -18,10 +18,17 @@ pub fn all_reached_p_min(run: &RunLogs) -> Option<f64> {
     last
 }
 
+/// One rule's run: its last retrieval, and each robot's wait from it to P_min.
+struct Waits<'a> {
+    rule: &'a str,
+    last_retrieval: Option<f64>,
+    after: Vec<Option<f64>>,
+}
+
 /// The panel of each robot's wait from its run's last retrieval to P_min, VDR beside FDR.
-fn wait_panel(run: &RunLogs, waits: &[(&str, Option<f64>, Vec<Option<f64>>)]) -> Plot {
+fn wait_panel(run: &RunLogs, waits: &[Waits<'_>]) -> Plot {
     let names: Vec<String> = run.robots.iter().map(|r| r.name.clone()).collect();
-    let longest = waits.iter().flat_map(|w| w.2.iter().flatten()).cloned().fold(0.0, f64::max);
+    let longest = waits.iter().flat_map(|w| w.after.iter().flatten()).cloned().fold(0.0, f64::max);
     let mut plot = Plot::new(
         "From the last retrieval to P_min",
         "robot",
@@ -30,7 +37,7 @@ fn wait_panel(run: &RunLogs, waits: &[(&str, Option<f64>, Vec<Option<f64>>)]) ->
         (0.0, (longest * 1.2).max(10.0)),
     )
     .categories(&names);
-    for (k, (rule, last, wait)) in waits.iter().enumerate() {
+    for (k, Waits { rule, last_retrieval: last, after: wait }) in waits.iter().enumerate() {
         let offset = if k == 0 { -0.36 } else { 0.02 };
         let bars: Vec<(f64, f64, f64)> = wait
             .iter()
@@ -57,7 +64,7 @@ pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
     );
     let mut panels = Vec::new();
     // Per rule: the last retrieval, and each robot's wait from it to P_min.
-    let mut waits: Vec<(&str, Option<f64>, Vec<Option<f64>>)> = Vec::new();
+    let mut waits: Vec<Waits<'_>> = Vec::new();
     let mut paragraphs = vec![format!(
         "Four robots, {initial_prey} prey placed at the start and none added (presets `thesis-vdr` and `thesis-fdr`, same seed, so the same robots and the same prey). P_l is replayed from each robot's log with the rule and constants the robot reported."
     )];
@@ -105,7 +112,7 @@ pub fn e1(vdr: &RunLogs, fdr: &RunLogs, initial_prey: u32) -> Section {
         }
         panels.push(plot);
         let c = curves(run, &[end as u32]);
-        waits.push((name, last_retrieval, wait));
+        waits.push(Waits { rule: name, last_retrieval, after: wait });
         let all = reached.iter().all(|r| r.is_some());
         let last = reached.iter().flatten().cloned().fold(0.0, f64::max);
         paragraphs.push(format!(

@@ -90,28 +90,7 @@ pub fn allocation(e: &E2<'_>, seed: u64) -> (Section, Allocation) {
     let below = all_final.iter().filter(|&&v| v <= FORAGER_BOUNDARY).count();
     let share = if all_final.is_empty() { 0.0 } else { below as f64 / all_final.len() as f64 };
     let share_ci = stats::wilson95(below as u64, all_final.len() as u64);
-    let division = stats::division_test(&colonies, ids.len(), DIVISION_DEALS, DIVISION_RESAMPLES, seed);
-    let mut div_t = Table::new(
-        "e2_division",
-        &format!(
-            "Division within colonies: W, the mean over the base runs of the variance of their robots' P_l at {duration:.0} s; E0[W], its expectation when each robot's P_l are dealt at random among its own runs (each robot keeps its own distribution and its colonies; only the link between teammates' fates is broken); the effect ρ = 1 − W/E0[W], the correlation between teammates beyond what each robot brings (below 0: divided colonies), with its bootstrap 95 % interval over pairs; and the one-sided p-value, the share of {} such deals (the observed one included) with W at least the observed.",
-            DIVISION_DEALS + 1
-        ),
-        &["colonies", "within_variance", "expected_within_variance", "rho", "ci_low", "ci_high", "p", "deals"],
-        true,
-    );
-    if let Some(d) = &division {
-        div_t.push(vec![
-            d.colonies.to_string(),
-            format!("{:.6e}", d.within),
-            format!("{:.6e}", d.expected),
-            f(d.rho, 4),
-            d.ci.map_or(String::new(), |c| f(c.0, 4)),
-            d.ci.map_or(String::new(), |c| f(c.1, 4)),
-            f(d.p, 5),
-            d.permutations.to_string(),
-        ]);
-    }
+    let (division, div_t, div_par) = division(&colonies, ids.len(), duration, seed);
     let p_max = pairs.first().map_or(0.05, |p| p.base.leaving.p_max);
     let bins = 20usize;
     let width = p_max / bins as f64;
@@ -136,7 +115,91 @@ pub fn allocation(e: &E2<'_>, seed: u64) -> (Section, Allocation) {
         x: FORAGER_BOUNDARY,
         color: PALETTE[1].into(),
     });
-    // The distribution of P_l over time, 0 to 1800 s.
+    let (over, dist) = over_time(&replays, duration, p_max);
+    let allocation = Section {
+        id: "e2-allocation".into(),
+        title: "E2 — Task allocation".into(),
+        paragraphs: vec![
+            format!(
+                "At {duration:.0} s, {below} of {} robot observations in the base runs ({:.0} %{}) have P_l at or below {FORAGER_BOUNDARY} (loafers); {split} of {n} pairs contain both a forager and a loafer.",
+                all_final.len(),
+                100.0 * share,
+                share_ci.map_or(String::new(), |(a, b)| format!(
+                    ", Wilson 95 % interval {:.0}–{:.0} %, which treats the robots of a pair as independent",
+                    100.0 * a,
+                    100.0 * b
+                ))
+            ),
+            div_par,
+        ],
+        tables: vec![alloc, div_t, over, pl_final],
+        figures: vec![Figure {
+            name: "e2_allocation".into(),
+            caption: format!(
+                "Left: histogram of every robot's P_l at {duration:.0} s in the base runs, with the forager/loafer boundary. Right: how the distribution of P_l spreads from the common start (P_init) to 1800 s — median, interquartile and 10–90 % bands."
+            ),
+            panels: vec![hist, dist],
+            columns: 2,
+        }],
+    };
+    (
+        allocation,
+        Allocation {
+            split_pairs: split,
+            loafer_share: share,
+            loafers: (below as u64, all_final.len() as u64),
+            division,
+            per_robot,
+        },
+    )
+}
+
+/// The test of division within colonies on the base runs' final P_l (`robots` identities),
+/// its table and its paragraph.
+fn division(
+    colonies: &[stats::Colony],
+    robots: usize,
+    duration: f64,
+    seed: u64,
+) -> (Option<stats::DivisionTest>, Table, String) {
+    let division = stats::division_test(colonies, robots, DIVISION_DEALS, DIVISION_RESAMPLES, seed);
+    let mut div_t = Table::new(
+        "e2_division",
+        &format!(
+            "Division within colonies: W, the mean over the base runs of the variance of their robots' P_l at {duration:.0} s; E0[W], its expectation when each robot's P_l are dealt at random among its own runs (each robot keeps its own distribution and its colonies; only the link between teammates' fates is broken); the effect ρ = 1 − W/E0[W], the correlation between teammates beyond what each robot brings (below 0: divided colonies), with its bootstrap 95 % interval over pairs; and the one-sided p-value, the share of {} such deals (the observed one included) with W at least the observed.",
+            DIVISION_DEALS + 1
+        ),
+        &["colonies", "within_variance", "expected_within_variance", "rho", "ci_low", "ci_high", "p", "deals"],
+        true,
+    );
+    if let Some(d) = &division {
+        div_t.push(vec![
+            d.colonies.to_string(),
+            format!("{:.6e}", d.within),
+            format!("{:.6e}", d.expected),
+            f(d.rho, 4),
+            d.ci.map_or(String::new(), |c| f(c.0, 4)),
+            d.ci.map_or(String::new(), |c| f(c.1, 4)),
+            f(d.p, 5),
+            d.permutations.to_string(),
+        ]);
+    }
+    let paragraph = match &division {
+        Some(d) => format!(
+            "Division within colonies: teammates' final P_l are correlated at ρ = {:.3}{} beyond what each robot brings, over {} colonies; one-sided p = {:.4} for a division (ρ below 0). Robots that differ in ability, and teams of distinct robots, spread a colony's P_l by themselves, and pooling every robot's P_l would find two classes even where whole colonies end alike; so the test deals each robot's own P_l among its own runs, which keeps both, and asks whether one robot's foraging goes with its teammates' loafing.",
+            d.rho,
+            d.ci.map_or(String::new(), |(a, b)| format!(" (95 % interval {a:.3} to {b:.3})")),
+            d.colonies,
+            d.p
+        ),
+        None => "Division within colonies: no test (fewer than two colonies of two robots, or no robot whose P_l differs between its runs).".into(),
+    };
+    (division, div_t, paragraph)
+}
+
+/// The distribution of P_l over all robots of all base runs (`replays`), every 100 s from
+/// 0 to 1800 s: its quantiles' table and their figure.
+fn over_time(replays: &[Vec<Vec<(u32, f64)>>], duration: f64, p_max: f64) -> (Table, Plot) {
     let mut over = Table::new(
         "e2_pl_over_time",
         "Distribution of P_l over all robots of all base runs, every 100 s from 0 to 1800 s: quantiles.",
@@ -169,49 +232,5 @@ pub fn allocation(e: &E2<'_>, seed: u64) -> (Section, Allocation) {
     .with(Item::Band { label: Some("25–75 %".into()), points: iqr, color: PALETTE[0].into() })
     .with(line("median", med, PALETTE[0]))
     .with(Item::HLine { label: Some("forager boundary".into()), y: FORAGER_BOUNDARY, color: PALETTE[1].into() });
-    let allocation = Section {
-        id: "e2-allocation".into(),
-        title: "E2 — Task allocation".into(),
-        paragraphs: vec![
-            format!(
-                "At {duration:.0} s, {below} of {} robot observations in the base runs ({:.0} %{}) have P_l at or below {FORAGER_BOUNDARY} (loafers); {split} of {n} pairs contain both a forager and a loafer.",
-                all_final.len(),
-                100.0 * share,
-                share_ci.map_or(String::new(), |(a, b)| format!(
-                    ", Wilson 95 % interval {:.0}–{:.0} %, which treats the robots of a pair as independent",
-                    100.0 * a,
-                    100.0 * b
-                ))
-            ),
-            match &division {
-                Some(d) => format!(
-                    "Division within colonies: teammates' final P_l are correlated at ρ = {:.3}{} beyond what each robot brings, over {} colonies; one-sided p = {:.4} for a division (ρ below 0). Robots that differ in ability, and teams of distinct robots, spread a colony's P_l by themselves, and pooling every robot's P_l would find two classes even where whole colonies end alike; so the test deals each robot's own P_l among its own runs, which keeps both, and asks whether one robot's foraging goes with its teammates' loafing.",
-                    d.rho,
-                    d.ci.map_or(String::new(), |(a, b)| format!(" (95 % interval {a:.3} to {b:.3})")),
-                    d.colonies,
-                    d.p
-                ),
-                None => "Division within colonies: no test (fewer than two colonies of two robots, or no robot whose P_l differs between its runs).".into(),
-            },
-        ],
-        tables: vec![alloc, div_t, over, pl_final],
-        figures: vec![Figure {
-            name: "e2_allocation".into(),
-            caption: format!(
-                "Left: histogram of every robot's P_l at {duration:.0} s in the base runs, with the forager/loafer boundary. Right: how the distribution of P_l spreads from the common start (P_init) to 1800 s — median, interquartile and 10–90 % bands."
-            ),
-            panels: vec![hist, dist],
-            columns: 2,
-        }],
-    };
-    (
-        allocation,
-        Allocation {
-            split_pairs: split,
-            loafer_share: share,
-            loafers: (below as u64, all_final.len() as u64),
-            division,
-            per_robot,
-        },
-    )
+    (over, dist)
 }

@@ -80,16 +80,6 @@ pub fn efficiency(e: &E2<'_>, seed: u64) -> (Section, Efficiency) {
     let fb: Vec<f64> = final_b.iter().flatten().copied().collect();
     let fc: Vec<f64> = final_c.iter().flatten().copied().collect();
     let (mfb, mfc) = (stats::mean(&fb), stats::mean(&fc));
-    // Resampling pairs keeps each pair's base and control together.
-    let mean_of = |v: &[Option<f64>], draw: &[usize]| {
-        let x: Vec<f64> = draw.iter().filter_map(|&i| v[i]).collect();
-        (!x.is_empty()).then(|| stats::mean(&x))
-    };
-    let ci = [
-        stats::bootstrap95(n, RESAMPLES, seed, 1, |d| mean_of(&final_b, d)),
-        stats::bootstrap95(n, RESAMPLES, seed, 2, |d| mean_of(&final_c, d)),
-        stats::bootstrap95(n, RESAMPLES, seed, 3, |d| Some(mean_of(&final_b, d)? / mean_of(&final_c, d)?)),
-    ];
     let interval = |c: Option<(f64, f64)>, digits: usize| match c {
         Some((a, b)) => format!(" (95 % CI {a:.digits$}–{b:.digits$})"),
         None => String::new(),
@@ -109,22 +99,7 @@ pub fn efficiency(e: &E2<'_>, seed: u64) -> (Section, Efficiency) {
         final_table.push(vec![(i + 1).to_string(), team.join(" "), opt(final_b[i], 3), opt(final_c[i], 3), ratio]);
     }
     final_table.push(vec!["mean".into(), String::new(), f(mfb, 3), f(mfc, 3), f(mfb / mfc, 3)]);
-    let mut ci_table = Table::new(
-        "e2_nu_final_ci",
-        &format!(
-            "Mean ν at {duration:.0} s of each setup and their ratio, with percentile bootstrap 95 % intervals over pairs ({RESAMPLES} resamples of the pairs, seeded by the master seed)."
-        ),
-        &["quantity", "value", "ci_low", "ci_high"],
-        true,
-    );
-    for (name, v, c) in [("base_nu", mfb, ci[0]), ("control_nu", mfc, ci[1]), ("ratio", mfb / mfc, ci[2])] {
-        ci_table.push(vec![
-            name.into(),
-            f(v, 4),
-            c.map_or(String::new(), |c| f(c.0, 4)),
-            c.map_or(String::new(), |c| f(c.1, 4)),
-        ]);
-    }
+    let (ci, ci_table) = final_intervals(&final_b, &final_c, duration, seed);
     let ymax = bb.iter().chain(&bc).map(|x| x.2).fold(0.0, f64::max).max(0.1) * 1.1;
     let mut nu_plot = Plot::new(
         "Efficiency ν over time",
@@ -183,4 +158,44 @@ pub fn efficiency(e: &E2<'_>, seed: u64) -> (Section, Efficiency) {
         }],
     };
     (efficiency, Efficiency { final_sign, final_nu: (mfb, mfc), final_nu_ci: ci, significant_from_s: from })
+}
+
+/// The mean final ν of each setup and their ratio with percentile bootstrap 95 % intervals
+/// over pairs (resampling pairs keeps each pair's base and control together), and their
+/// table.
+fn final_intervals(
+    final_b: &[Option<f64>],
+    final_c: &[Option<f64>],
+    duration: f64,
+    seed: u64,
+) -> ([Option<(f64, f64)>; 3], Table) {
+    let n = final_b.len();
+    let mean_of = |v: &[Option<f64>], draw: &[usize]| {
+        let x: Vec<f64> = draw.iter().filter_map(|&i| v[i]).collect();
+        (!x.is_empty()).then(|| stats::mean(&x))
+    };
+    let ci = [
+        stats::bootstrap95(n, RESAMPLES, seed, 1, |d| mean_of(final_b, d)),
+        stats::bootstrap95(n, RESAMPLES, seed, 2, |d| mean_of(final_c, d)),
+        stats::bootstrap95(n, RESAMPLES, seed, 3, |d| Some(mean_of(final_b, d)? / mean_of(final_c, d)?)),
+    ];
+    let all: Vec<usize> = (0..n).collect();
+    let (mb, mc) = (mean_of(final_b, &all).unwrap_or(f64::NAN), mean_of(final_c, &all).unwrap_or(f64::NAN));
+    let mut table = Table::new(
+        "e2_nu_final_ci",
+        &format!(
+            "Mean ν at {duration:.0} s of each setup and their ratio, with percentile bootstrap 95 % intervals over pairs ({RESAMPLES} resamples of the pairs, seeded by the master seed)."
+        ),
+        &["quantity", "value", "ci_low", "ci_high"],
+        true,
+    );
+    for (name, v, c) in [("base_nu", mb, ci[0]), ("control_nu", mc, ci[1]), ("ratio", mb / mc, ci[2])] {
+        table.push(vec![
+            name.into(),
+            f(v, 4),
+            c.map_or(String::new(), |c| f(c.0, 4)),
+            c.map_or(String::new(), |c| f(c.1, 4)),
+        ]);
+    }
+    (ci, table)
 }
