@@ -34,9 +34,8 @@ fn run(
         .detach(|| run_sim(&loaded.config, seed, RunOptions::default()))
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let events = output::events_csv(&result);
-    let names = || result.robots.iter().map(|r| r.name.as_str());
-    let timeseries = preyswarm_sim::timeseries::timeseries_csv(&result.timeseries, names());
-    let robots = preyswarm_sim::timeseries::robot_timeseries_csv(&result.timeseries, names());
+    let names = result.robots.iter().map(|r| r.name.as_str());
+    let (timeseries, robots) = preyswarm_sim::timeseries::timeseries_csvs(&result.timeseries, names);
     let summary = serde_json::to_string_pretty(&output::summary_json(&result)).expect("JSON serialises");
     Ok((events, timeseries, robots, summary))
 }

@@ -7,7 +7,7 @@
 use crate::config::Loaded;
 pub use crate::outdir::{Existing, OutDirError};
 use crate::run::RunResult;
-use crate::timeseries::timeseries_csv;
+use crate::timeseries::timeseries_csvs;
 use preyswarm_robot::CYCLES_PER_S;
 use serde_json::json;
 use std::path::Path;
@@ -92,10 +92,8 @@ pub fn write_files<'a>(
 
 /// Writes a whole run directory (with `trajectory.bin` when the run was recorded).
 pub fn write_run(dir: &Path, existing: Existing<'_>, loaded: &Loaded, result: &RunResult) -> Result<(), OutDirError> {
-    let names = || result.robots.iter().map(|r| r.name.as_str());
-    let timeseries = timeseries_csv(&result.timeseries, names());
-    let long = crate::timeseries::robot_timeseries_csv(&result.timeseries, names());
-    let files = run_files(loaded, result, Some((timeseries, long)));
+    let names = result.robots.iter().map(|r| r.name.as_str());
+    let files = run_files(loaded, result, Some(timeseries_csvs(&result.timeseries, names)));
     write_files(dir, existing, files.iter().map(|(n, b)| (*n, b.as_slice())))
 }
 
@@ -154,7 +152,7 @@ pub fn run_into(
     progress: bool,
 ) -> Result<RunResult, RunIntoError> {
     use crate::progress::Progress;
-    use crate::timeseries::{RobotTimeseriesWriter, TimeseriesWriter, read_row, write_row};
+    use crate::timeseries::{TimeseriesWriter, read_row, write_row};
     use std::io::{BufReader, BufWriter, Write as _};
     let staging = crate::outdir::Staging::begin(dir, existing).map_err(RunIntoError::Out)?;
     let io = |p: &Path| {
@@ -185,28 +183,28 @@ pub fn run_into(
     rows.flush().map_err(io(&scratch))?;
     drop(rows);
     let path = staging.path().join(RUN_FILES[1]);
-    let file = std::fs::File::create(&path).map_err(io(&path))?;
-    let names = || result.robots.iter().map(|r| r.name.as_str());
-    let mut out = TimeseriesWriter::new(BufWriter::new(file), names()).map_err(io(&path))?;
+    let wide = std::fs::File::create(&path).map_err(io(&path))?;
     let long_path = staging.path().join(RUN_FILES[2]);
-    let file = std::fs::File::create(&long_path).map_err(io(&long_path))?;
-    let mut long = RobotTimeseriesWriter::new(BufWriter::new(file), names()).map_err(io(&long_path))?;
+    let long = std::fs::File::create(&long_path).map_err(io(&long_path))?;
+    // A write error names the directory: the row goes to both files at once.
+    let dir = staging.path().to_path_buf();
+    let names = result.robots.iter().map(|r| r.name.as_str());
+    let mut out = TimeseriesWriter::new(BufWriter::new(wide), BufWriter::new(long), names).map_err(io(&dir))?;
     let mut input = BufReader::new(std::fs::File::open(&scratch).map_err(io(&scratch))?);
     let mut fill = crate::run::RowFiller::new(&result);
     let rows_bar = Progress::counted("write", result.duration_s.floor() as u64 + 1, "rows", !progress);
     while let Some(mut row) = read_row(&mut input, result.robots.len()).map_err(io(&scratch))? {
         fill.fill(&mut row);
-        out.row(&row).map_err(io(&path))?;
-        long.row(&row).map_err(io(&long_path))?;
+        out.row(&row).map_err(io(&dir))?;
         if row.time_s % 1024 == 0 {
             rows_bar.set(row.time_s as u64 + 1);
         }
     }
     rows_bar.finish();
-    let file = out.finish().and_then(|w| w.into_inner().map_err(|e| e.into_error())).map_err(io(&path))?;
-    file.sync_all().map_err(io(&path))?;
-    let file = long.finish().and_then(|w| w.into_inner().map_err(|e| e.into_error())).map_err(io(&long_path))?;
-    file.sync_all().map_err(io(&long_path))?;
+    let (wide, long) = out.finish().map_err(io(&dir))?;
+    for (w, p) in [(wide, &path), (long, &long_path)] {
+        w.into_inner().map_err(|e| e.into_error()).and_then(|f| f.sync_all()).map_err(io(p))?;
+    }
     std::fs::remove_file(&scratch).map_err(io(&scratch))?;
     let files = run_files(loaded, &result, None);
     staging.write(files.iter().map(|(n, b)| (*n, b.as_slice()))).map_err(RunIntoError::Out)?;

@@ -63,35 +63,42 @@ pub fn state_names() -> [&'static str; 5] {
     State::ALL.map(|s| s.name())
 }
 
-/// `timeseries.csv` of `rows`, with a P_l column for each of the robots `names`.
-pub fn timeseries_csv<'a>(rows: &[Row], names: impl IntoIterator<Item = &'a str>) -> String {
-    let mut w = TimeseriesWriter::new(Vec::new(), names).expect("writing to memory cannot fail");
+/// `timeseries.csv` and `robot_timeseries.csv` of `rows`: the wide form, with a P_l
+/// column for each of the robots `names`, and the long form, one line per robot per
+/// second (`time_s,robot,state,p_leave`), which a data frame reads whatever the team.
+pub fn timeseries_csvs<'a>(rows: &[Row], names: impl IntoIterator<Item = &'a str>) -> (String, String) {
+    let mut w = TimeseriesWriter::new(Vec::new(), Vec::new(), names).expect("writing to memory cannot fail");
     for row in rows {
         w.row(row).expect("writing to memory cannot fail");
     }
-    csv_text(w.w)
+    (csv_text(w.wide), csv_text(w.long))
 }
 
-/// Writes `timeseries.csv` one row at a time, to memory or to a file.
+/// Writes `timeseries.csv` (into `wide`) and `robot_timeseries.csv` (into `long`) one row
+/// of the colony at a time, to memory or to files.
 pub struct TimeseriesWriter<W: std::io::Write> {
-    w: csv::Writer<W>,
+    wide: csv::Writer<W>,
+    long: csv::Writer<W>,
+    names: Vec<String>,
     record: Vec<String>,
 }
 
 impl<W: std::io::Write> TimeseriesWriter<W> {
-    /// A writer with a P_l column for each of the robots `names`; writes the header.
-    pub fn new<'a>(out: W, names: impl IntoIterator<Item = &'a str>) -> std::io::Result<Self> {
-        let mut w = csv_writer(out);
+    /// A writer for the robots `names`, in the colony's order; writes both headers.
+    pub fn new<'a>(wide: W, long: W, names: impl IntoIterator<Item = &'a str>) -> std::io::Result<Self> {
+        let names: Vec<String> = names.into_iter().map(String::from).collect();
+        let (mut wide, mut long) = (csv_writer(wide), csv_writer(long));
         let mut header: Vec<String> = vec!["time_s".into()];
         header.extend(state_names().map(String::from));
         let totals = ["prey_in_arena", "prey_appeared", "prey_retrieved", "retrievals", "duty_time_s", "nu"];
         header.extend(totals.map(String::from));
-        header.extend(names.into_iter().map(|n| format!("pl_{n}")));
-        w.write_record(&header)?;
-        Ok(TimeseriesWriter { w, record: Vec::with_capacity(header.len()) })
+        header.extend(names.iter().map(|n| format!("pl_{n}")));
+        wide.write_record(&header)?;
+        long.write_record(["time_s", "robot", "state", "p_leave"])?;
+        Ok(TimeseriesWriter { wide, long, names, record: Vec::with_capacity(header.len()) })
     }
 
-    /// Writes one row.
+    /// Writes one row of the colony: a line of the wide form, one per robot of the long.
     pub fn row(&mut self, row: &Row) -> std::io::Result<()> {
         let r = &mut self.record;
         r.clear();
@@ -106,51 +113,18 @@ impl<W: std::io::Write> TimeseriesWriter<W> {
             opt(row.nu()),
         ]);
         r.extend(row.p_leave.iter().map(|p| p.to_string()));
-        Ok(self.w.write_record(&*r)?)
-    }
-
-    /// Flushes what is buffered and gives the output back.
-    pub fn finish(self) -> std::io::Result<W> {
-        self.w.into_inner().map_err(|e| e.into_error())
-    }
-}
-
-/// `robot_timeseries.csv` of `rows`: the long form, one line per robot per second
-/// (`time_s,robot,state,p_leave`), which a data frame reads whatever the team.
-pub fn robot_timeseries_csv<'a>(rows: &[Row], names: impl IntoIterator<Item = &'a str>) -> String {
-    let mut w = RobotTimeseriesWriter::new(Vec::new(), names).expect("writing to memory cannot fail");
-    for row in rows {
-        w.row(row).expect("writing to memory cannot fail");
-    }
-    csv_text(w.w)
-}
-
-/// Writes `robot_timeseries.csv` one row of the colony (one line per robot) at a time.
-pub struct RobotTimeseriesWriter<W: std::io::Write> {
-    w: csv::Writer<W>,
-    names: Vec<String>,
-}
-
-impl<W: std::io::Write> RobotTimeseriesWriter<W> {
-    /// A writer for the robots `names`, in the colony's order; writes the header.
-    pub fn new<'a>(out: W, names: impl IntoIterator<Item = &'a str>) -> std::io::Result<Self> {
-        let mut w = csv_writer(out);
-        w.write_record(["time_s", "robot", "state", "p_leave"])?;
-        Ok(RobotTimeseriesWriter { w, names: names.into_iter().map(String::from).collect() })
-    }
-
-    /// Writes the colony's row: one line per robot.
-    pub fn row(&mut self, row: &Row) -> std::io::Result<()> {
-        let t = row.time_s.to_string();
+        self.wide.write_record(&*r)?;
         for ((name, state), p) in self.names.iter().zip(&row.robot_states).zip(&row.p_leave) {
-            self.w.write_record([t.as_str(), name, state.name(), p.to_string().as_str()])?;
+            self.long.write_record([r[0].as_str(), name, state.name(), p.to_string().as_str()])?;
         }
         Ok(())
     }
 
-    /// Flushes what is buffered and gives the output back.
-    pub fn finish(self) -> std::io::Result<W> {
-        self.w.into_inner().map_err(|e| e.into_error())
+    /// Flushes what is buffered and gives the outputs back: (wide, long).
+    pub fn finish(self) -> std::io::Result<(W, W)> {
+        let wide = self.wide.into_inner().map_err(|e| e.into_error())?;
+        let long = self.long.into_inner().map_err(|e| e.into_error())?;
+        Ok((wide, long))
     }
 }
 

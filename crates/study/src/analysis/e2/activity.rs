@@ -102,20 +102,10 @@ pub fn activity(e: &E2<'_>) -> (Section, Activity) {
         (sd_over_runs(tgrid, &search_b), sd_over_runs(tgrid, &search_c)),
         (sd_over_runs(tgrid, &prey_b), sd_over_runs(tgrid, &prey_c)),
     ];
-    avg.push(vec![
-        "robots searching".into(),
-        opt(window(&msb), 3),
-        opt(sds[0].0, 3),
-        opt(window(&msc), 3),
-        opt(sds[0].1, 3),
-    ]);
-    avg.push(vec![
-        "prey in the arena".into(),
-        opt(window(&mpb), 3),
-        opt(sds[1].0, 3),
-        opt(window(&mpc), 3),
-        opt(sds[1].1, 3),
-    ]);
+    for (name, (b, c), sd) in [("robots searching", (&msb, &msc), sds[0]), ("prey in the arena", (&mpb, &mpc), sds[1])]
+    {
+        avg.push(vec![name.into(), opt(window(b), 3), opt(sd.0, 3), opt(window(c), 3), opt(sd.1, 3)]);
+    }
     let team = pairs.first().map_or(4, |p| p.base.robots.len()) as f64;
     let s_plot = Plot::new("Robots searching", "time (s)", "robots searching", (0.0, duration), (0.0, team + 0.5))
         .with(Item::Band { label: None, points: bsb, color: PALETTE[0].into() })
