@@ -514,6 +514,11 @@ pub fn check_section<T: Params + Serialize>(section: &T, c: &Check) -> Result<()
     section.check(c)
 }
 
+/// The name of a `[table]` header line.
+fn section_name(header: &str) -> String {
+    header.trim_start_matches('[').trim_end_matches(']').to_string()
+}
+
 /// A TOML number as an `f64`.
 fn number(v: &toml::Value) -> Option<f64> {
     v.as_float().or(v.as_integer().map(|i| i as f64))
@@ -540,7 +545,7 @@ impl Config {
         WorldParams {
             arena: self.arena,
             light: self.light,
-            prey: self.prey,
+            prey: self.prey.clone(),
             body: self.body,
             front_sensor: self.front_sensor,
             calibration: self.calibration,
@@ -583,8 +588,14 @@ impl Config {
                 &format!("the prey annulus must lie inside the arena: at most arena.radius − prey.radius = {limit}"),
             ));
         }
-        if p.rate * self.run.duration > 10_000_000.0 {
-            return Err(top.fail("prey.rate", p.rate, "prey.rate × run.duration must stay below 10 million prey"));
+        let highest = p.schedule.iter().map(|s| s.rate).fold(p.rate, f64::max);
+        if highest * self.run.duration > 10_000_000.0 {
+            let key = if highest > p.rate { "prey.schedule" } else { "prey.rate" };
+            return Err(top.fail(key, highest, "the highest prey rate × run.duration must stay below 10 million prey"));
+        }
+        let burst: u64 = p.bursts.iter().map(|b| b.count as u64).sum();
+        if burst > 1_000_000 {
+            return Err(top.fail("prey.bursts", burst, "the bursts may put down at most 1000000 prey in all"));
         }
         // Robots start at least 1 cm from the wall (world::nest_poses); the annulus may only
         // grow, as documented, when they do not fit in it.
@@ -710,8 +721,11 @@ impl Config {
         for line in self.to_toml().lines() {
             let trimmed = line.trim();
             if let Some(name) = trimmed.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
-                section = name.to_string();
-                if let Some(p) = registry.get(&section) {
+                // `[[a.b]]` starts one element of a list of tables: comment the first only.
+                let name = name.strip_prefix('[').and_then(|l| l.strip_suffix(']'));
+                let repeat = name.is_some_and(|n| n == section);
+                section = name.unwrap_or(&section_name(trimmed)).to_string();
+                if let Some(p) = registry.get(&section).filter(|_| !repeat) {
                     out.push_str(&comment(p));
                 }
             } else if let Some((key, _)) = trimmed.split_once(" = ")

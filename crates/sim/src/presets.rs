@@ -27,6 +27,16 @@ pub const PRESETS: &[(&str, &str, &str)] = &[
         "E0 trial: 1 robot searching for 1 prey with no timeout, until its gripper closes on it",
         include_str!("presets/thesis-time-to-find.toml"),
     ),
+    (
+        "change-rate-up",
+        "A changing environment: as thesis-efficiency for 7200 s, prey at 0.006/s, then 0.02/s from 2400 s",
+        include_str!("presets/change-rate-up.toml"),
+    ),
+    (
+        "change-rate-down",
+        "A changing environment: as thesis-efficiency for 7200 s, prey at 0.02/s, then 0.002/s from 2400 s",
+        include_str!("presets/change-rate-down.toml"),
+    ),
 ];
 
 /// The names of the presets.

@@ -222,10 +222,7 @@ pub fn run_streaming(
     let n = sim.controllers.len();
     let total_cycles = (config.run.duration * CYCLES_PER_S as f64).round() as u64;
     let mut stopped = Stop::Duration;
-    let scheduled = {
-        let p = &config.prey;
-        (p.rate == 0.0).then_some(p.initial)
-    };
+    let scheduled = preyswarm_world::prey::scheduled_prey(&config.prey, config.run.duration);
     if options.timeseries {
         sink(Row::of(&sim, 0));
     }

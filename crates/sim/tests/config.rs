@@ -304,7 +304,9 @@ fn every_number_of_every_preset_has_finite_bounds_except_the_seeds() {
             let numeric = match at(&table, &key) {
                 Some(toml::Value::Integer(_) | toml::Value::Float(_)) => true,
                 Some(toml::Value::Table(t)) => t.values().any(|v| v.is_float() || v.is_integer()),
-                Some(toml::Value::Array(_)) => true,
+                // Lists of tables (the prey's schedule and bursts) are checked element by
+                // element by their section (a_prey_schedule_is_checked_element_by_element…).
+                Some(toml::Value::Array(_)) => !["prey.schedule", "prey.bursts"].contains(&key.as_str()),
                 _ => false,
             };
             if key.ends_with("seed") {
@@ -356,4 +358,44 @@ fn every_bound_is_enforced_with_the_key_and_its_unit_named() {
         }
     }
     assert!(checked > 200, "{checked} values checked");
+}
+
+#[test]
+fn a_prey_schedule_is_checked_element_by_element_and_loads_from_a_file() {
+    let ok = "[prey]\nrate = 0.006\n[[prey.schedule]]\nfrom = 100.0\nrate = 0.02\nramp = 50.0\n[[prey.bursts]]\nat = 10.0\ncount = 3\n";
+    let l = Loaded::from_text(ok, Source::File("exp.toml".into()), &[]).unwrap();
+    assert_eq!(l.config.prey.schedule.len(), 1);
+    assert_eq!((l.config.prey.schedule[0].ramp, l.config.prey.bursts[0].count), (50.0, 3));
+    let step = |from: f64, rate: f64, ramp: f64| {
+        format!("[[prey.schedule]]\nfrom = {from:?}\nrate = {rate:?}\nramp = {ramp:?}\n")
+    };
+    for (text, key, says) in [
+        (step(-1.0, 0.1, 0.0), "prey.schedule[0].from", "from 0"),
+        (step(10.0, -0.1, 0.0), "prey.schedule[0].rate", "from 0 to 100"),
+        (step(10.0, 0.1, -5.0), "prey.schedule[0].ramp", "from 0"),
+        (step(100.0, 0.1, 60.0) + &step(150.0, 0.2, 0.0), "prey.schedule[1].from", "from 160 s"),
+        (step(100.0, 0.1, 0.0) + &step(50.0, 0.2, 0.0), "prey.schedule[1].from", "from 100 s"),
+        ("[[prey.bursts]]\nat = 5.0\ncount = 200000\n".to_string(), "prey.bursts[0].count", "at most 100000"),
+        (step(10.0, 90.0, 0.0) + "[run]\nduration = 1000000.0\n", "prey.schedule", "10 million"),
+    ] {
+        let e = err(&text, &[]);
+        assert!(e.contains("exp.toml") && e.contains(key) && e.contains(says), "{text}: {e}");
+    }
+    let e = err("[[prey.schedule]]\nfrom = 1.0\nrate = 0.1\nspeed = 3.0\n", &[]);
+    assert!(e.contains("speed"), "an unknown key in a step is named: {e}");
+    // On the command line too.
+    let sets = ["prey.schedule=[{ from = 100.0, rate = 0.05 }]".to_string()];
+    let l = Loaded::preset("thesis-efficiency", &sets).unwrap();
+    assert_eq!(l.config.prey.schedule[0].rate, 0.05);
+}
+
+#[test]
+fn the_changing_environment_presets_change_their_rate_at_2400_s() {
+    for (name, before, after) in [("change-rate-up", 0.006, 0.02), ("change-rate-down", 0.02, 0.002)] {
+        let c = Loaded::preset(name, &[]).unwrap().config;
+        let p = &c.prey;
+        assert_eq!(c.run.duration, 7200.0, "{name}");
+        assert_eq!(preyswarm_world::prey::rate_at(p, 2399.0), before, "{name}");
+        assert_eq!(preyswarm_world::prey::rate_at(p, 2400.0), after, "{name}");
+    }
 }

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 pub const READING_MAX: f64 = preyswarm_robot::LIGHT_MAX as f64;
 
 /// Everything physical, grouped as in the configuration file.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WorldParams {
     /// The arena and the nest.
@@ -87,13 +87,42 @@ impl Default for LightParams {
     }
 }
 
-/// The prey.
+/// A change of the prey rate during a run (docs/model.md §7.2).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RateStep {
+    /// When the change starts, in seconds from the start.
+    pub from: f64,
+    /// The new rate, prey per second.
+    pub rate: f64,
+    /// Seconds over which the rate moves linearly from the one before to the new one (0:
+    /// a step).
+    #[serde(default)]
+    pub ramp: f64,
+}
+
+/// Prey put down together at one moment.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Burst {
+    /// When, in seconds from the start (rounded up to a whole second).
+    pub at: f64,
+    /// How many prey.
+    pub count: u32,
+}
+
+/// The prey.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PreyParams {
-    /// Expected new prey per second. Each second ⌈rate⌉ independent chances of
-    /// probability rate/⌈rate⌉ each: one chance of 0.006 at the thesis's rate.
+    /// Expected new prey per second at the start. Each second ⌈rate⌉ independent chances
+    /// of probability rate/⌈rate⌉ each: one chance of 0.006 at the thesis's rate.
     pub rate: f64,
+    /// Changes of the rate during the run, in order of time: from each `from` on, the
+    /// rate is `rate`, reached linearly over `ramp` seconds.
+    pub schedule: Vec<RateStep>,
+    /// Prey put down together: `count` prey at second `at`.
+    pub bursts: Vec<Burst>,
     /// Prey placed at the start.
     pub initial: u32,
     /// Inner radius of the annulus where prey appear, in metres.
@@ -118,6 +147,8 @@ impl Default for PreyParams {
     fn default() -> Self {
         PreyParams {
             rate: 0.006,
+            schedule: Vec::new(),
+            bursts: Vec::new(),
             initial: 0,
             inner_radius: 0.5,
             outer_radius: 1.1,
@@ -270,7 +301,15 @@ impl Params for LightParams {
 
 impl Params for PreyParams {
     const PARAMS: &'static [Param] = &[
-        Param::new("rate", "1/s", "expected new prey per second", Thesis).range(0.0, 100.0),
+        Param::new("rate", "1/s", "expected new prey per second (at the start, with a schedule)", Thesis)
+            .range(0.0, 100.0),
+        Param::new(
+            "schedule",
+            "",
+            "changes of the rate during the run: a list of { from = s, rate = 1/s, ramp = s (0: a step) }",
+            Choice,
+        ),
+        Param::new("bursts", "", "prey put down together: a list of { at = s, count = prey }", Choice),
         Param::new("initial", "prey", "prey placed at the start (8 in E1)", Thesis).range(0.0, 100000.0),
         Param::new("inner_radius", "m", "inner radius of the annulus where prey appear", Thesis).range(0.0, 1000.0),
         Param::new("outer_radius", "m", "outer radius of that annulus", Thesis).above(0.0, 1000.0),
@@ -301,6 +340,33 @@ impl Params for PreyParams {
     /// The annulus against the arena and the number of prey against the run's length
     /// are the configuration's checks.
     fn check(&self, c: &Check) -> Result<(), RangeError> {
+        let mut free_from = 0.0;
+        for (k, s) in self.schedule.iter().enumerate() {
+            let key = |f: &str| format!("schedule[{k}].{f}");
+            if !(s.from.is_finite() && s.from >= free_from && s.from <= 1e8) {
+                let allowed = if k == 0 {
+                    "must be a time from 0 to 100000000 s".to_string()
+                } else {
+                    format!("must be a time from {free_from} s (where the change before it ends) to 100000000 s")
+                };
+                return Err(c.fail(&key("from"), s.from, &allowed));
+            }
+            if !(s.rate.is_finite() && (0.0..=100.0).contains(&s.rate)) {
+                return Err(c.fail(&key("rate"), s.rate, "must be a rate from 0 to 100 prey per second"));
+            }
+            if !(s.ramp.is_finite() && (0.0..=1e8).contains(&s.ramp)) {
+                return Err(c.fail(&key("ramp"), s.ramp, "must be from 0 to 100000000 s"));
+            }
+            free_from = s.from + s.ramp;
+        }
+        for (k, b) in self.bursts.iter().enumerate() {
+            if !(b.at.is_finite() && (0.0..=1e8).contains(&b.at)) {
+                return Err(c.fail(&format!("bursts[{k}].at"), b.at, "must be a time from 0 to 100000000 s"));
+            }
+            if b.count > 100_000 {
+                return Err(c.fail(&format!("bursts[{k}].count"), b.count, "must be at most 100000 prey"));
+            }
+        }
         if self.inner_radius >= self.outer_radius {
             return Err(c.fail(
                 "inner_radius",

@@ -135,6 +135,7 @@ impl World {
                 shoved: None,
             })
             .collect();
+        let front_model = FrontModel::new(&p.front_sensor);
         let mut w = World {
             p,
             steps: 0,
@@ -148,7 +149,7 @@ impl World {
             robot_grid: Grid::new(extent, cell),
             prey_grid: Grid::new(extent, cell),
             rng: stream(seed, Stream::World, 0),
-            front_model: FrontModel::new(&p.front_sensor),
+            front_model,
             appeared: 0,
             retrieved: 0,
             first_grasp_s: None,

@@ -369,9 +369,9 @@ fn same_seed_same_world() {
     let poses = preyswarm_world::world::nest_poses(&p, 10, 0.2, 0.4).unwrap();
     let run = || {
         let bodies: Vec<_> = poses.iter().enumerate().map(|(i, &(q, h))| (p_traits(i), q, h)).collect();
-        let mut prey = p.prey;
+        let mut prey = p.prey.clone();
         prey.rate = 0.05;
-        let mut w = World::new(p, &bodies, PreySchedule::generate(&prey, 600, 5), 5);
+        let mut w = World::new(p.clone(), &bodies, PreySchedule::generate(&prey, 600, 5), 5);
         let mut out = vec![Readings::default(); 10];
         let mut trace = Vec::new();
         for k in 0..3000 {
@@ -404,7 +404,7 @@ fn a_body_running_into_a_free_prey_shoves_it_only_when_prey_can_be_shoved() {
     // the body, not the jaws, meets it.
     let prey = Vec2::new(0.2, 0.7 + 0.06);
     let run = |shove: f64| {
-        let mut q = p;
+        let mut q = p.clone();
         q.prey.shove = shove;
         let mut w = world_with_params(q, &[(Vec2::new(0.0, 0.7), 0.0)], &[prey]);
         let mut pressed = false;
