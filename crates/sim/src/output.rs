@@ -37,6 +37,7 @@ pub fn summary_json(result: &RunResult) -> serde_json::Value {
         "stopped_because": result.stopped_because.name(),
         "prey_appeared": result.prey_appeared,
         "prey_retrieved": result.prey_retrieved,
+        "prey_vanished": result.prey_vanished,
         "retrievals_logged": result.retrievals(),
         "logs_lost": result.logs_lost(),
         "duty_time_s": result.duty_time_s,

@@ -135,6 +135,8 @@ pub struct RunResult {
     pub prey_appeared: u32,
     /// Prey retrieved (ground truth).
     pub prey_retrieved: u32,
+    /// Prey that vanished, left lying free past their lifetime (`prey.lifetime`).
+    pub prey_vanished: u32,
     /// Colony duty time at the end, from the logs that reached the base.
     pub duty_time_s: f64,
     /// When a gripper first closed on a prey.
@@ -251,7 +253,10 @@ pub fn run_streaming(
         let done = match config.run.stop {
             Stop::Duration => false,
             Stop::PreyFound => sim.world.first_grasp_s().is_some(),
-            Stop::AllRetrieved => scheduled.is_some_and(|k| sim.world.prey_retrieved() >= k),
+            // A prey that vanished will never be retrieved: the run is over without it.
+            Stop::AllRetrieved => {
+                scheduled.is_some_and(|k| sim.world.prey_retrieved() + sim.world.prey_vanished() >= k)
+            }
         };
         if done {
             stopped = config.run.stop;
@@ -314,6 +319,7 @@ pub fn run_streaming(
         robots,
         prey_appeared: sim.world.prey_appeared(),
         prey_retrieved: sim.world.prey_retrieved(),
+        prey_vanished: sim.world.prey_vanished(),
         first_grasp_s: sim.world.first_grasp_s(),
         robot_cycles: cycle * n as u64,
         activity: sim.activity,

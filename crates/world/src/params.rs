@@ -123,6 +123,11 @@ pub struct PreyParams {
     pub schedule: Vec<RateStep>,
     /// Prey put down together: `count` prey at second `at`.
     pub bursts: Vec<Burst>,
+    /// Mean lifetime of a prey, in seconds: each prey gets an exponential lifetime from
+    /// when it is put down, and vanishes at the first whole second past it that finds it
+    /// lying free (a held prey lives on until it is let go). 0: prey never vanish. The
+    /// model's β is 1 / lifetime.
+    pub lifetime: f64,
     /// Prey placed at the start.
     pub initial: u32,
     /// Inner radius of the annulus where prey appear, in metres.
@@ -149,6 +154,7 @@ impl Default for PreyParams {
             rate: 0.006,
             schedule: Vec::new(),
             bursts: Vec::new(),
+            lifetime: 0.0,
             initial: 0,
             inner_radius: 0.5,
             outer_radius: 1.1,
@@ -310,6 +316,13 @@ impl Params for PreyParams {
             Choice,
         ),
         Param::new("bursts", "", "prey put down together: a list of { at = s, count = prey }", Choice),
+        Param::new(
+            "lifetime",
+            "s",
+            "mean lifetime of a prey lying free (exponential, from when it is put down; 0: prey never vanish)",
+            Choice,
+        )
+        .range(0.0, 1e8),
         Param::new("initial", "prey", "prey placed at the start (8 in E1)", Thesis).range(0.0, 100000.0),
         Param::new("inner_radius", "m", "inner radius of the annulus where prey appear", Thesis).range(0.0, 1000.0),
         Param::new("outer_radius", "m", "outer radius of that annulus", Thesis).above(0.0, 1000.0),

@@ -44,6 +44,8 @@ struct Body {
 #[derive(Clone, Copy, Debug)]
 struct Prey {
     pos: Vec2,
+    /// When it vanishes if it lies free then, in seconds (infinite: never).
+    expires_s: f64,
     holders: [usize; 2],
     offsets: [Vec2; 2],
     n_holders: u8,
@@ -98,7 +100,11 @@ pub struct World {
     prey: Vec<Prey>,
     schedule: PreySchedule,
     next_arrival: usize,
-    pending: Vec<Vec2>,
+    /// Prey due but not yet put down: where, and their index in the schedule.
+    pending: Vec<(Vec2, usize)>,
+    /// The seed of the prey's lifetimes.
+    seed: u64,
+    vanished: u32,
     robot_grid: Grid,
     prey_grid: Grid,
     rng: StreamRng,
@@ -146,6 +152,8 @@ impl World {
             schedule,
             next_arrival: 0,
             pending: Vec::with_capacity(16),
+            seed,
+            vanished: 0,
             robot_grid: Grid::new(extent, cell),
             prey_grid: Grid::new(extent, cell),
             rng: stream(seed, Stream::World, 0),
@@ -226,6 +234,11 @@ impl World {
         self.retrieved
     }
 
+    /// Prey that vanished so far, left lying free past their lifetime (`prey.lifetime`).
+    pub fn prey_vanished(&self) -> u32 {
+        self.vanished
+    }
+
     /// Prey whose time has come but whose spot is still occupied.
     pub fn prey_pending(&self) -> usize {
         self.pending.len()
@@ -243,7 +256,11 @@ impl World {
         // Prey arrive on whole seconds.
         let per_s = preyswarm_robot::CYCLES_PER_S as u64;
         if self.steps.is_multiple_of(per_s) {
-            self.arrive((self.steps / per_s) as u32);
+            let second = (self.steps / per_s) as u32;
+            self.arrive(second);
+            if self.p.prey.lifetime > 0.0 {
+                self.expire(second as f64);
+            }
         }
         if !self.pending.is_empty() {
             self.place_pending();
@@ -273,8 +290,30 @@ impl World {
             if a.second > second {
                 break;
             }
-            self.pending.push(a.pos);
+            self.pending.push((a.pos, self.next_arrival));
             self.next_arrival += 1;
+        }
+    }
+
+    /// Prey `k` of the schedule's lifetime, in seconds: exponential with mean
+    /// `prey.lifetime`, drawn from its own stream, so that a paired run's prey k lives as
+    /// long wherever and whenever it is put down; infinite without a lifetime.
+    fn lifetime(&self, k: usize) -> f64 {
+        let mean = self.p.prey.lifetime;
+        if mean <= 0.0 {
+            return f64::INFINITY;
+        }
+        let u: f64 = rand::RngExt::random(&mut stream(self.seed, Stream::Prey, 1 + k as u64));
+        -mean * libm::log(1.0 - u)
+    }
+
+    /// Takes away every prey lying free past its lifetime at second `now`.
+    fn expire(&mut self, now: f64) {
+        for q in self.prey.iter_mut() {
+            if q.alive && q.n_holders == 0 && q.expires_s <= now {
+                q.alive = false;
+                self.vanished += 1;
+            }
         }
     }
 
@@ -285,7 +324,7 @@ impl World {
         let placed_from = self.prey.len();
         let mut k = 0;
         while k < self.pending.len() {
-            let pos = self.pending[k];
+            let (pos, index) = self.pending[k];
             let mut blocked = false;
             self.robot_grid.for_each_near(pos, |_, o| blocked |= (o - pos).norm2() < (r + pr + CONTACT).powi(2));
             self.prey_grid.for_each_near(pos, |k, o| {
@@ -298,7 +337,15 @@ impl World {
                 k += 1;
             } else {
                 self.pending.remove(k);
-                self.prey.push(Prey { pos, holders: [0; 2], offsets: [Vec2::default(); 2], n_holders: 0, alive: true });
+                let expires_s = self.steps as f64 * DT + self.lifetime(index);
+                self.prey.push(Prey {
+                    pos,
+                    expires_s,
+                    holders: [0; 2],
+                    offsets: [Vec2::default(); 2],
+                    n_holders: 0,
+                    alive: true,
+                });
                 self.appeared += 1;
             }
         }

@@ -452,3 +452,50 @@ fn a_prey_against_the_wall_cannot_be_gripped() {
     assert_eq!(grip(1.12), (false, None));
     assert_eq!(grip(1.08), (true, Some(9.0)));
 }
+
+#[test]
+fn free_prey_vanish_after_exponential_lifetimes_drawn_from_the_seed() {
+    // 250 prey put down at once, 10 cm apart on rings of the annulus, one robot at rest in
+    // the nest: how many are left at t.
+    let mut p = WorldParams::default();
+    p.prey.lifetime = 100.0;
+    let mut prey: Vec<Vec2> = Vec::new();
+    for ring in 0..6 {
+        let r = 0.55 + 0.1 * ring as f64;
+        let slots = (std::f64::consts::TAU * r / 0.1).floor() as usize;
+        for k in 0..slots {
+            prey.push(Vec2::from_angle(std::f64::consts::TAU * k as f64 / slots as f64) * r);
+        }
+    }
+    prey.truncate(250);
+    let schedule = PreySchedule { arrivals: prey.iter().map(|&pos| PreyArrival { second: 0, pos }).collect() };
+    let mut w = World::new(p.clone(), &[(Traits::NOMINAL, Vec2::new(0.0, 0.0), 0.0)], schedule.clone(), 7);
+    assert_eq!(w.prey_in_arena(), 250);
+    let mut left = Vec::new();
+    for step in 1..=3000 {
+        w.step(&[Command::STOP]);
+        if step % 500 == 0 {
+            left.push(w.prey_in_arena());
+        }
+    }
+    // Survival e^(−t/100) at 50, 100, …, 300 s, with 4 binomial sd of room.
+    for (k, &n) in left.iter().enumerate() {
+        let t = 50.0 * (k + 1) as f64;
+        let s = (-t / 100.0f64).exp();
+        let sd = (250.0 * s * (1.0 - s)).sqrt();
+        assert!((n as f64 - 250.0 * s).abs() < 4.0 * sd + 1.0, "at {t} s: {n} left, expected {:.0}", 250.0 * s);
+    }
+    assert_eq!(w.prey_vanished() as usize + w.prey_in_arena(), 250);
+    // The same seed, the same lifetimes; no lifetime, no prey vanish.
+    let mut again = World::new(p.clone(), &[(Traits::NOMINAL, Vec2::new(0.0, 0.0), 0.0)], schedule.clone(), 7);
+    for _ in 0..3000 {
+        again.step(&[Command::STOP]);
+    }
+    assert_eq!(again.prey_vanished(), w.prey_vanished());
+    p.prey.lifetime = 0.0;
+    let mut never = World::new(p, &[(Traits::NOMINAL, Vec2::new(0.0, 0.0), 0.0)], schedule, 7);
+    for _ in 0..3000 {
+        never.step(&[Command::STOP]);
+    }
+    assert_eq!((never.prey_vanished(), never.prey_in_arena()), (0, 250));
+}
