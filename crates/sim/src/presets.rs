@@ -37,6 +37,11 @@ pub const PRESETS: &[(&str, &str, &str)] = &[
         "A changing environment: as thesis-efficiency for 7200 s, prey at 0.02/s, then 0.002/s from 2400 s",
         include_str!("presets/change-rate-down.toml"),
     ),
+    (
+        "moving-patch",
+        "A changing environment: as thesis-efficiency for 7200 s, prey 6 times denser in a 60° sector that turns at 0.05°/s",
+        include_str!("presets/moving-patch.toml"),
+    ),
 ];
 
 /// The names of the presets.

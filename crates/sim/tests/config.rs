@@ -34,8 +34,8 @@ fn the_commented_toml_loads_back_to_the_same_configuration_and_comments_every_ke
             let mut section = String::new();
             let mut commented = 0;
             for (k, line) in lines.iter().enumerate() {
-                if let Some(s) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
-                    section = s.to_string();
+                if line.starts_with('[') {
+                    section = line.trim_matches(|c| c == '[' || c == ']').to_string();
                 }
                 let key = match line.split_once(" = ") {
                     Some((key, _)) if !line.starts_with('#') => format!("{section}.{key}"),
@@ -51,7 +51,8 @@ fn the_commented_toml_loads_back_to_the_same_configuration_and_comments_every_ke
                     commented += 1;
                 }
             }
-            assert!(commented >= preyswarm_sim::Config::registry().len() - 2, "{name}: {commented} comments");
+            // Every key the file holds has its comment (a list of tables once).
+            assert_eq!(commented, l.config.values().len(), "{name}: comments");
         }
     }
 }
@@ -236,6 +237,7 @@ fn the_registry_names_every_key_of_the_configuration_once_with_a_unit_meaning_an
     let mut c = Loaded::preset("thesis-efficiency", &["colony.pool_seed=3".into()]).unwrap().config.into_inner();
     c.colony.members = vec![1, 2, 3, 4];
     c.uplink.ack_loss = Some(0.1);
+    c.prey.patch = Some(preyswarm_world::params::Patch { angle: 0.0, width: 60.0, weight: 2.0, speed: 0.0 });
     let table = toml::Table::try_from(&c).unwrap();
     let mut found = Vec::new();
     leaves(&table, "", &registry, &mut found);
@@ -303,6 +305,8 @@ fn every_number_of_every_preset_has_finite_bounds_except_the_seeds() {
         for (key, p) in preyswarm_sim::Config::registry() {
             let numeric = match at(&table, &key) {
                 Some(toml::Value::Integer(_) | toml::Value::Float(_)) => true,
+                // The patch is checked field by field by its section (a_prey_schedule_is_checked…).
+                Some(toml::Value::Table(_)) if key == "prey.patch" => false,
                 Some(toml::Value::Table(t)) => t.values().any(|v| v.is_float() || v.is_integer()),
                 // Lists of tables (the prey's schedule and bursts) are checked element by
                 // element by their section (a_prey_schedule_is_checked_element_by_element…).
@@ -381,12 +385,29 @@ fn a_prey_schedule_is_checked_element_by_element_and_loads_from_a_file() {
         let e = err(&text, &[]);
         assert!(e.contains("exp.toml") && e.contains(key) && e.contains(says), "{text}: {e}");
     }
+    for (patch, key) in [
+        ("{ angle = 0.0, width = 0.0, weight = 2.0 }", "prey.patch.width"),
+        ("{ angle = 0.0, width = 60.0, weight = -1.0 }", "prey.patch.weight"),
+        ("{ angle = 900.0, width = 60.0, weight = 2.0 }", "prey.patch.angle"),
+        ("{ angle = 0.0, width = 60.0, weight = 2.0, speed = 1000.0 }", "prey.patch.speed"),
+    ] {
+        let e = err(&format!("[prey]\npatch = {patch}\n"), &[]);
+        assert!(e.contains(key), "{patch}: {e}");
+    }
     let e = err("[[prey.schedule]]\nfrom = 1.0\nrate = 0.1\nspeed = 3.0\n", &[]);
     assert!(e.contains("speed"), "an unknown key in a step is named: {e}");
     // On the command line too.
     let sets = ["prey.schedule=[{ from = 100.0, rate = 0.05 }]".to_string()];
     let l = Loaded::preset("thesis-efficiency", &sets).unwrap();
     assert_eq!(l.config.prey.schedule[0].rate, 0.05);
+}
+
+#[test]
+fn the_moving_patch_preset_turns_a_richer_sector_once_in_its_run() {
+    let c = Loaded::preset("moving-patch", &[]).unwrap().config;
+    let q = c.prey.patch.unwrap();
+    assert_eq!((q.width, q.weight), (60.0, 6.0));
+    assert!((q.speed * c.run.duration - 360.0).abs() < 1e-9, "one turn in {} s", c.run.duration);
 }
 
 #[test]

@@ -111,6 +111,22 @@ pub struct Burst {
     pub count: u32,
 }
 
+/// A sector of the annulus where prey appear more (or less) often than elsewhere, which
+/// may turn about the centre (docs/model.md §7.2).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Patch {
+    /// Direction of the sector's middle at the start, degrees counter-clockwise from east.
+    pub angle: f64,
+    /// Angular width of the sector, degrees.
+    pub width: f64,
+    /// How many times denser prey appear in the sector than elsewhere (per unit area).
+    pub weight: f64,
+    /// How fast the sector turns, degrees per second (counter-clockwise; 0: it stays).
+    #[serde(default)]
+    pub speed: f64,
+}
+
 /// The prey.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -128,6 +144,10 @@ pub struct PreyParams {
     /// lying free (a held prey lives on until it is let go). 0: prey never vanish. The
     /// model's β is 1 / lifetime.
     pub lifetime: f64,
+    /// A richer (or poorer) sector of the annulus, fixed or turning; none: prey appear
+    /// uniformly over the annulus.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub patch: Option<Patch>,
     /// Prey placed at the start.
     pub initial: u32,
     /// Inner radius of the annulus where prey appear, in metres.
@@ -155,6 +175,7 @@ impl Default for PreyParams {
             schedule: Vec::new(),
             bursts: Vec::new(),
             lifetime: 0.0,
+            patch: None,
             initial: 0,
             inner_radius: 0.5,
             outer_radius: 1.1,
@@ -323,6 +344,12 @@ impl Params for PreyParams {
             Choice,
         )
         .range(0.0, 1e8),
+        Param::new(
+            "patch",
+            "",
+            "a sector where prey appear more often: { angle = °, width = °, weight = times denser, speed = °/s } (unset: uniform)",
+            Choice,
+        ),
         Param::new("initial", "prey", "prey placed at the start (8 in E1)", Thesis).range(0.0, 100000.0),
         Param::new("inner_radius", "m", "inner radius of the annulus where prey appear", Thesis).range(0.0, 1000.0),
         Param::new("outer_radius", "m", "outer radius of that annulus", Thesis).above(0.0, 1000.0),
@@ -378,6 +405,21 @@ impl Params for PreyParams {
             }
             if b.count > 100_000 {
                 return Err(c.fail(&format!("bursts[{k}].count"), b.count, "must be at most 100000 prey"));
+            }
+        }
+        if let Some(q) = &self.patch {
+            let c = c.sub("patch");
+            if !(q.angle.is_finite() && (-360.0..=360.0).contains(&q.angle)) {
+                return Err(c.fail("angle", q.angle, "must be from -360 to 360 degrees"));
+            }
+            if !(q.width.is_finite() && q.width > 0.0 && q.width < 360.0) {
+                return Err(c.fail("width", q.width, "must be above 0 and below 360 degrees"));
+            }
+            if !(q.weight.is_finite() && (0.0..=1e6).contains(&q.weight)) {
+                return Err(c.fail("weight", q.weight, "must be from 0 to 1000000"));
+            }
+            if !(q.speed.is_finite() && (-360.0..=360.0).contains(&q.speed)) {
+                return Err(c.fail("speed", q.speed, "must be from -360 to 360 degrees per second"));
             }
         }
         if self.inner_radius >= self.outer_radius {

@@ -33,6 +33,27 @@ pub fn sample_annulus<R: rand::Rng>(rng: &mut R, inner: f64, outer: f64) -> Vec2
     Vec2::from_angle(a) * r
 }
 
+/// Where a prey due at `second` appears: uniform over the annulus, or, with a patch,
+/// in its sector (turned by `speed` × `second`) with the sector's weight per unit area
+/// against 1 elsewhere, uniform over the area within each.
+pub fn sample_position<R: rand::Rng>(rng: &mut R, p: &PreyParams, second: u32) -> Vec2 {
+    let Some(q) = p.patch else {
+        return sample_annulus(rng, p.inner_radius, p.outer_radius);
+    };
+    let inside = q.weight * q.width;
+    let in_patch = rng.random::<f64>() * (inside + (360.0 - q.width)) < inside;
+    let (from, span) = if in_patch {
+        (q.angle + q.speed * second as f64 - q.width / 2.0, q.width)
+    } else {
+        (q.angle + q.speed * second as f64 + q.width / 2.0, 360.0 - q.width)
+    };
+    let u: f64 = rng.random();
+    let (inner, outer) = (p.inner_radius, p.outer_radius);
+    let r = (inner * inner + u * (outer * outer - inner * inner)).sqrt();
+    let a = (from + span * rng.random::<f64>()).to_radians();
+    Vec2::from_angle(a) * r
+}
+
 impl PreySchedule {
     /// Draws the schedule for a run of `duration_s` seconds: `initial` prey at second 0
     /// (not overlapping one another, as far as 100 tries allow), then each second the
@@ -47,12 +68,12 @@ impl PreySchedule {
         let together = |second: u32, count: u32, rng: &mut crate::rng::StreamRng, arrivals: &mut Vec<PreyArrival>| {
             let first = arrivals.len();
             for _ in 0..count {
-                let mut pos = sample_annulus(rng, p.inner_radius, p.outer_radius);
+                let mut pos = sample_position(rng, p, second);
                 for _ in 0..100 {
                     if arrivals[first..].iter().all(|a: &PreyArrival| (a.pos - pos).norm() > 2.0 * p.radius + 0.01) {
                         break;
                     }
-                    pos = sample_annulus(rng, p.inner_radius, p.outer_radius);
+                    pos = sample_position(rng, p, second);
                 }
                 arrivals.push(PreyArrival { second, pos });
             }
@@ -82,7 +103,7 @@ impl PreySchedule {
             let q = rate / chances as f64;
             for _ in 0..chances {
                 if rng.random::<f64>() < q {
-                    let pos = sample_annulus(&mut rng, p.inner_radius, p.outer_radius);
+                    let pos = sample_position(&mut rng, p, second);
                     arrivals.push(PreyArrival { second, pos });
                 }
             }
@@ -220,5 +241,35 @@ mod tests {
             "a burst after the end is not due"
         );
         assert_eq!(scheduled_prey(&p, 100.0), None);
+    }
+
+    #[test]
+    fn a_patch_holds_its_share_of_the_prey_and_turns() {
+        use crate::params::Patch;
+        let angle_of = |a: &PreyArrival| a.pos.y.atan2(a.pos.x).to_degrees();
+        // Weight 4 over 90°: 4 × 90 / (4 × 90 + 270) = 4/7 of the prey fall in the sector.
+        let p = PreyParams {
+            rate: 0.5,
+            patch: Some(Patch { angle: 0.0, width: 90.0, weight: 4.0, speed: 0.0 }),
+            ..PreyParams::default()
+        };
+        let s = PreySchedule::generate(&p, 4000, 2);
+        let n = s.arrivals.len() as f64;
+        let inside = s.arrivals.iter().filter(|a| angle_of(a).abs() <= 45.0).count() as f64;
+        let share = 4.0 / 7.0;
+        assert!((inside / n - share).abs() < 4.0 * (share * (1.0 - share) / n).sqrt(), "{inside} of {n}");
+        // Every prey stays in the annulus.
+        assert!(s.arrivals.iter().all(|a| (p.inner_radius..=p.outer_radius).contains(&a.pos.norm())));
+        // Turning at 0.1°/s, the sector's middle is at 180° by 1800 s: the prey of 1700 to
+        // 1900 s cluster there, not at 0°.
+        let turning = PreyParams { patch: Some(Patch { speed: 0.1, weight: 20.0, ..p.patch.unwrap() }), ..p.clone() };
+        let late: Vec<f64> = PreySchedule::generate(&turning, 1900, 3)
+            .arrivals
+            .iter()
+            .filter(|a| a.second >= 1700)
+            .map(angle_of)
+            .collect();
+        let near = |c: f64| late.iter().filter(|&&a| ((a - c + 540.0) % 360.0 - 180.0).abs() <= 45.0).count();
+        assert!(near(180.0) > 5 * near(0.0).max(1), "{} at 180°, {} at 0°", near(180.0), near(0.0));
     }
 }
