@@ -355,6 +355,33 @@ def replay_tests(b):
         v.stop()
 
 
+def moving_patch_test(b):
+    v = Viewer("--preset", "moving-patch", "--seed", "2")
+    try:
+        b.get(v.url)
+        wait_for(lambda: ps(b, "robotsDrawn") == 4 and 4)
+        b.click("#play")
+        wait_for(lambda: ps(b, "playing") is False)
+        # Pixels on rings of the annulus: east lies in the sector (its middle starts at 0°
+        # and turns 0.05°/s), west does not. The sector is tinted green over the white floor.
+        shade = b.js("""
+            const c = document.getElementById('arena'), g = c.getContext('2d');
+            const R = 1.2, s = (c.width / 2 - 8) / R, cx = c.width / 2, cy = c.height / 2;
+            const px = (x, y) => Array.from(g.getImageData(Math.round(cx + x * s), Math.round(cy - y * s), 1, 1).data);
+            const green = p => p[1] > p[0] + 8 && p[1] > p[2];
+            let east = 0, west = 0;
+            for (const r of [0.6, 0.7, 0.8, 0.9, 1.0]) for (const a of [-0.2, -0.1, 0.1, 0.2]) {
+              east += green(px(r * Math.cos(a), r * Math.sin(a)));
+              west += green(px(-r * Math.cos(a), r * Math.sin(a)));
+            }
+            return [east, west];
+        """)
+        check("live: the moving patch is drawn where prey appear more", shade and shade[0] >= 15 and shade[1] == 0, str(shade))
+        b.screenshot("moving-patch.png")
+    finally:
+        v.stop()
+
+
 def readme_screenshot(b):
     """The README's picture: a busy moment of a live run, one robot selected."""
     v = Viewer("--preset", "thesis-efficiency", "--seed", "3", "--set", "prey.rate=0.02")
@@ -385,7 +412,7 @@ def main():
         print("wrote docs/viewer.png")
         return 0
     try:
-        for t in (live_tests, replay_tests, foreign_page_test, busy_server_test, symlink_replay_test, fps_test):
+        for t in (live_tests, moving_patch_test, replay_tests, foreign_page_test, busy_server_test, symlink_replay_test, fps_test):
             try:
                 t(b)
             except Exception as e:  # a broken test is a failure, not a crash of the suite
