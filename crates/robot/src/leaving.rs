@@ -31,9 +31,17 @@ pub enum RuleKind {
     Fdr,
     /// P_l fixed at `constant_p`.
     Constant,
+    /// P_l follows the robot's own estimate of its success rate from its totals of
+    /// successes and failures (see [`HistoryTotals`]).
+    HistoryTotals,
 }
 
-preyswarm_params::names!(RuleKind, "leaving rule", [Vdr => "vdr", Fdr => "fdr", Constant => "constant"]);
+preyswarm_params::names!(RuleKind, "leaving rule", [
+    Vdr => "vdr",
+    Fdr => "fdr",
+    Constant => "constant",
+    HistoryTotals => "history-totals",
+]);
 
 impl RuleKind {
     /// The rule's code in the log upload's header (constant 2). Codes are fixed once
@@ -43,6 +51,7 @@ impl RuleKind {
             RuleKind::Vdr => 0,
             RuleKind::Fdr => 1,
             RuleKind::Constant => 2,
+            RuleKind::HistoryTotals => 3,
         }
     }
 
@@ -78,7 +87,7 @@ impl Default for LeavingParams {
 
 impl Params for LeavingParams {
     const PARAMS: &'static [Param] = &[
-        Param::new("rule", "", "the leaving rule: vdr, fdr or constant", Provenance::Thesis),
+        Param::new("rule", "", "the leaving rule: vdr, fdr, constant or history-totals", Provenance::Thesis),
         Param::new(
             "p_init",
             "per s",
@@ -125,6 +134,7 @@ impl LeavingParams {
             RuleKind::Vdr => Rule::Vdr(Vdr::new(self)),
             RuleKind::Fdr => Rule::Fdr(Fdr::new(self)),
             RuleKind::Constant => Rule::Constant(Constant { p: self.constant_p, params: *self }),
+            RuleKind::HistoryTotals => Rule::HistoryTotals(HistoryTotals::new(self)),
         }
     }
 }
@@ -243,6 +253,52 @@ impl LeavingRule for Constant {
     }
 }
 
+/// The history-totals rule (the thesis's §5.1 idea of rules that use more of the robot's
+/// history; docs/model.md §7.9): P_l is the robot's estimate of its own success rate,
+/// mapped linearly onto [P_min, P_max]. After S successes and F failures,
+///
+/// P_l = P_min + (P_max − P_min) · (S + a) / (S + F + 2),
+///
+/// Laplace's rule of succession with a prior of weight 2 centred where P_init lies:
+/// a = 2 (P_init − P_min) / (P_max − P_min), so that P_l starts at P_init. Unlike VDR and
+/// FDR its steps shrink as its history grows (as 1 / (S + F + 2)): it settles, and
+/// re-adapts ever more slowly when the environment changes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HistoryTotals {
+    params: LeavingParams,
+    successes: u32,
+    failures: u32,
+}
+
+impl HistoryTotals {
+    /// Starts at P_init with no history.
+    pub fn new(params: &LeavingParams) -> HistoryTotals {
+        HistoryTotals { params: *params, successes: 0, failures: 0 }
+    }
+}
+
+impl LeavingRule for HistoryTotals {
+    fn probability(&self) -> f64 {
+        let p = &self.params;
+        let span = p.p_max - p.p_min;
+        if span <= 0.0 {
+            return p.p_min;
+        }
+        let a = 2.0 * (p.p_init - p.p_min) / span;
+        let (s, f) = (self.successes as f64, self.failures as f64);
+        p.p_min + span * (s + a) / (s + f + 2.0)
+    }
+    fn on_success(&mut self) {
+        self.successes += 1;
+    }
+    fn on_failure(&mut self) {
+        self.failures += 1;
+    }
+    fn params(&self) -> LeavingParams {
+        self.params
+    }
+}
+
 /// The rules of the thesis, statically dispatched.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Rule {
@@ -252,6 +308,8 @@ pub enum Rule {
     Fdr(Fdr),
     /// See [`Constant`].
     Constant(Constant),
+    /// See [`HistoryTotals`].
+    HistoryTotals(HistoryTotals),
 }
 
 impl LeavingRule for Rule {
@@ -260,6 +318,7 @@ impl LeavingRule for Rule {
             Rule::Vdr(r) => r.probability(),
             Rule::Fdr(r) => r.probability(),
             Rule::Constant(r) => r.probability(),
+            Rule::HistoryTotals(r) => r.probability(),
         }
     }
     fn on_success(&mut self) {
@@ -267,6 +326,7 @@ impl LeavingRule for Rule {
             Rule::Vdr(r) => r.on_success(),
             Rule::Fdr(r) => r.on_success(),
             Rule::Constant(r) => r.on_success(),
+            Rule::HistoryTotals(r) => r.on_success(),
         }
     }
     fn on_failure(&mut self) {
@@ -274,6 +334,7 @@ impl LeavingRule for Rule {
             Rule::Vdr(r) => r.on_failure(),
             Rule::Fdr(r) => r.on_failure(),
             Rule::Constant(r) => r.on_failure(),
+            Rule::HistoryTotals(r) => r.on_failure(),
         }
     }
     fn params(&self) -> LeavingParams {
@@ -281,6 +342,7 @@ impl LeavingRule for Rule {
             Rule::Vdr(r) => r.params(),
             Rule::Fdr(r) => r.params(),
             Rule::Constant(r) => r.params(),
+            Rule::HistoryTotals(r) => r.params(),
         }
     }
 }
@@ -359,5 +421,36 @@ mod tests {
         }
         assert_eq!(RuleKind::from_name("VDR"), None);
         assert_eq!(RuleKind::from_name("fly"), None);
+    }
+
+    #[test]
+    fn history_totals_follows_the_laplace_estimate_from_p_init() {
+        // a = 2 (0.033 − 0.0015) / 0.0485, so (P_max − P_min) (S + a) = 0.0485 S + 0.063.
+        let mut r = params(RuleKind::HistoryTotals).build();
+        let mut seen = vec![r.probability()];
+        r.on_success();
+        seen.push(r.probability());
+        r.on_failure();
+        seen.push(r.probability());
+        r.on_failure();
+        seen.push(r.probability());
+        let expected = [0.033, 0.0015 + 0.1115 / 3.0, 0.0015 + 0.1115 / 4.0, 0.0015 + 0.1115 / 5.0];
+        for (k, (a, b)) in seen.iter().zip(expected).enumerate() {
+            assert!(close(*a, b), "step {k}: {a} not {b}");
+        }
+        // Its steps shrink with its history, and it never leaves [P_min, P_max].
+        let mut long = params(RuleKind::HistoryTotals).build();
+        for _ in 0..1000 {
+            long.on_success();
+        }
+        let before = long.probability();
+        long.on_failure();
+        assert!((before - long.probability()).abs() < 0.0001 && before < 0.05 && before > 0.0499, "{before}");
+        for _ in 0..100_000 {
+            long.on_failure();
+        }
+        assert!(long.probability() >= 0.0015 && long.probability() < 0.0021);
+        assert_eq!(RuleKind::from_code(3), Some(RuleKind::HistoryTotals));
+        assert_eq!(RuleKind::from_name("history-totals"), Some(RuleKind::HistoryTotals));
     }
 }

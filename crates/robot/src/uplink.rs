@@ -682,14 +682,16 @@ mod tests {
             t_l_cycles: 2280,
             duration_cycles: 24000,
         };
-        for (rule, code) in [(RuleKind::Vdr, 0), (RuleKind::Fdr, 1), (RuleKind::Constant, 2)] {
+        for (rule, code) in
+            [(RuleKind::Vdr, 0), (RuleKind::Fdr, 1), (RuleKind::Constant, 2), (RuleKind::HistoryTotals, 3)]
+        {
             h.rule = rule;
             let c = h.constants();
             assert_eq!(c[1], (2, code));
             assert_eq!(UploadHeader::from_constants(&c.map(|(_, v)| v)), Some(h));
         }
         let mut bad = h.constants().map(|(_, v)| v);
-        bad[1] = 3;
+        bad[1] = 4;
         assert_eq!(UploadHeader::from_constants(&bad), None);
     }
 }
