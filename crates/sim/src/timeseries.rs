@@ -1,7 +1,7 @@
-//! The time series: one row per simulated second, and `timeseries.csv`.
+//! The time series: one row per simulated second, `timeseries.csv`, and its long form `robot_timeseries.csv`.
 //!
 //! Everything about a column is here: its value in [`Row`], how [`Row::of`] reads it from
-//! the colony, and its name and format in [`timeseries_csv`]. A new column is added in
+//! the colony, and its name and format in [`timeseries_csvs`]. A new column is added in
 //! this file alone (and documented in the README's table of columns).
 
 use crate::step::Sim;
