@@ -77,10 +77,12 @@ pub struct Thresholds {
 pub enum CalibrationError {
     /// A pose produced no samples.
     NoSamples(&'static str),
-    /// A pose's samples reach the end of the sensor's scale (0 or [`crate::LIGHT_MAX`]): the
-    /// sensor is saturated there, so a threshold computed from them would hold far beyond
-    /// the pose (a robot would believe itself in the nest anywhere near it, and log
-    /// retrievals it never made).
+    /// At least half of a pose's samples lie at the end of the sensor's scale (0 or
+    /// [`crate::LIGHT_MAX`]): the sensor is saturated in the pose (its median is the end of
+    /// the scale), so a threshold computed from the samples would hold far beyond the pose
+    /// (a robot would believe itself in the nest anywhere near it, and log retrievals it
+    /// never made). A few samples clipped by noise around a reading inside the scale are
+    /// not saturation: they move the mean by a fraction of the noise.
     Saturated {
         /// The pose.
         pose: &'static str,
@@ -121,8 +123,10 @@ fn mean_sd(samples: &[u16], pose: &'static str, sensor: &'static str) -> Result<
     if samples.is_empty() {
         return Err(CalibrationError::NoSamples(pose));
     }
-    if let Some(&reading) = samples.iter().find(|&&s| s == 0 || s == crate::LIGHT_MAX) {
-        return Err(CalibrationError::Saturated { pose, sensor, reading });
+    for reading in [0, crate::LIGHT_MAX] {
+        if 2 * samples.iter().filter(|&&s| s == reading).count() >= samples.len() {
+            return Err(CalibrationError::Saturated { pose, sensor, reading });
+        }
     }
     let n = samples.len() as f64;
     let mean = samples.iter().map(|&s| s as f64).sum::<f64>() / n;
@@ -202,7 +206,7 @@ mod tests {
     #[test]
     fn calibration_fails_on_a_saturated_pose_instead_of_marking_the_whole_scale() {
         let (grip, ahead) = ([50, 52], [500, 505]);
-        let nest = [990, 1000, 995];
+        let nest = [990, 1000, 1000];
         let samples = CalibrationSamples { prey_in_gripper: &grip, prey_ahead: &ahead, in_nest: &nest };
         let err = Thresholds::calibrate(&samples, &CalibrationParams::default()).unwrap_err();
         assert_eq!(err, CalibrationError::Saturated { pose: "in-nest", sensor: "back", reading: 1000 });
@@ -214,5 +218,11 @@ mod tests {
         let nest = [990, 999];
         let samples = CalibrationSamples { prey_in_gripper: &[50, 52], prey_ahead: &ahead, in_nest: &nest };
         assert!(Thresholds::calibrate(&samples, &CalibrationParams::default()).is_ok());
+        // One sample of five clipped at 0 by noise around a dark reading of about 8 is not
+        // saturation: the robot calibrates, its B_T a margin above the mean.
+        let grip = [0, 9, 12, 7, 10];
+        let samples = CalibrationSamples { prey_in_gripper: &grip, prey_ahead: &ahead, in_nest: &nest };
+        let t = Thresholds::calibrate(&samples, &CalibrationParams::default()).unwrap();
+        assert!(t.b_t > 8 && t.b_t < 30, "{t:?}");
     }
 }

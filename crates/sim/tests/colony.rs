@@ -211,3 +211,21 @@ fn a_run_whose_logs_outgrow_the_limit_stops_with_an_error() {
     let r = run(&c, 1, RunOptions { timeseries: false, ..RunOptions::default() }).unwrap();
     assert!(r.events().len() > 10, "the same run within the default limit logs more than 10 events");
 }
+
+#[test]
+fn pools_of_hundreds_of_the_default_robots_calibrate_despite_noise_clipped_at_the_scale() {
+    // Among hundreds of robots drawn from the default traits, some read a few dark
+    // samples at 0: noise, not saturation, and the colony runs (as `preyswarm bench` does).
+    let base = Loaded::preset("thesis-efficiency", &[]).unwrap().config;
+    for robots in [100, 400] {
+        let mut c = preyswarm_sim::bench::at_thesis_density(&base, robots);
+        c.run.duration = 2.0;
+        let c = Checked::new(c, "bench").unwrap();
+        let r = run(&c, 1, RunOptions { timeseries: false, ..RunOptions::default() }).unwrap();
+        assert_eq!(r.robots.len(), robots as usize);
+    }
+    // A back sensor saturated in the nest pose still fails, naming the robot and the key.
+    let bright = config(&["traits.back_gain={ dist = \"uniform\", min = 1.3, max = 1.35 }"]);
+    let e = run(&bright, 1, RunOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("Mind1") && e.contains("saturated") && e.contains("traits.back_gain"), "{e}");
+}
