@@ -146,7 +146,7 @@ impl Live {
             "rate": self.config.prey.rate,
             // The richer sector where prey appear now, in degrees counter-clockwise from east.
             "patch": self.config.prey.patch.map(|q| {
-                let middle = q.angle + q.speed * seconds(self.cycle).floor();
+                let middle = q.middle_at(seconds(self.cycle).floor());
                 json!({ "from": middle - q.width / 2.0, "to": middle + q.width / 2.0, "weight": q.weight })
             }),
             "arena": { "radius": p.arena.radius, "nest": p.arena.nest_radius, "body": p.body.radius, "prey": p.prey.radius,

@@ -214,13 +214,14 @@ pub struct DivisionTest {
 pub type Colony = Vec<(usize, f64)>;
 
 /// Mean over `colonies` of their sample variances.
-fn within_variance(colonies: &[&Colony]) -> f64 {
-    let mut sum = 0.0;
+fn within_variance<'a>(colonies: impl IntoIterator<Item = &'a Colony>) -> f64 {
+    let (mut sum, mut n) = (0.0, 0);
     for c in colonies {
         let m = c.iter().map(|x| x.1).sum::<f64>() / c.len() as f64;
         sum += c.iter().map(|x| (x.1 - m).powi(2)).sum::<f64>() / (c.len() - 1) as f64;
+        n += 1;
     }
-    sum / colonies.len() as f64
+    sum / n as f64
 }
 
 /// `E₀[W]` of `colonies` (see [`DivisionTest::expected`]), each robot's mean and variance
@@ -263,7 +264,7 @@ pub fn division_test(
     if kept.len() < 2 || kept.iter().flat_map(|c| c.iter()).any(|x| x.0 >= robots) {
         return None;
     }
-    let within = within_variance(&kept);
+    let within = within_variance(kept.iter().copied());
     let expected = expected_within(&kept, robots);
     // Nothing to deal when every robot ended alike in all its runs: every deal is the
     // observed one.
@@ -298,13 +299,12 @@ pub fn division_test(
                 next[x.0] += 1;
             }
         }
-        let refs: Vec<&Colony> = dealt.iter().collect();
-        at_least += (within_variance(&refs) >= within - tol) as u64;
+        at_least += (within_variance(&dealt) >= within - tol) as u64;
     }
     let ci = bootstrap95(kept.len(), resamples, seed, DIVISION, |draw| {
         let picked: Vec<&Colony> = draw.iter().map(|&i| kept[i]).collect();
         let e = expected_within(&picked, robots);
-        (e > 0.0).then(|| 1.0 - within_variance(&picked) / e)
+        (e > 0.0).then(|| 1.0 - within_variance(picked.iter().copied()) / e)
     });
     Some(DivisionTest {
         colonies: kept.len(),
@@ -610,7 +610,7 @@ mod tests {
             vec![vec![(0, 0.0), (1, 5.0)], vec![(0, 4.0), (1, 1.0), (2, 2.0)], vec![(0, 3.0), (3, 2.5)]];
         // Every deal: robot 0's three values in 3! orders, robot 1's two in 2.
         let (v0, v1) = ([0.0, 4.0, 3.0], [5.0, 1.0]);
-        let obs = within_variance(&c.iter().collect::<Vec<_>>());
+        let obs = within_variance(&c);
         let (mut sum, mut ge, mut n) = (0.0, 0u64, 0u64);
         for p in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
             for q in [[0, 1], [1, 0]] {
@@ -619,7 +619,7 @@ mod tests {
                     vec![(0, v0[p[1]]), (1, v1[q[1]]), (2, 2.0)],
                     vec![(0, v0[p[2]]), (3, 2.5)],
                 ];
-                let w = within_variance(&d.iter().collect::<Vec<_>>());
+                let w = within_variance(&d);
                 sum += w;
                 ge += (w >= obs - 1e-12) as u64;
                 n += 1;

@@ -127,6 +127,20 @@ pub struct Patch {
     pub speed: f64,
 }
 
+impl Patch {
+    /// Direction of the sector's middle at second `t`, degrees counter-clockwise from east.
+    pub fn middle_at(&self, t: f64) -> f64 {
+        self.angle + self.speed * t
+    }
+}
+
+impl PreyParams {
+    /// Whether prey also appear at random: a rate above 0 at the start or after a change.
+    pub fn random_arrivals(&self) -> bool {
+        self.rate > 0.0 || self.schedule.iter().any(|s| s.rate > 0.0)
+    }
+}
+
 /// The prey.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

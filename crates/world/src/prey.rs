@@ -43,9 +43,9 @@ pub fn sample_position<R: rand::Rng>(rng: &mut R, p: &PreyParams, second: u32) -
     let inside = q.weight * q.width;
     let in_patch = rng.random::<f64>() * (inside + (360.0 - q.width)) < inside;
     let (from, span) = if in_patch {
-        (q.angle + q.speed * second as f64 - q.width / 2.0, q.width)
+        (q.middle_at(second as f64) - q.width / 2.0, q.width)
     } else {
-        (q.angle + q.speed * second as f64 + q.width / 2.0, 360.0 - q.width)
+        (q.middle_at(second as f64) + q.width / 2.0, 360.0 - q.width)
     };
     let u: f64 = rng.random();
     let (inner, outer) = (p.inner_radius, p.outer_radius);
@@ -83,7 +83,7 @@ impl PreySchedule {
             together(0, bursts[next_burst].1, &mut rng, &mut arrivals);
             next_burst += 1;
         }
-        let random = p.rate > 0.0 || p.schedule.iter().any(|s| s.rate > 0.0);
+        let random = p.random_arrivals();
         for second in 1..=duration_s {
             while next_burst < bursts.len() && bursts[next_burst].0 == second {
                 together(second, bursts[next_burst].1, &mut rng, &mut arrivals);
@@ -130,7 +130,7 @@ pub fn rate_at(p: &PreyParams, t: f64) -> f64 {
 /// The prey a run of `duration_s` seconds puts down for certain (at the start and in
 /// bursts), if that is all it puts down: `None` when prey also appear at random.
 pub fn scheduled_prey(p: &PreyParams, duration_s: f64) -> Option<u32> {
-    let random = p.rate > 0.0 || p.schedule.iter().any(|s| s.rate > 0.0);
+    let random = p.random_arrivals();
     let bursts: u32 = p.bursts.iter().filter(|b| b.at.ceil() <= duration_s).map(|b| b.count).sum();
     (!random).then_some(p.initial + bursts)
 }

@@ -99,7 +99,7 @@ pub fn efficiency(e: &E2<'_>, seed: u64) -> (Section, Efficiency) {
         final_table.push(vec![(i + 1).to_string(), team.join(" "), opt(final_b[i], 3), opt(final_c[i], 3), ratio]);
     }
     final_table.push(vec!["mean".into(), String::new(), f(mfb, 3), f(mfc, 3), f(mfb / mfc, 3)]);
-    let (ci, ci_table) = final_intervals(&final_b, &final_c, duration, seed);
+    let (ci, ci_table) = final_intervals(&final_b, &final_c, (mfb, mfc), duration, seed);
     let ymax = bb.iter().chain(&bc).map(|x| x.2).fold(0.0, f64::max).max(0.1) * 1.1;
     let mut nu_plot = Plot::new(
         "Efficiency ν over time",
@@ -162,10 +162,11 @@ pub fn efficiency(e: &E2<'_>, seed: u64) -> (Section, Efficiency) {
 
 /// The mean final ν of each setup and their ratio with percentile bootstrap 95 % intervals
 /// over pairs (resampling pairs keeps each pair's base and control together), and their
-/// table.
+/// table; `means` are the setups' mean final ν over every pair.
 fn final_intervals(
     final_b: &[Option<f64>],
     final_c: &[Option<f64>],
+    (mb, mc): (f64, f64),
     duration: f64,
     seed: u64,
 ) -> ([Option<(f64, f64)>; 3], Table) {
@@ -179,8 +180,6 @@ fn final_intervals(
         stats::bootstrap95(n, RESAMPLES, seed, 2, |d| mean_of(final_c, d)),
         stats::bootstrap95(n, RESAMPLES, seed, 3, |d| Some(mean_of(final_b, d)? / mean_of(final_c, d)?)),
     ];
-    let all: Vec<usize> = (0..n).collect();
-    let (mb, mc) = (mean_of(final_b, &all).unwrap_or(f64::NAN), mean_of(final_c, &all).unwrap_or(f64::NAN));
     let mut table = Table::new(
         "e2_nu_final_ci",
         &format!(
