@@ -357,6 +357,26 @@ def replay_tests(b):
         v.stop()
 
 
+PATCH_PIXELS = """
+    const c = document.getElementById('arena'), g = c.getContext('2d');
+    const R = 1.2, s = (c.width / 2 - 8) / R, cx = c.width / 2, cy = c.height / 2;
+    const px = (x, y) => Array.from(g.getImageData(Math.round(cx + x * s), Math.round(cy - y * s), 1, 1).data);
+    const green = p => p[1] > p[0] + 8 && p[1] > p[2];
+    let east = 0, west = 0;
+    for (const r of [0.6, 0.7, 0.8, 0.9, 1.0]) for (const a of [-0.2, -0.1, 0.1, 0.2]) {
+      east += green(px(r * Math.cos(a), r * Math.sin(a)));
+      west += green(px(-r * Math.cos(a), r * Math.sin(a)));
+    }
+    return [east, west];
+"""
+
+
+def patch_pixels(b):
+    """Green-tinted pixels on rings of the annulus [east, west]: east lies in the moving
+    patch's sector (its middle starts at 0° and turns 0.05°/s), west does not."""
+    return b.js(PATCH_PIXELS)
+
+
 def moving_patch_test(b):
     v = Viewer("--preset", "moving-patch", "--seed", "2")
     try:
@@ -364,20 +384,7 @@ def moving_patch_test(b):
         wait_for(lambda: ps(b, "robotsDrawn") == 4 and 4)
         b.click("#play")
         wait_for(lambda: ps(b, "playing") is False)
-        # Pixels on rings of the annulus: east lies in the sector (its middle starts at 0°
-        # and turns 0.05°/s), west does not. The sector is tinted green over the white floor.
-        shade = b.js("""
-            const c = document.getElementById('arena'), g = c.getContext('2d');
-            const R = 1.2, s = (c.width / 2 - 8) / R, cx = c.width / 2, cy = c.height / 2;
-            const px = (x, y) => Array.from(g.getImageData(Math.round(cx + x * s), Math.round(cy - y * s), 1, 1).data);
-            const green = p => p[1] > p[0] + 8 && p[1] > p[2];
-            let east = 0, west = 0;
-            for (const r of [0.6, 0.7, 0.8, 0.9, 1.0]) for (const a of [-0.2, -0.1, 0.1, 0.2]) {
-              east += green(px(r * Math.cos(a), r * Math.sin(a)));
-              west += green(px(-r * Math.cos(a), r * Math.sin(a)));
-            }
-            return [east, west];
-        """)
+        shade = patch_pixels(b)
         check("live: the moving patch is drawn where prey appear more", shade and shade[0] >= 15 and shade[1] == 0, str(shade))
         b.screenshot("moving-patch.png")
     finally:
@@ -411,18 +418,7 @@ def replay_patch_test(b):
             b.js(f"var t = document.getElementById('timeline'); t.value = {frame}; t.dispatchEvent(new Event('input'));")
             time.sleep(0.3)
             seen.append(b.js("return document.getElementById('rate-now').textContent;"))
-        green = b.js("""
-            const c = document.getElementById('arena'), g = c.getContext('2d');
-            const R = 1.2, s = (c.width / 2 - 8) / R, cx = c.width / 2, cy = c.height / 2;
-            const px = (x, y) => Array.from(g.getImageData(Math.round(cx + x * s), Math.round(cy - y * s), 1, 1).data);
-            const isGreen = p => p[1] > p[0] + 8 && p[1] > p[2];
-            let east = 0, west = 0;
-            for (const r of [0.6, 0.7, 0.8, 0.9, 1.0]) for (const a of [-0.2, -0.1, 0.1, 0.2]) {
-              east += isGreen(px(r * Math.cos(a), r * Math.sin(a)));
-              west += isGreen(px(-r * Math.cos(a), r * Math.sin(a)));
-            }
-            return [east, west];
-        """)
+        green = patch_pixels(b)
         check("replay: the prey rate steps at its second and the moving patch is drawn",
               seen == ["0.0060", "0.0200"] and green and green[0] >= 15 and green[1] == 0, f"{seen} {green}")
     finally:

@@ -385,6 +385,11 @@ fn schedule_writes_the_sheet_of_a_seed_s_prey_whole() {
         assert!(second == 0 || appeared[second - 1] as usize <= k, "prey {} is down before second {second}", k + 1);
     }
     assert!(appeared[appeared.len() - 1] as usize <= prey && appeared[appeared.len() - 1] > 0);
+    // And at most of the sheet's seconds a prey does go down (a shifted or foreign schedule
+    // would put them down at other seconds).
+    let seconds: Vec<usize> = csv.lines().skip(1).map(|r| r.split(',').nth(1).unwrap().parse().unwrap()).collect();
+    let on_time = seconds.iter().filter(|&&s| s > 0 && appeared[s] > appeared[s - 1]).count();
+    assert!(4 * on_time >= 3 * prey, "a prey went down at only {on_time} of the sheet's {prey} seconds");
     // Asked again without --force into a directory of another command, it refuses.
     let o = preyswarm(&["schedule", "--preset", "thesis-efficiency", "--out", run.to_str().unwrap()]);
     assert!(!o.status.success());

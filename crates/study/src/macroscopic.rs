@@ -549,6 +549,16 @@ fn verdict(c: &Comparison, s: (f64, f64, f64), p: (f64, f64, f64), f: (f64, f64,
 
 /// The model against the simulation for one size: searching robots and prey in the
 /// arena, then their errors over time.
+/// Each second's mean over the 60 s around it (fewer at the ends), as (time, mean) points.
+fn moving_mean(v: Vec<f64>) -> Vec<(f64, f64)> {
+    (0..v.len())
+        .map(|t| {
+            let w = &v[t.saturating_sub(30)..(t + 30).min(v.len())];
+            (t as f64, w.iter().sum::<f64>() / w.len() as f64)
+        })
+        .collect()
+}
+
 fn figure(c: &Comparison) -> Figure {
     let n = c.model.len().min(c.sim_searching.len());
     let x = (0.0, n.saturating_sub(1) as f64);
@@ -576,19 +586,8 @@ fn figure(c: &Comparison) -> Figure {
             })
     };
     // The error over time: the model minus the simulation's mean, over a 60 s moving mean.
-    let smooth = |v: Vec<f64>| -> Vec<(f64, f64)> {
-        (0..v.len())
-            .map(|t| {
-                (
-                    t as f64,
-                    v[t.saturating_sub(30)..(t + 30).min(v.len())].iter().sum::<f64>()
-                        / (t + 30).min(v.len()).saturating_sub(t.saturating_sub(30)) as f64,
-                )
-            })
-            .collect()
-    };
-    let err_s = smooth((0..n).map(|t| c.model[t].searching - c.sim_searching[t].0).collect());
-    let err_p = smooth((0..n).map(|t| c.model[t].prey_in_arena - c.sim_prey[t].0).collect());
+    let err_s = moving_mean((0..n).map(|t| c.model[t].searching - c.sim_searching[t].0).collect());
+    let err_p = moving_mean((0..n).map(|t| c.model[t].prey_in_arena - c.sim_prey[t].0).collect());
     let lim = err_s.iter().chain(&err_p).map(|p| p.1.abs()).fold(0.1, f64::max) * 1.1;
     let errors = Plot::new("Model − simulation (60 s moving mean)", "time, s", "difference", x, (-lim, lim))
         .with(Item::HLine { label: None, y: 0.0, color: "#888888".into() })
