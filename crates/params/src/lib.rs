@@ -21,9 +21,15 @@
 //! assert_eq!(e.to_string(), "key `wheel.radius` = -1 is out of range: must be above 0 and at most 1 m");
 //! ```
 
+#![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
-use std::fmt;
+//! Without its default `std` feature the crate keeps only what a control program on a
+//! microcontroller needs: [`Param`], [`Bounds`], [`Provenance`] and [`names!`] (whose
+//! names then deserialize, display and compare, but do not parse with `str::parse`). The
+//! checks and their messages, which allocate, need `std`.
+
+use core::fmt;
 
 /// Where a parameter's default value comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -89,6 +95,7 @@ impl Param {
         Param { bounds: Some(Bounds { min, max, min_open: true }), ..self }
     }
 
+    #[cfg(feature = "std")]
     /// Checks `v` against the key's bounds (a key without bounds only has to be finite);
     /// `c` names the section.
     pub fn check(&self, c: &Check, v: f64) -> Result<(), RangeError> {
@@ -100,6 +107,7 @@ impl Param {
     }
 }
 
+#[cfg(feature = "std")]
 /// `v` as written in messages: plainly (`0.12`, `2400`), or in scientific notation when
 /// that is much shorter (`1e300`, `1e-12`).
 pub fn compact(v: f64) -> String {
@@ -125,6 +133,7 @@ impl Bounds {
         v <= self.max && (v > self.min || (!self.min_open && v == self.min))
     }
 
+    #[cfg(feature = "std")]
     /// What is allowed, for messages and tables: `from 0 to 2 m/s`, `above 0, at most 10 m`.
     pub fn describe(&self, unit: &str) -> String {
         let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
@@ -135,12 +144,14 @@ impl Bounds {
         }
     }
 
+    #[cfg(feature = "std")]
     /// The interval in mathematical notation, for tables: `(0, 2]`, `[0, 1]`.
     pub fn interval(&self) -> String {
         format!("{}{}, {}]", if self.min_open { "(" } else { "[" }, self.min, self.max)
     }
 }
 
+#[cfg(feature = "std")]
 /// A parameter section of the configuration.
 pub trait Params {
     /// Every key of the section, in file order.
@@ -161,6 +172,7 @@ pub trait Params {
     }
 }
 
+#[cfg(feature = "std")]
 /// A value outside its allowed range.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RangeError {
@@ -172,20 +184,24 @@ pub struct RangeError {
     pub allowed: String,
 }
 
+#[cfg(feature = "std")]
 impl fmt::Display for RangeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "key `{}` = {} is out of range: {}", self.key, self.value, self.allowed)
     }
 }
 
+#[cfg(feature = "std")]
 impl std::error::Error for RangeError {}
 
+#[cfg(feature = "std")]
 /// Range checks of one section, naming each key by its full path.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Check {
     prefix: String,
 }
 
+#[cfg(feature = "std")]
 impl Check {
     /// Checks of the section at `prefix` (`"body"`, `"controller.calibration"`; `""` for
     /// keys at the top).
@@ -242,6 +258,7 @@ impl Check {
     }
 }
 
+#[cfg(feature = "std")]
 /// A name that is none of a kind's names.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct UnknownName {
@@ -253,13 +270,14 @@ pub struct UnknownName {
     pub expected: Vec<&'static str>,
 }
 
+#[cfg(feature = "std")]
 impl fmt::Display for UnknownName {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let list: Vec<String> = self.expected.iter().map(|n| format!("`{n}`")).collect();
-        write!(f, "unknown {} `{}`, expected one of {}", self.what, self.given, list.join(", "))
+        Unknown { what: self.what, given: &self.given, expected: &self.expected }.fmt(f)
     }
 }
 
+#[cfg(feature = "std")]
 impl std::error::Error for UnknownName {}
 
 /// Gives an enum of plain variants one name per variant, in one table from which its
@@ -298,12 +316,44 @@ macro_rules! names {
             }
         }
 
-        impl ::std::fmt::Display for $ty {
-            fn fmt(&self, f: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
+        impl ::core::fmt::Display for $ty {
+            fn fmt(&self, f: &mut ::core::fmt::Formatter<'_>) -> ::core::fmt::Result {
                 f.write_str(self.name())
             }
         }
 
+        $crate::__names_from_str!($ty, $what, [$($name),+]);
+
+        impl $crate::serde::Serialize for $ty {
+            fn serialize<S: $crate::serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_str(self.name())
+            }
+        }
+
+        impl<'de> $crate::serde::Deserialize<'de> for $ty {
+            fn deserialize<D: $crate::serde::Deserializer<'de>>(d: D) -> Result<$ty, D::Error> {
+                struct Name;
+                impl $crate::serde::de::Visitor<'_> for Name {
+                    type Value = $ty;
+                    fn expecting(&self, f: &mut ::core::fmt::Formatter<'_>) -> ::core::fmt::Result {
+                        write!(f, "a {} name", $what)
+                    }
+                    fn visit_str<E: $crate::serde::de::Error>(self, v: &str) -> Result<$ty, E> {
+                        $ty::from_name(v).ok_or_else(|| E::custom($crate::Unknown { what: $what, given: v, expected: &[$($name),+] }))
+                    }
+                }
+                d.deserialize_str(Name)
+            }
+        }
+    };
+}
+
+/// The `FromStr` of a [`names!`] enum (with `std` only: its error owns the name given).
+#[cfg(feature = "std")]
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __names_from_str {
+    ($ty:ident, $what:literal, [$($name:literal),+]) => {
         impl ::std::str::FromStr for $ty {
             type Err = $crate::UnknownName;
             fn from_str(s: &str) -> Result<$ty, $crate::UnknownName> {
@@ -314,20 +364,37 @@ macro_rules! names {
                 })
             }
         }
-
-        impl $crate::serde::Serialize for $ty {
-            fn serialize<S: $crate::serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-                s.serialize_str(self.name())
-            }
-        }
-
-        impl<'de> $crate::serde::Deserialize<'de> for $ty {
-            fn deserialize<D: $crate::serde::Deserializer<'de>>(d: D) -> Result<$ty, D::Error> {
-                let s = <::std::borrow::Cow<'de, str> as $crate::serde::Deserialize>::deserialize(d)?;
-                s.parse().map_err(<D::Error as $crate::serde::de::Error>::custom)
-            }
-        }
     };
+}
+
+/// Without `std`, [`names!`] enums do not parse with `str::parse` (use `from_name`).
+#[cfg(not(feature = "std"))]
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __names_from_str {
+    ($($t:tt)*) => {};
+}
+
+/// A name that is none of a kind's names, as a borrowed message (no allocation): what a
+/// [`names!`] enum's deserializer reports.
+#[derive(Clone, Copy, Debug)]
+pub struct Unknown<'a> {
+    /// What kind of thing was named (`leaving rule`).
+    pub what: &'static str,
+    /// The name given.
+    pub given: &'a str,
+    /// The names there are.
+    pub expected: &'a [&'static str],
+}
+
+impl fmt::Display for Unknown<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "unknown {} `{}`, expected one of ", self.what, self.given)?;
+        for (i, n) in self.expected.iter().enumerate() {
+            write!(f, "{}`{n}`", if i > 0 { ", " } else { "" })?;
+        }
+        Ok(())
+    }
 }
 
 #[doc(hidden)]

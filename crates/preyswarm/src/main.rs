@@ -540,6 +540,12 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         }
         out!("outputs in {}/ ({})", out.display(), output::RUN_FILES.join(", "));
     }
+    for r in result.robots.iter().filter(|r| r.log_dropped > 0) {
+        eprintln!(
+            "warning: {}'s event log filled up (controller.log_capacity = {}): it ends with an overflow record, and {} later events were not kept",
+            r.name, loaded.config.controller.log_capacity, r.log_dropped
+        );
+    }
     Ok(())
 }
 

@@ -7,10 +7,12 @@
 //! deviations of the samples, with a floor, so a single noisy reading does not flip a
 //! predicate in the very pose that defines it.
 
+#[cfg(feature = "std")]
 use crate::LIGHT_MAX;
+use core::fmt;
+#[cfg(feature = "std")]
 use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use serde::{Deserialize, Serialize};
-use std::fmt;
 
 /// Readings sampled in the calibration poses.
 #[derive(Clone, Copy, Debug)]
@@ -33,6 +35,7 @@ pub struct CalibrationParams {
     pub min_margin: f64,
 }
 
+#[cfg(feature = "std")]
 impl Params for CalibrationParams {
     const PARAMS: &'static [Param] = &[
         Param::new(
@@ -116,6 +119,7 @@ impl fmt::Display for CalibrationError {
     }
 }
 
+#[cfg(feature = "std")]
 impl std::error::Error for CalibrationError {}
 
 /// The mean and sample standard deviation of a pose's readings of `sensor`.
@@ -131,15 +135,22 @@ fn mean_sd(samples: &[u16], pose: &'static str, sensor: &'static str) -> Result<
     let n = samples.len() as f64;
     let mean = samples.iter().map(|&s| s as f64).sum::<f64>() / n;
     let var = if samples.len() > 1 {
-        samples.iter().map(|&s| (s as f64 - mean).powi(2)).sum::<f64>() / (n - 1.0)
+        samples
+            .iter()
+            .map(|&s| {
+                let d = s as f64 - mean;
+                d * d
+            })
+            .sum::<f64>()
+            / (n - 1.0)
     } else {
         0.0
     };
-    Ok((mean, var.sqrt()))
+    Ok((mean, libm::sqrt(var)))
 }
 
 fn to_reading(x: f64) -> u16 {
-    x.round().clamp(0.0, crate::LIGHT_MAX as f64) as u16
+    libm::round(x).clamp(0.0, crate::LIGHT_MAX as f64) as u16
 }
 
 impl Thresholds {

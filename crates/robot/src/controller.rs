@@ -8,10 +8,12 @@
 
 use crate::calibration::CalibrationParams;
 use crate::leaving::{Cue, LeavingRule, Rule, Trip};
-use crate::log::{Event, EventKind};
+use crate::log::{DefaultLog, Event, EventKind, EventLog, LogBuffer};
 use crate::uplink::UploadHeader;
 use crate::{CYCLE_S, Command, GripperMotor, Predicates, Readings, Thresholds, cycles};
+#[cfg(feature = "std")]
 use crate::{LIGHT_MAX, MAX_DURATION_S};
+#[cfg(feature = "std")]
 use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -123,6 +125,9 @@ pub struct ControllerParams {
     /// spot for `avoid_phase` (a robot wedged between two obstacles would otherwise stop
     /// for ever); `false` keeps the plain "both → stop".
     pub wedged_turn: bool,
+    /// The most records the event log keeps, its overflow record included (docs/model.md
+    /// §7.10); on a robot's microcontroller, at most the log buffer's own size.
+    pub log_capacity: u32,
     /// How thresholds are calibrated.
     pub calibration: CalibrationParams,
 }
@@ -146,14 +151,17 @@ impl Default for ControllerParams {
             nest_scan_timeout: 80.0,
             centre_time: 1.5,
             wedged_turn: true,
+            log_capacity: 1_000_000,
             calibration: CalibrationParams::default(),
         }
     }
 }
 
 /// The longest of the program's own timings (a turn, a phase, a period), in seconds.
+#[cfg(feature = "std")]
 const HOUR_S: f64 = 3600.0;
 
+#[cfg(feature = "std")]
 impl Params for ControllerParams {
     /// Its subsection `[controller.calibration]` is [`CalibrationParams`]'s.
     const PARAMS: &'static [Param] = &[
@@ -213,6 +221,12 @@ impl Params for ControllerParams {
             "AvoidObstacle: with both bumpers pressed, turn on the spot after avoid_phase instead of stopping for ever",
             Provenance::Choice,
         ),
+        Param::new(
+            "log_capacity",
+            "records",
+            "the most records the event log keeps; a full log ends with an overflow record",
+            Provenance::Choice,
+        ).range(2.0, u32::MAX as f64),
     ];
 
     fn check(&self, c: &Check) -> Result<(), RangeError> {
@@ -324,7 +338,7 @@ enum Nest {
 
 /// One MindS-bot's control program.
 #[derive(Clone, Debug)]
-pub struct Controller<R: LeavingRule = Rule> {
+pub struct Controller<R: LeavingRule = Rule, L: LogBuffer = DefaultLog> {
     params: ControllerParams,
     timing: Timing,
     thresholds: Thresholds,
@@ -347,13 +361,24 @@ pub struct Controller<R: LeavingRule = Rule> {
     back_count: usize,
     behaviour: Behaviour,
     broadcast: Option<Cue>,
-    log: Vec<Event>,
+    heard: (u32, u8),
+    log: EventLog<L>,
 }
 
 impl<R: LeavingRule> Controller<R> {
     /// A robot resting in the nest with an open gripper, its own random stream seeded
-    /// by `seed`, at time 0 of the experiment.
+    /// by `seed`, at time 0 of the experiment, logging into the default buffer
+    /// ([`crate::log::DefaultLog`]) of `params.log_capacity` records.
     pub fn new(params: ControllerParams, thresholds: Thresholds, rule: R, seed: u64) -> Controller<R> {
+        Controller::with_buffer(params, thresholds, rule, seed)
+    }
+}
+
+impl<R: LeavingRule, L: LogBuffer> Controller<R, L> {
+    /// As [`Controller::new`], logging into a buffer of type `L`: on a microcontroller an
+    /// [`crate::log::ArrayLog`], which keeps at most its own size whatever
+    /// `params.log_capacity` says.
+    pub fn with_buffer(params: ControllerParams, thresholds: Thresholds, rule: R, seed: u64) -> Controller<R, L> {
         let mut c = Controller {
             params,
             timing: Timing::new(&params),
@@ -377,7 +402,8 @@ impl<R: LeavingRule> Controller<R> {
             back_count: 0,
             behaviour: Behaviour::ExitFromNest,
             broadcast: None,
-            log: Vec::with_capacity(256),
+            heard: (0, 0),
+            log: EventLog::new(params.log_capacity),
         };
         c.enter(State::Rest);
         c
@@ -387,7 +413,7 @@ impl<R: LeavingRule> Controller<R> {
     /// begins with the robots already out, such as the time-to-find trials). Logs *exit*
     /// at time 0.
     pub fn start_searching(&mut self) {
-        self.log.push(Event { cycle: self.cycle, kind: EventKind::Exit });
+        self.record(EventKind::Exit);
         self.search_start = self.cycle;
         self.enter(State::Search);
     }
@@ -432,9 +458,15 @@ impl<R: LeavingRule> Controller<R> {
         crate::seconds(self.cycle as u64)
     }
 
-    /// The event log so far.
+    /// The event log so far (if it filled up, its last record is an overflow record).
     pub fn log(&self) -> &[Event] {
-        &self.log
+        self.log.events()
+    }
+
+    /// Events that happened after the log filled up and were not kept (0 unless its last
+    /// record is an overflow record).
+    pub fn log_dropped(&self) -> u32 {
+        self.log.dropped()
     }
 
     /// The header of this robot's log upload, written from its own constants: its rule
@@ -455,9 +487,10 @@ impl<R: LeavingRule> Controller<R> {
     /// kind per control cycle: two broadcasts in the same 100 ms sound as one. Others
     /// ignore it.
     pub fn hear(&mut self, cue: Cue) {
-        let kind = cue.event();
-        let heard_now = self.log.iter().rev().take_while(|e| e.cycle == self.cycle).any(|e| e.kind == kind);
+        let bit = 1u8 << cue.event().code();
+        let heard_now = self.heard.0 == self.cycle && self.heard.1 & bit != 0;
         if self.state == State::Rest && cue != Cue::Collision && self.rule.uses_cues() && !heard_now {
+            self.heard = if self.heard.0 == self.cycle { (self.cycle, self.heard.1 | bit) } else { (self.cycle, bit) };
             self.cue(cue);
         }
     }
@@ -549,7 +582,7 @@ impl<R: LeavingRule> Controller<R> {
     }
 
     fn record(&mut self, kind: EventKind) {
-        self.log.push(Event { cycle: self.cycle, kind });
+        self.log.record(Event { cycle: self.cycle, kind });
     }
 
     /// The trip that ends now.

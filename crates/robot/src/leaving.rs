@@ -12,8 +12,13 @@
 //! leaving rate that gives the same mean rest (1 / mean rest in seconds), so that the time
 //! series, the analyses and the viewer compare every rule on one scale.
 
-use crate::log::{Event, EventKind};
-use crate::{CYCLES_PER_S, MAX_DURATION_S};
+use crate::CYCLES_PER_S;
+#[cfg(feature = "std")]
+use crate::MAX_DURATION_S;
+#[cfg(feature = "std")]
+use crate::log::Event;
+use crate::log::EventKind;
+#[cfg(feature = "std")]
 use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use serde::{Deserialize, Serialize};
 
@@ -261,8 +266,10 @@ impl Default for LeavingParams {
 }
 
 /// The longest threshold or step, in seconds.
+#[cfg(feature = "std")]
 const LONGEST_S: f64 = MAX_DURATION_S;
 
+#[cfg(feature = "std")]
 impl Params for LeavingParams {
     const PARAMS: &'static [Param] = &[
         Param::new(
@@ -391,6 +398,7 @@ impl Params for LeavingParams {
 }
 
 /// Checks that a start lies within its bounds and the bounds are in order.
+#[cfg(feature = "std")]
 fn bounded(c: &Check, keys: [&str; 3], [start, min, max]: [f64; 3]) -> Result<(), RangeError> {
     if min > max {
         return Err(c.fail(keys[1], min, &format!("must not exceed {} ({max})", c.key(keys[2]))));
@@ -483,6 +491,7 @@ impl LeavingParams {
 /// starting with (0, P_init). This is how the analyses see P_l, and how a run reports when
 /// a robot reached P_min. For the rules whose P_l is an equivalent rate (module
 /// documentation) the replay gives that rate.
+#[cfg(feature = "std")]
 pub fn replay<R: LeavingRule>(mut rule: R, log: &[Event], t_l: u32) -> Vec<(u32, f64)> {
     let mut out = vec![(0, rule.probability())];
     let mut exit = 0;
@@ -498,6 +507,8 @@ pub fn replay<R: LeavingRule>(mut rule: R, log: &[Event], t_l: u32) -> Vec<(u32,
             EventKind::Collision => rule.on_cue(Cue::Collision),
             EventKind::HeardSuccess => rule.on_cue(Cue::HeardSuccess),
             EventKind::HeardFailure => rule.on_cue(Cue::HeardFailure),
+            // The log stops here: nothing after it is known.
+            EventKind::Overflow => break,
         }
         out.push((e.cycle, rule.probability()));
     }
@@ -680,7 +691,7 @@ impl HistoryMeanTime {
         let span = params.p_max - params.p_min;
         let q0 = if span > 0.0 { (params.p_init - params.p_min) / span } else { 0.5 };
         let q0 = q0.clamp(Q_EDGE, 1.0 - Q_EDGE);
-        HistoryMeanTime { params: *params, successes: 0, searched: 0.0, prior: -1.0 / (1.0 - q0).ln() }
+        HistoryMeanTime { params: *params, successes: 0, searched: 0.0, prior: -1.0 / libm::log(1.0 - q0) }
     }
 
     /// The robot's estimate of its mean time to find a prey, in units of T_L.
@@ -692,7 +703,7 @@ impl HistoryMeanTime {
 impl LeavingRule for HistoryMeanTime {
     fn probability(&self) -> f64 {
         let p = &self.params;
-        let q = 1.0 - (-1.0 / self.mean_time_to_find()).exp();
+        let q = 1.0 - libm::exp(-1.0 / self.mean_time_to_find());
         p.p_min + (p.p_max - p.p_min).max(0.0) * q
     }
     fn on_success(&mut self, trip: Trip) {
@@ -882,7 +893,7 @@ impl LeavingRule for Argos {
         if !self.giving_up && searched > t_l {
             self.giving_up = true;
         }
-        let after = (self.params.give_up_after * CYCLES_PER_S as f64).round() as u32;
+        let after = libm::round(self.params.give_up_after * CYCLES_PER_S as f64) as u32;
         if !self.giving_up && searched > after && searched.is_multiple_of(CYCLES_PER_S) {
             self.giving_up = draw() < self.give_up;
         }

@@ -16,23 +16,38 @@
 //! - [`leaving`]: the rules that adapt the probability of leaving the nest (VDR, FDR,
 //!   constant) behind the [`LeavingRule`] trait;
 //! - [`log`]: the event log (*exit*, *retrieval*, *timeout*) the robot keeps;
-//! - [`uplink`]: the packet format of the log upload and the robot's side of it.
+//! - [`uplink`]: the packet format of the log upload and both its ends;
+//! - [`board`]: the hardware abstraction a robot's board implements, and the loops that
+//!   run the program on it.
+//!
+//! # Without `std`
+//!
+//! With `default-features = false` the crate is `#![no_std]` and allocates nothing, so it
+//! builds for a microcontroller (CI builds it for `thumbv7em-none-eabihf`): the
+//! controller, every leaving rule, the bounded event log ([`log::ArrayLog`]), the upload's
+//! sender (which builds each packet when it is due) and [`board`]. What needs the heap
+//! or formatted messages is the host's and comes with the `std` feature: the parameter
+//! checks, the growable [`log::HeapLog`], the base's receiver and the analysis helpers.
+//! The float functions are `libm`'s on both, so the two builds compute the same bits.
 
+#![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+pub mod board;
 pub mod calibration;
 pub mod controller;
 pub mod io;
 pub mod leaving;
 pub mod log;
 pub mod predicates;
+pub mod trace;
 pub mod uplink;
 
 pub use calibration::{CalibrationError, CalibrationSamples, Thresholds};
 pub use controller::{Behaviour, Controller, ControllerParams, State};
 pub use io::{BUMPER_READING, Command, GripperMotor, LIGHT_MAX, Readings};
 pub use leaving::{LeavingParams, LeavingRule, Rule, RuleKind};
-pub use log::{Event, EventKind};
+pub use log::{Event, EventKind, EventLog};
 pub use predicates::Predicates;
 
 /// Control cycles per second: the robot's clock, and every time of a log, counts them.
@@ -53,7 +68,7 @@ pub fn seconds(cycles: u64) -> f64 {
 /// Converts a duration in seconds to a whole number of control cycles (at least one),
 /// rounding to the nearest cycle: a behaviour "for 8.75 s" lasts 88 cycles.
 pub fn cycles(seconds: f64) -> u32 {
-    let c = (seconds / CYCLE_S).round();
+    let c = libm::round(seconds / CYCLE_S);
     if c < 1.0 {
         1
     } else if c > u32::MAX as f64 {

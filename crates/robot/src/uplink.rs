@@ -79,8 +79,8 @@ pub struct Packet {
     len: u8,
 }
 
-impl std::fmt::Debug for Packet {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Debug for Packet {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         write!(f, "Packet({:02x?})", self.as_bytes())
     }
 }
@@ -207,26 +207,27 @@ pub fn parse_ack(p: &[u8]) -> Option<(u8, AckStatus)> {
 }
 
 /// The experiment's constants as the robot reports them.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
 pub struct UploadHeader {
     /// The robot's pool number.
     pub robot: u32,
     /// Its leaving rule.
     pub rule: RuleKind,
     /// P_init.
-    #[serde(serialize_with = "shortest_f32")]
+    #[cfg_attr(feature = "std", serde(serialize_with = "shortest_f32"))]
     pub p_init: f32,
     /// P_min.
-    #[serde(serialize_with = "shortest_f32")]
+    #[cfg_attr(feature = "std", serde(serialize_with = "shortest_f32"))]
     pub p_min: f32,
     /// P_max.
-    #[serde(serialize_with = "shortest_f32")]
+    #[cfg_attr(feature = "std", serde(serialize_with = "shortest_f32"))]
     pub p_max: f32,
     /// Δ.
-    #[serde(serialize_with = "shortest_f32")]
+    #[cfg_attr(feature = "std", serde(serialize_with = "shortest_f32"))]
     pub delta: f32,
     /// The constant rule's probability.
-    #[serde(serialize_with = "shortest_f32")]
+    #[cfg_attr(feature = "std", serde(serialize_with = "shortest_f32"))]
     pub constant_p: f32,
     /// T_L, in control cycles.
     pub t_l_cycles: u32,
@@ -234,14 +235,16 @@ pub struct UploadHeader {
     pub duration_cycles: u32,
     /// The rule's own constants, in the order of `RuleKind::own_keys` (the rest 0);
     /// absent from files for the rules that have none.
-    #[serde(default, skip_serializing_if = "all_zero", serialize_with = "shortest_f32s")]
+    #[cfg_attr(feature = "std", serde(default, skip_serializing_if = "all_zero", serialize_with = "shortest_f32s"))]
     pub own: [f32; MAX_OWN],
 }
 
+#[cfg(feature = "std")]
 fn all_zero(v: &[f32; MAX_OWN]) -> bool {
     v.iter().all(|&x| x == 0.0)
 }
 
+#[cfg(feature = "std")]
 fn shortest_f32s<S: serde::Serializer>(v: &[f32; MAX_OWN], s: S) -> Result<S::Ok, S::Error> {
     use serde::ser::SerializeSeq;
     let mut seq = s.serialize_seq(Some(MAX_OWN))?;
@@ -253,6 +256,7 @@ fn shortest_f32s<S: serde::Serializer>(v: &[f32; MAX_OWN], s: S) -> Result<S::Ok
 
 /// Writes an f32 as the shortest decimal that reads back to it (0.005, not the
 /// 0.004999999888241291 of its widening to f64), so files show the constants as set.
+#[cfg(feature = "std")]
 fn shortest_f32<S: serde::Serializer>(v: &f32, s: S) -> Result<S::Ok, S::Error> {
     s.serialize_f64(v.to_string().parse().unwrap_or(*v as f64))
 }
@@ -297,24 +301,35 @@ impl UploadHeader {
         .with_own(&self.own.map(|v| v as f64))
     }
 
+    /// How many constants the upload carries: 9, and the rule's own.
+    pub fn constant_count(&self) -> usize {
+        CONSTANTS as usize + self.rule.own_keys().len()
+    }
+
+    /// The `i`-th constant (from 0) as its (key, value) pair in the order they are sent: 1
+    /// to 9, then the rule's own (10 onwards); `None` past the last.
+    pub fn constant(&self, i: usize) -> Option<(u8, u32)> {
+        let v = match i {
+            0 => self.robot,
+            1 => self.rule.code(),
+            2 => self.p_init.to_bits(),
+            3 => self.p_min.to_bits(),
+            4 => self.p_max.to_bits(),
+            5 => self.delta.to_bits(),
+            6 => self.constant_p.to_bits(),
+            7 => self.t_l_cycles,
+            8 => self.duration_cycles,
+            _ if i < self.constant_count() => self.own[i - CONSTANTS as usize].to_bits(),
+            _ => return None,
+        };
+        Some((i as u8 + 1, v))
+    }
+
     /// The constants as (key, value) pairs in the order they are sent: 1 to 9, then the
     /// rule's own (10 onwards).
+    #[cfg(feature = "std")]
     pub fn constants(&self) -> Vec<(u8, u32)> {
-        let mut out = vec![
-            (1, self.robot),
-            (2, self.rule.code()),
-            (3, self.p_init.to_bits()),
-            (4, self.p_min.to_bits()),
-            (5, self.p_max.to_bits()),
-            (6, self.delta.to_bits()),
-            (7, self.constant_p.to_bits()),
-            (8, self.t_l_cycles),
-            (9, self.duration_cycles),
-        ];
-        for (k, v) in self.own.iter().take(self.rule.own_keys().len()).enumerate() {
-            out.push((CONSTANTS + 1 + k as u8, v.to_bits()));
-        }
-        out
+        (0..self.constant_count()).filter_map(|i| self.constant(i)).collect()
     }
 
     /// Rebuilds a header from its constants in key order, if they are valid: 9, and then
@@ -349,22 +364,45 @@ fn tagged(tag: u8, v: u32) -> [u8; 5] {
     [tag, b[0], b[1], b[2], b[3]]
 }
 
-/// The payloads of an upload of `events` under `header`, in order (format 1).
+/// How many packets an upload of `records` records under `header` takes: the format, the
+/// constants, the count, the records and the trailer.
+pub fn packet_count(header: &UploadHeader, records: usize) -> usize {
+    header.constant_count() + records + 3
+}
+
+/// Payload `i` (from 0) of an upload of `events` under `header`, as bytes and length;
+/// `crc` is the CRC-32 of every payload before it, which only the trailer (the last) uses.
+/// `None` past the trailer. Each payload is made when it is due, so an upload needs no
+/// more memory than its log.
+pub fn payload(header: &UploadHeader, events: &[Event], i: usize, crc: &Crc32) -> Option<([u8; MAX_PAYLOAD], usize)> {
+    let nc = header.constant_count();
+    let p = if i == 0 {
+        return Some(([header.format(), 0, 0, 0, 0], 1));
+    } else if i <= nc {
+        let (k, v) = header.constant(i - 1)?;
+        tagged(k, v)
+    } else if i == nc + 1 {
+        tagged(COUNT_TAG, events.len() as u32)
+    } else if let Some(e) = events.get(i - nc - 2) {
+        tagged(e.kind.code(), e.cycle)
+    } else if i == nc + 2 + events.len() {
+        tagged(TRAILER_TAG, crc.value())
+    } else {
+        return None;
+    };
+    Some((p, MAX_PAYLOAD))
+}
+
+/// The payloads of an upload of `events` under `header`, in order, all at once (for tests
+/// and tools; the [`Sender`] makes each when it is due).
+#[cfg(feature = "std")]
 pub fn payloads(header: &UploadHeader, events: &[Event]) -> Vec<Vec<u8>> {
-    let mut out: Vec<Vec<u8>> = Vec::with_capacity(events.len() + 12);
-    out.push(vec![header.format()]);
-    for (k, v) in header.constants() {
-        out.push(tagged(k, v).to_vec());
-    }
-    out.push(tagged(COUNT_TAG, events.len() as u32).to_vec());
-    for e in events {
-        out.push(tagged(e.kind.code(), e.cycle).to_vec());
-    }
     let mut crc = Crc32::default();
-    for p in &out {
-        crc.update(p);
+    let mut out = Vec::with_capacity(packet_count(header, events.len()));
+    while let Some((p, n)) = payload(header, events, out.len(), &crc) {
+        crc.update(&p[..n]);
+        out.push(p[..n].to_vec());
     }
-    out.push(tagged(TRAILER_TAG, crc.value()).to_vec());
     out
 }
 
@@ -380,11 +418,17 @@ pub enum SenderState {
 }
 
 /// The robot's side of one upload: stop-and-wait with a timeout and a bounded number of
-/// tries per packet. Times are milliseconds on any clock that only goes forward.
+/// tries per packet. Times are milliseconds on any clock that only goes forward. It
+/// borrows the log and builds each packet when it is first due, keeping only that one.
 #[derive(Clone, Debug)]
-pub struct Sender {
-    packets: Vec<Packet>,
+pub struct Sender<'a> {
+    header: UploadHeader,
+    events: &'a [Event],
+    /// The packet being sent (index `next`), and the CRC-32 of the payloads before it.
+    packet: Packet,
+    crc: Crc32,
     next: usize,
+    count: usize,
     tries: u32,
     deadline: Option<u64>,
     state: SenderState,
@@ -393,20 +437,32 @@ pub struct Sender {
     sent: u32,
 }
 
-impl Sender {
+impl<'a> Sender<'a> {
     /// An upload of `events` under `header`, waiting `timeout_ms` for each acknowledgement
     /// and sending each packet at most `max_tries` times (the thesis: 1000 ms, 10).
-    pub fn new(header: &UploadHeader, events: &[Event], timeout_ms: u64, max_tries: u32) -> Sender {
-        let packets = payloads(header, events).iter().enumerate().map(|(i, p)| data_packet(i as u8, p)).collect();
-        Sender {
-            packets,
+    pub fn new(header: &UploadHeader, events: &'a [Event], timeout_ms: u64, max_tries: u32) -> Sender<'a> {
+        let mut s = Sender {
+            header: *header,
+            events,
+            packet: Packet { bytes: [0; MAX_PACKET], len: 0 },
+            crc: Crc32::default(),
             next: 0,
+            count: packet_count(header, events.len()),
             tries: 0,
             deadline: None,
             state: SenderState::Sending,
             timeout_ms,
             max_tries: max_tries.max(1),
             sent: 0,
+        };
+        s.make_packet();
+        s
+    }
+
+    /// Builds packet `next` (its payload, sequence byte and check).
+    fn make_packet(&mut self) {
+        if let Some((p, n)) = payload(&self.header, self.events, self.next, &self.crc) {
+            self.packet = data_packet(self.next as u8, &p[..n]);
         }
     }
 
@@ -422,7 +478,7 @@ impl Sender {
 
     /// Packets in the whole upload.
     pub fn packet_count(&self) -> usize {
-        self.packets.len()
+        self.count
     }
 
     /// When the upload next needs [`Sender::poll_transmit`] if no acknowledgement comes.
@@ -447,7 +503,7 @@ impl Sender {
                 self.tries += 1;
                 self.sent += 1;
                 self.deadline = Some(now_ms + self.timeout_ms);
-                Some(self.packets[self.next])
+                Some(self.packet)
             }
         }
     }
@@ -464,11 +520,14 @@ impl Sender {
         match status {
             AckStatus::Refused => self.state = SenderState::GaveUp,
             AckStatus::Processed => {
+                self.crc.update(&self.packet.as_bytes()[1..self.packet.len() - 2]);
                 self.next += 1;
                 self.tries = 0;
                 self.deadline = None;
-                if self.next == self.packets.len() {
+                if self.next == self.count {
                     self.state = SenderState::Delivered;
+                } else {
+                    self.make_packet();
                 }
             }
         }
@@ -485,6 +544,7 @@ pub fn parse_record(payload: &[u8]) -> Option<Event> {
     Some(Event { cycle, kind })
 }
 
+#[cfg(feature = "std")]
 /// Why the base could not rebuild a log.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum LostReason {
@@ -503,6 +563,7 @@ pub enum LostReason {
     ChecksumMismatch,
 }
 
+#[cfg(feature = "std")]
 impl std::fmt::Display for LostReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
@@ -516,6 +577,7 @@ impl std::fmt::Display for LostReason {
     }
 }
 
+#[cfg(feature = "std")]
 /// What the base made of an upload.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Outcome {
@@ -530,6 +592,7 @@ pub enum Outcome {
     Lost(LostReason),
 }
 
+#[cfg(feature = "std")]
 #[derive(Clone, Debug, PartialEq)]
 enum Stage {
     Format,
@@ -541,6 +604,7 @@ enum Stage {
     Failed(LostReason),
 }
 
+#[cfg(feature = "std")]
 /// The base's side of one upload.
 #[derive(Clone, Debug)]
 pub struct Receiver {
@@ -554,16 +618,19 @@ pub struct Receiver {
     header: Option<UploadHeader>,
 }
 
+#[cfg(feature = "std")]
 impl Default for Receiver {
     fn default() -> Self {
         Receiver::new()
     }
 }
 
+#[cfg(feature = "std")]
 fn u32_at(p: &[u8]) -> u32 {
     u32::from_le_bytes([p[1], p[2], p[3], p[4]])
 }
 
+#[cfg(feature = "std")]
 impl Receiver {
     /// A base waiting for the first packet of an upload.
     pub fn new() -> Receiver {

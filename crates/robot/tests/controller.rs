@@ -403,3 +403,46 @@ fn an_argos_robot_logs_its_collisions_broadcasts_its_outcome_and_hears_only_at_r
     assert_eq!(c.log().iter().filter(|e| e.kind == EventKind::HeardSuccess).count(), 1);
     assert!((c.leaving_probability() - (before + 0.0025)).abs() < 1e-12);
 }
+
+/// Readings that send a robot round its states: out, a prey hit now and then, the nest.
+fn wander(i: u32) -> Readings {
+    let phase = i % 900;
+    if phase < 300 {
+        Readings { front: 450, back: 700, front_bumper: false }
+    } else if phase < 310 {
+        PREY_TOUCHING
+    } else if phase < 600 {
+        Readings { front: 300 + (i * 37 % 500) as u16, back: (i * 13 % 900) as u16, front_bumper: i.is_multiple_of(97) }
+    } else {
+        Readings { front: 450, back: 750, front_bumper: false }
+    }
+}
+
+#[test]
+fn a_full_log_keeps_a_true_prefix_ends_with_overflow_and_changes_no_command() {
+    use preyswarm_robot::log::ArrayLog;
+    let leaving = LeavingParams { rule: RuleKind::Constant, constant_p: 0.2, ..LeavingParams::default() };
+    let big = ControllerParams::default();
+    let small = ControllerParams { log_capacity: 6, ..big };
+    let mut whole = Controller::new(big, T, leaving.build(), 11);
+    let mut heap = Controller::new(small, T, leaving.build(), 11);
+    // The firmware's buffer: 6 places asked for, 8 in the array, so 6 are used.
+    let mut array: Controller<_, ArrayLog<8>> = Controller::with_buffer(small, T, leaving.build(), 11);
+    for i in 0..20_000 {
+        let r = wander(i);
+        let c = whole.step(&r);
+        assert_eq!(heap.step(&r), c, "cycle {i}: the log's size changed a command");
+        assert_eq!(array.step(&r), c, "cycle {i}: the log's buffer changed a command");
+    }
+    let all = whole.log();
+    assert!(all.len() > 10, "the run should log plenty ({} events)", all.len());
+    for log in [heap.log(), array.log()] {
+        assert_eq!(log.len(), 6);
+        assert_eq!(&log[..5], &all[..5], "the kept records are the first five, unaltered");
+        assert_eq!(log[5].kind, EventKind::Overflow);
+        assert_eq!(log[5].cycle, all[5].cycle, "the overflow record stands at the first event not kept");
+    }
+    assert_eq!(heap.log_dropped() as usize, all.len() - 5);
+    assert_eq!(array.log_dropped(), heap.log_dropped());
+    assert_eq!(whole.log_dropped(), 0);
+}

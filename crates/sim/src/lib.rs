@@ -38,6 +38,7 @@ pub mod step;
 pub mod sweep;
 pub mod tally;
 pub mod timeseries;
+pub mod trace;
 pub mod uplink;
 
 pub use config::{Config, ConfigError, Loaded};

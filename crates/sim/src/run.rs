@@ -74,6 +74,10 @@ pub struct UploadSummary {
     pub robot_delivered: bool,
 }
 
+fn is_zero(v: &u32) -> bool {
+    *v == 0
+}
+
 /// What is known about one robot at the end of a run: its entry of `summary.json`, and
 /// its log as the base received it.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -96,6 +100,11 @@ pub struct RobotRecord {
     pub duty_time_s: Option<f64>,
     /// How its upload went (`None` with the link switched off).
     pub upload: Option<UploadSummary>,
+    /// Events that happened after its event log filled up (`controller.log_capacity`) and
+    /// were not kept: the log then ends with an `overflow` record, and everything counted
+    /// from it stops there. Absent from `summary.json` when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub log_dropped: u32,
     /// Distance its tracks drove, in metres.
     pub distance_m: f64,
     /// State at the end.
@@ -302,6 +311,7 @@ pub fn run_streaming(
             timeouts: count(EventKind::Timeout),
             duty_time_s: None,
             upload: upload_summary,
+            log_dropped: c.log_dropped(),
             distance_m: sim.world.robot(i).distance,
             final_state: c.state().name(),
             traits: *sim.world.traits(i),

@@ -98,6 +98,32 @@ pub struct Sim {
     broadcast_rng: StreamRng,
 }
 
+/// One robot's board in the simulator: the readings the world sensed for it, the command
+/// the world will carry out, and the robot's own clock. Every simulated control cycle runs
+/// through [`preyswarm_robot::board::cycle`] on it, as a robot's firmware does on its board.
+struct SimBoard<'a> {
+    readings: &'a Readings,
+    command: &'a mut preyswarm_robot::Command,
+    cycle: u32,
+}
+
+impl preyswarm_robot::board::Clock for SimBoard<'_> {
+    fn now_ms(&mut self) -> u64 {
+        self.cycle as u64 * 100
+    }
+}
+
+impl preyswarm_robot::board::Board for SimBoard<'_> {
+    fn read(&mut self) -> Readings {
+        *self.readings
+    }
+    fn command(&mut self, command: &preyswarm_robot::Command) {
+        *self.command = *command;
+    }
+    /// The world steps between cycles: there is nothing to wait for.
+    fn wait_until(&mut self, _ms: u64) {}
+}
+
 /// How the colony spent its control cycles, counted by the simulation: robots out of
 /// Rest, and of those, avoiding an obstacle or scanning on the spot for the nest light
 /// (docs/model.md §7.12).
@@ -177,12 +203,17 @@ impl Sim {
         &self.readings
     }
 
+    /// The commands each robot gave in the last control cycle.
+    pub fn commands(&self) -> &[preyswarm_robot::Command] {
+        &self.commands
+    }
+
     /// One control cycle of every robot, then one world step and a new sense.
     pub fn step(&mut self) {
         use preyswarm_robot::{Behaviour, State};
         let a = &mut self.activity;
         for ((c, r), m) in self.controllers.iter_mut().zip(&self.readings).zip(&mut self.commands) {
-            *m = c.step(r);
+            *m = preyswarm_robot::board::cycle(&mut SimBoard { readings: r, command: m, cycle: c.cycle() }, c);
             if c.state() != State::Rest {
                 a.active += 1;
                 match c.behaviour() {

@@ -35,7 +35,8 @@ impl Trips {
                 }
                 self.retrievals += (kind == EventKind::Retrieval) as u32;
             }
-            EventKind::Collision | EventKind::HeardSuccess | EventKind::HeardFailure => {}
+            // An overflow record ends what the log knows; the run warns of it.
+            EventKind::Collision | EventKind::HeardSuccess | EventKind::HeardFailure | EventKind::Overflow => {}
         }
     }
 

@@ -7,7 +7,8 @@
 
 use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use preyswarm_robot::Event;
-use preyswarm_robot::uplink::{Outcome, Packet, Receiver, Sender, SenderState, UploadHeader};
+use preyswarm_robot::board::{Clock, IrLink};
+use preyswarm_robot::uplink::{MAX_PACKET, Outcome, Packet, Receiver, Sender, SenderState, UploadHeader};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -152,7 +153,51 @@ pub struct UploadReport {
     pub robot_delivered: bool,
 }
 
-/// Uploads one log over a channel and returns what the base made of it.
+/// The simulated infrared link as a robot's board sees it ([`IrLink`]): a packet put on
+/// the air crosses the [`Channel`] to the base's [`Receiver`], whose acknowledgement (if
+/// any) crosses back and arrives two airtimes after the packet left. Time is virtual and
+/// jumps to whatever the sender waits for.
+struct SimLink<'a, R> {
+    channel: &'a mut Channel<R>,
+    base: Receiver,
+    now: u64,
+    air_ms: u64,
+    ack: Option<(u64, Packet)>,
+}
+
+impl<R: rand::Rng> Clock for SimLink<'_, R> {
+    fn now_ms(&mut self) -> u64 {
+        self.now
+    }
+}
+
+impl<R: rand::Rng> IrLink for SimLink<'_, R> {
+    fn send(&mut self, packet: &[u8]) {
+        let p = Packet::from_bytes(packet).expect("the sender's packets fit");
+        self.ack = self
+            .channel
+            .data(p)
+            .and_then(|rx| self.base.receive(rx.as_bytes()))
+            .and_then(|ack| self.channel.ack(ack))
+            .map(|a| (self.now + 2 * self.air_ms, a));
+    }
+    fn receive(&mut self, buf: &mut [u8; MAX_PACKET], until_ms: u64) -> Option<usize> {
+        match self.ack.take() {
+            Some((at, a)) if at <= until_ms => {
+                self.now = self.now.max(at);
+                buf[..a.len()].copy_from_slice(a.as_bytes());
+                Some(a.len())
+            }
+            _ => {
+                self.now = self.now.max(until_ms);
+                None
+            }
+        }
+    }
+}
+
+/// Uploads one log over a channel and returns what the base made of it: the robot's own
+/// upload loop ([`preyswarm_robot::board::upload`]) over the simulated link.
 pub fn upload<R: rand::Rng>(
     header: &UploadHeader,
     events: &[Event],
@@ -162,33 +207,14 @@ pub fn upload<R: rand::Rng>(
     let timeout_ms = (params.timeout * 1000.0).round().max(1.0) as u64;
     let air_ms = (params.airtime * 1000.0).round().max(0.0) as u64;
     let mut sender = Sender::new(header, events, timeout_ms, params.tries);
-    let mut base = Receiver::new();
-    let mut now = 0u64;
-    while sender.state() == SenderState::Sending {
-        match sender.poll_transmit(now) {
-            Some(p) => {
-                let sent_at = now;
-                if let Some(rx) = channel.data(p)
-                    && let Some(ack) = base.receive(rx.as_bytes())
-                    && let Some(a) = channel.ack(ack)
-                {
-                    now = sent_at + 2 * air_ms;
-                    sender.handle_ack(a.as_bytes());
-                }
-            }
-            None => {
-                if let Some(t) = sender.next_timeout() {
-                    now = now.max(t);
-                }
-            }
-        }
-    }
+    let mut link = SimLink { channel, base: Receiver::new(), now: 0, air_ms, ack: None };
+    let state = preyswarm_robot::board::upload(&mut link, &mut sender);
     UploadReport {
-        outcome: base.outcome(),
+        outcome: link.base.outcome(),
         packets_sent: sender.packets_sent(),
         packets: sender.packet_count() as u32,
-        time_s: now as f64 / 1000.0,
-        robot_delivered: sender.state() == SenderState::Delivered,
+        time_s: link.now as f64 / 1000.0,
+        robot_delivered: state == SenderState::Delivered,
     }
 }
 

@@ -1,0 +1,103 @@
+//! Recording one robot of a simulated run as a trace to replay on its firmware
+//! ([`preyswarm_robot::trace`], docs/model.md §7.17).
+
+use crate::config::{Checked, Start};
+use crate::step::{RunError, Sim};
+use preyswarm_robot::leaving::Cue;
+use preyswarm_robot::trace::{Cycle, Trace, TraceHeader};
+use preyswarm_robot::uplink::UploadHeader;
+use preyswarm_robot::{CYCLES_PER_S, Event, EventKind};
+use preyswarm_world::rng::{Stream, stream_seed};
+
+/// A robot's recorded run: the trace, and the log and upload header its controller ended
+/// with (what its firmware must upload).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Recorded {
+    /// Readings, cues and commands of every control cycle.
+    pub trace: Trace,
+    /// The robot's event log at the end.
+    pub log: Vec<Event>,
+    /// Its upload's header at the end.
+    pub upload_header: UploadHeader,
+}
+
+/// Why a robot could not be recorded.
+#[derive(Debug)]
+pub enum TraceError {
+    /// The run could not be set up.
+    Run(RunError),
+    /// The colony has no robot of that index.
+    NoRobot {
+        /// The index asked for (from 1).
+        robot: usize,
+        /// Robots in the colony.
+        robots: usize,
+    },
+    /// The robot's log filled up, so its cues could not all be recorded.
+    LogFull,
+}
+
+impl std::fmt::Display for TraceError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TraceError::Run(e) => e.fmt(f),
+            TraceError::NoRobot { robot, robots } => {
+                write!(f, "the colony has robots 1 to {robots}; there is no robot {robot} to record")
+            }
+            TraceError::LogFull => {
+                write!(f, "the robot's event log filled up during the run; raise controller.log_capacity to record it")
+            }
+        }
+    }
+}
+
+impl std::error::Error for TraceError {}
+
+/// Runs `config` with `seed` for its whole duration and records robot `robot` (from 1, in
+/// the colony's order): each cycle's readings, the cues it took in after the step, and its
+/// command.
+pub fn record(config: &Checked, seed: u64, robot: usize) -> Result<Recorded, TraceError> {
+    let mut sim = Sim::new(config, seed).map_err(TraceError::Run)?;
+    let robots = sim.controllers.len();
+    if robot == 0 || robot > robots {
+        return Err(TraceError::NoRobot { robot, robots });
+    }
+    let i = robot - 1;
+    let cycles = (config.run.duration * CYCLES_PER_S as f64).round() as u32;
+    let c = &sim.controllers[i];
+    let header = TraceHeader {
+        robot: sim.members[i],
+        controller_seed: stream_seed(seed, Stream::Controller, i as u64),
+        start_searching: config.colony.start == Start::Search,
+        cycles,
+        controller: *c.params(),
+        leaving: config.leaving,
+        thresholds: *c.thresholds(),
+    };
+    let mut out = Vec::with_capacity(cycles as usize);
+    for _ in 0..cycles {
+        let readings = sim.readings()[i];
+        let logged = sim.controllers[i].log().len();
+        sim.step();
+        let c = &sim.controllers[i];
+        if c.log_dropped() > 0 {
+            return Err(TraceError::LogFull);
+        }
+        let mut heard = [None; 2];
+        let cues = c.log()[logged..].iter().filter_map(|e| match e.kind {
+            EventKind::HeardSuccess => Some(Cue::HeardSuccess),
+            EventKind::HeardFailure => Some(Cue::HeardFailure),
+            _ => None,
+        });
+        for (slot, cue) in heard.iter_mut().zip(cues) {
+            *slot = Some(cue);
+        }
+        out.push(Cycle { readings, heard, command: sim.commands()[i] });
+    }
+    let c = &sim.controllers[i];
+    Ok(Recorded {
+        trace: Trace { header, cycles: out },
+        log: c.log().to_vec(),
+        upload_header: c.upload_header(sim.members[i]),
+    })
+}
