@@ -1,6 +1,6 @@
 //! The `preyswarm` command line.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Parser, Subcommand};
 use preyswarm_report::Report;
 use preyswarm_sim::config::{Checked, Loaded};
@@ -141,6 +141,9 @@ enum Command {
     Macro(MacroArgs),
     /// The experimenter's sheet of a run on real robots: when and where to put each prey.
     Schedule(ScheduleArgs),
+    /// Record one robot's control cycles to replay on its firmware, or check a replay.
+    #[command(after_long_help = help::trace())]
+    Trace(TraceArgs),
     /// Watch a colony in the browser, live or replayed from `run --record`.
     View(ViewArgs),
     /// Which model parameters matter: Morris screening, then Sobol' indices, over campaigns.
@@ -411,6 +414,28 @@ struct ScheduleArgs {
     /// Replace the output directory whole if it already holds other outputs.
     #[arg(long)]
     force: bool,
+}
+
+#[derive(Args)]
+struct TraceArgs {
+    #[command(flatten)]
+    source: Source,
+    /// The run's seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The robot to record, from 1, in the colony's order.
+    #[arg(long, default_value_t = 1)]
+    robot: usize,
+    /// Directory for trace.bin and its manifest (default: trace).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the output directory whole if it already holds other outputs.
+    #[arg(long)]
+    force: bool,
+    /// Instead of recording: compare DIR/firmware-out.bin, a firmware's replay, with
+    /// DIR/trace.bin, cycle for cycle and packet for packet.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["preset", "file", "sets", "out", "force"])]
+    check: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -823,6 +848,58 @@ fn schedule_cmd(a: &ScheduleArgs) -> Result<()> {
     Ok(())
 }
 
+/// `preyswarm trace`: record a robot's cycles to `trace.bin`, or check a firmware's replay.
+fn trace_cmd(a: &TraceArgs) -> Result<()> {
+    use preyswarm_robot::trace::{Output, Trace};
+    if let Some(dir) = &a.check {
+        let read = |name: &str| {
+            std::fs::read(dir.join(name)).with_context(|| format!("cannot read {}", dir.join(name).display()))
+        };
+        let trace =
+            Trace::from_bytes(&read("trace.bin")?).map_err(|e| anyhow!("{}: {e}", dir.join("trace.bin").display()))?;
+        let output = Output::from_bytes(&read("firmware-out.bin")?, trace.cycles.len())
+            .map_err(|e| anyhow!("{}: {e}", dir.join("firmware-out.bin").display()))?;
+        let c = preyswarm_sim::trace::compare(&trace, &output);
+        out!(
+            "{} control cycles; worst step {} instructions (cycle {}), mean {:.0}; stack {} bytes at most",
+            c.cycles,
+            c.worst_instructions.0,
+            c.worst_instructions.1,
+            c.mean_instructions,
+            c.stack_bytes
+        );
+        if let Some((k, sim, fw)) = c.first_difference {
+            bail!("cycle {k}: the simulator commanded {sim:?}, the firmware {fw:?}");
+        }
+        if !c.packets_equal {
+            bail!("the firmware's upload is not the host's {} packets", c.packets);
+        }
+        out!("every command identical to the simulator's, and the upload's {} packets too", c.packets);
+        return Ok(());
+    }
+    let loaded = a.source.load()?;
+    let rec = preyswarm_sim::trace::record(&loaded.config, a.seed, a.robot)?;
+    let source = loaded.source.to_string().replace('`', "");
+    let manifest = serde_json::json!({
+        "provenance": preyswarm_sim::provenance::block(), "command": "trace", "seed": a.seed, "robot": a.robot,
+        "source": source, "config": &*loaded.config,
+    });
+    let bytes = rec.trace.to_bytes();
+    let json = serde_json::to_vec_pretty(&manifest)?;
+    let same = |m: &serde_json::Value| m["command"].as_str() == Some("trace");
+    let files = [("trace.bin", bytes.as_slice()), ("manifest.json", json.as_slice())];
+    let dir = write_out(a.out.as_ref(), command_dir("trace"), a.force, &same, files)?;
+    out!(
+        "{} cycles of robot {} (seed {}, {source}), {} events logged: {}/trace.bin",
+        rec.trace.cycles.len(),
+        a.robot,
+        a.seed,
+        rec.log.len(),
+        dir.display()
+    );
+    Ok(())
+}
+
 /// `preyswarm macro`: measure the rates, integrate the model, compare it with the
 /// simulation at each size, and write the report.
 fn macro_cmd(a: &MacroArgs) -> Result<()> {
@@ -1040,6 +1117,7 @@ fn main() -> ExitCode {
         Command::Model(a) => model_cmd(a),
         Command::Macro(a) => macro_cmd(a),
         Command::Schedule(a) => schedule_cmd(a),
+        Command::Trace(a) => trace_cmd(a),
         Command::View(a) => view_cmd(a),
         Command::Sensitivity(a) => sensitivity_cmd(a),
         Command::Calibrate(a) => calibrate_cmd(a),

@@ -217,8 +217,9 @@ impl Trace {
 /// and the instructions it counted (host only, to read it).
 ///
 /// The file: [`COMMAND`] bytes per cycle; a u32 LE packet count and each packet as a length
-/// byte and its bytes; then three u64 LE: the most instructions one control step took, the
-/// cycle (from 1) where it did, and the instructions of all steps together.
+/// byte and its bytes; then four u64 LE: the most instructions one control step took, the
+/// cycle (from 1) where it did, the instructions of all steps together, and the deepest
+/// use of the stack in bytes.
 #[cfg(feature = "std")]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Output {
@@ -232,6 +233,8 @@ pub struct Output {
     pub worst_cycle: u64,
     /// The instructions of every step together.
     pub total_instructions: u64,
+    /// The most stack the firmware used, in bytes.
+    pub stack_bytes: u64,
 }
 
 #[cfg(feature = "std")]
@@ -265,9 +268,10 @@ impl Output {
             worst_instructions: word(0)?,
             worst_cycle: word(1)?,
             total_instructions: word(2)?,
+            stack_bytes: word(3)?,
         };
-        if b.len() != at + 24 {
-            return Err(format!("{} bytes follow the output's end", b.len() - at - 24));
+        if b.len() != at + 32 {
+            return Err(format!("{} bytes follow the output's end", b.len() - at - 32));
         }
         Ok(out)
     }

@@ -4,9 +4,10 @@
 use crate::config::{Checked, Start};
 use crate::step::{RunError, Sim};
 use preyswarm_robot::leaving::Cue;
-use preyswarm_robot::trace::{Cycle, Trace, TraceHeader};
-use preyswarm_robot::uplink::UploadHeader;
-use preyswarm_robot::{CYCLES_PER_S, Event, EventKind};
+use preyswarm_robot::log::HeapLog;
+use preyswarm_robot::trace::{Cycle, Output, Trace, TraceHeader, after_step};
+use preyswarm_robot::uplink::{UploadHeader, data_packet, payloads};
+use preyswarm_robot::{CYCLES_PER_S, Command, Event, EventKind};
 use preyswarm_world::rng::{Stream, stream_seed};
 
 /// A robot's recorded run: the trace, and the log and upload header its controller ended
@@ -100,4 +101,68 @@ pub fn record(config: &Checked, seed: u64, robot: usize) -> Result<Recorded, Tra
         log: c.log().to_vec(),
         upload_header: c.upload_header(sim.members[i]),
     })
+}
+
+/// How a firmware's replay of a trace compares with the simulator.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Comparison {
+    /// Control cycles compared.
+    pub cycles: usize,
+    /// The first cycle (from 1) whose command differs, with the simulator's and the
+    /// firmware's commands.
+    pub first_difference: Option<(usize, Command, Command)>,
+    /// Packets of the host's upload of the same log.
+    pub packets: usize,
+    /// Whether the firmware's upload was those packets, in order.
+    pub packets_equal: bool,
+    /// The most instructions of one control step, and its cycle.
+    pub worst_instructions: (u64, u64),
+    /// The mean instructions of a control step.
+    pub mean_instructions: f64,
+    /// The most stack the firmware used, in bytes.
+    pub stack_bytes: u64,
+}
+
+impl Comparison {
+    /// Whether the firmware did exactly what the simulator did.
+    pub fn identical(&self) -> bool {
+        self.first_difference.is_none() && self.packets_equal
+    }
+}
+
+/// Compares a firmware's `output` with `trace`: its commands with the simulator's, cycle
+/// for cycle, and its upload with the packets the host sends of the same controller's log
+/// (the trace replayed on the host), packet for packet.
+pub fn compare(trace: &Trace, output: &Output) -> Comparison {
+    let first_difference = trace
+        .cycles
+        .iter()
+        .zip(&output.commands)
+        .enumerate()
+        .find(|(_, (t, f))| t.command != **f)
+        .map(|(k, (t, f))| (k + 1, t.command, *f))
+        .or_else(|| {
+            (output.commands.len() != trace.cycles.len())
+                .then(|| (output.commands.len().min(trace.cycles.len()) + 1, Command::STOP, Command::STOP))
+        });
+    let mut c = trace.header.controller::<HeapLog>();
+    for cycle in &trace.cycles {
+        c.step(&cycle.readings);
+        after_step(&mut c, &cycle.heard);
+    }
+    let header = c.upload_header(trace.header.robot);
+    let expected: Vec<Vec<u8>> = payloads(&header, c.log())
+        .iter()
+        .enumerate()
+        .map(|(i, p)| data_packet(i as u8, p).as_bytes().to_vec())
+        .collect();
+    Comparison {
+        cycles: trace.cycles.len(),
+        first_difference,
+        packets: expected.len(),
+        packets_equal: expected == output.packets,
+        worst_instructions: (output.worst_instructions, output.worst_cycle),
+        mean_instructions: output.total_instructions as f64 / trace.cycles.len().max(1) as f64,
+        stack_bytes: output.stack_bytes,
+    }
 }
