@@ -77,6 +77,20 @@ pub fn model() -> String {
     )
 }
 
+/// After `trace --help`: the files and the firmware's side.
+pub fn trace() -> String {
+    format!(
+        "A trace holds what it takes to build the robot's controller (its parameters, rule, \
+         thresholds and seed) and, for each 100 ms control cycle, the readings it stepped on, \
+         the nest-mates' broadcasts it heard and the command it gave ({} bytes a cycle). The \
+         example firmware (firmware/, for thumbv7em-none-eabihf) replays DIR/trace.bin under \
+         QEMU's mps2-an386 and writes DIR/firmware-out.bin; `preyswarm trace --check DIR` then \
+         compares its commands with the simulator's, cycle for cycle, and its log upload with \
+         the host's, packet for packet, and prints the instructions a control step took.\n",
+        preyswarm_robot::trace::RECORD
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -96,18 +110,4 @@ mod tests {
         }
         assert!(h.contains("default 0.006") && !h.contains("README"), "{h}");
     }
-}
-
-/// After `trace --help`: the files and the firmware's side.
-pub fn trace() -> String {
-    format!(
-        "A trace holds what it takes to build the robot's controller (its parameters, rule, \
-         thresholds and seed) and, for each 100 ms control cycle, the readings it stepped on, \
-         the nest-mates' broadcasts it heard and the command it gave ({} bytes a cycle). The \
-         example firmware (firmware/, for thumbv7em-none-eabihf) replays DIR/trace.bin under \
-         QEMU's mps2-an386 and writes DIR/firmware-out.bin; `preyswarm trace --check DIR` then \
-         compares its commands with the simulator's, cycle for cycle, and its log upload with \
-         the host's, packet for packet, and prints the instructions a control step took.\n",
-        preyswarm_robot::trace::RECORD
-    )
 }

@@ -141,6 +141,9 @@ enum Command {
     Macro(MacroArgs),
     /// The experimenter's sheet of a run on real robots: when and where to put each prey.
     Schedule(ScheduleArgs),
+    /// The base station: receive the robots' log uploads from a serial IR tower into a run
+    /// directory.
+    Base(BaseArgs),
     /// Record one robot's control cycles to replay on its firmware, or check a replay.
     #[command(after_long_help = help::trace())]
     Trace(TraceArgs),
@@ -414,6 +417,35 @@ struct ScheduleArgs {
     /// Replace the output directory whole if it already holds other outputs.
     #[arg(long)]
     force: bool,
+}
+
+#[derive(Args)]
+struct BaseArgs {
+    /// The serial port of the IR tower (`/dev/ttyUSB0`, `COM3`).
+    #[arg(long)]
+    port: String,
+    /// The line's speed in baud.
+    #[arg(long, default_value_t = 2400)]
+    baud: u32,
+    /// Uploads to receive, whole or lost, before writing the run directory.
+    #[arg(long, value_parser = |s: &str| bounded(s, 100_000))]
+    robots: u32,
+    /// The robots' acknowledgement timeout in seconds (uplink.timeout); an upload with
+    /// nothing new for (tries + 1) timeouts is over.
+    #[arg(long, default_value_t = 1.0, value_parser = |s: &str| seconds(s, 3600.0))]
+    ack_timeout: f64,
+    /// How many times a robot sends a packet at most (uplink.tries).
+    #[arg(long, default_value_t = 10, value_parser = |s: &str| bounded(s, 1000))]
+    tries: u32,
+    /// Directory for the run (default: base).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the output directory whole if it already holds other outputs.
+    #[arg(long)]
+    force: bool,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(Args)]
@@ -694,6 +726,8 @@ fn command_dir(command: &str) -> &'static str {
         "calibrate" => "calibration",
         "macro" => "macro",
         "schedule" => "schedule",
+        "trace" => "trace",
+        "base" => "base",
         _ => "runs/model",
     }
 }
@@ -845,6 +879,66 @@ fn schedule_cmd(a: &ScheduleArgs) -> Result<()> {
         a.seed,
         dir.display()
     );
+    Ok(())
+}
+
+/// `preyswarm base`: the base station on a serial port, until `--robots` uploads are over.
+fn base_cmd(a: &BaseArgs) -> Result<()> {
+    use std::io::{IsTerminal, Read, Write};
+    let mut port = serialport::new(&a.port, a.baud)
+        .timeout(std::time::Duration::from_millis(20))
+        .open()
+        .with_context(|| format!("cannot open the serial port {}", a.port))?;
+    let idle_ms = (a.ack_timeout * 1000.0 * (a.tries + 1) as f64).round() as u64;
+    let mut base = preyswarm_sim::base::Base::new(idle_ms);
+    let (start, live) = (std::time::Instant::now(), !a.quiet && std::io::stderr().is_terminal());
+    let (mut buf, mut reply, mut reported) = ([0u8; 256], Vec::new(), 0);
+    if !a.quiet {
+        out!("listening on {} at {} baud for {} uploads", a.port, a.baud, a.robots);
+    }
+    while base.closed() < a.robots as usize {
+        let n = match port.read(&mut buf) {
+            Ok(n) => n,
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted) => 0,
+            Err(e) => return Err(e).with_context(|| format!("reading {}", a.port)),
+        };
+        let now = start.elapsed().as_millis() as u64;
+        reply.clear();
+        let changed = base.feed(&buf[..n], now, &mut reply) | base.tick(now);
+        if !reply.is_empty() {
+            port.write_all(&reply).and_then(|_| port.flush()).with_context(|| format!("writing {}", a.port))?;
+        }
+        // A line per upload once it is over; the open one live on a terminal.
+        while reported < base.closed() {
+            if !a.quiet {
+                out!("{}{}", if live { "\r\x1b[2K" } else { "" }, base.uploads()[reported].status());
+            }
+            reported += 1;
+        }
+        if let (true, true, Some(u)) = (changed, live, base.uploads().last().filter(|u| u.outcome.is_none())) {
+            eprint!("\r\x1b[2K{}", u.status());
+        }
+    }
+    let manifest = serde_json::json!({
+        "command": "base", "port": a.port, "baud": a.baud, "ack_timeout_s": a.ack_timeout, "tries": a.tries,
+        "uploads": base.uploads().len(),
+    });
+    let files = base.run_files(manifest);
+    let same = |m: &serde_json::Value| m["command"].as_str() == Some("base");
+    let dir =
+        write_out(a.out.as_ref(), command_dir("base"), a.force, &same, files.iter().map(|(n, b)| (*n, b.as_slice())))?;
+    let whole = base
+        .uploads()
+        .iter()
+        .filter(|u| matches!(u.outcome, Some(preyswarm_robot::uplink::Outcome::Whole { .. })))
+        .count();
+    if !a.quiet {
+        out!(
+            "{whole} of {} logs whole: {}/ (events.csv, summary.json, manifest.json)",
+            base.uploads().len(),
+            dir.display()
+        );
+    }
     Ok(())
 }
 
@@ -1118,6 +1212,7 @@ fn main() -> ExitCode {
         Command::Macro(a) => macro_cmd(a),
         Command::Schedule(a) => schedule_cmd(a),
         Command::Trace(a) => trace_cmd(a),
+        Command::Base(a) => base_cmd(a),
         Command::View(a) => view_cmd(a),
         Command::Sensitivity(a) => sensitivity_cmd(a),
         Command::Calibrate(a) => calibrate_cmd(a),

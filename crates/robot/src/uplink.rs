@@ -406,6 +406,104 @@ pub fn payloads(header: &UploadHeader, events: &[Event]) -> Vec<Vec<u8>> {
     out
 }
 
+/// The most bytes of a framed packet on a serial line: COBS adds one, the delimiter one.
+pub const MAX_FRAME: usize = MAX_PACKET + 2;
+
+/// A packet framed for a byte stream (a serial IR tower): COBS-encoded, so that it holds
+/// no zero byte, then a zero delimiter. A receiver that joins mid-stream, or sees garbage,
+/// resynchronises at the next zero. Returns the frame's bytes and length.
+pub fn frame(packet: &[u8]) -> ([u8; MAX_FRAME], usize) {
+    let packet = &packet[..packet.len().min(MAX_PACKET)];
+    let mut out = [0u8; MAX_FRAME];
+    let (mut code_at, mut n, mut code) = (0, 1, 1u8);
+    for &b in packet {
+        if b == 0 {
+            out[code_at] = code;
+            code_at = n;
+            n += 1;
+            code = 1;
+        } else {
+            out[n] = b;
+            n += 1;
+            code += 1;
+        }
+    }
+    out[code_at] = code;
+    out[n] = 0;
+    (out, n + 1)
+}
+
+/// Takes a byte stream apart into the packets framed by [`frame`]. A frame that does not
+/// decode, or is longer than a packet can be, is dropped whole: garbage costs at most the
+/// packets it overlaps.
+#[derive(Clone, Debug, Default)]
+pub struct Deframer {
+    buf: [u8; MAX_FRAME],
+    len: usize,
+    overlong: bool,
+    dropped: u32,
+}
+
+impl Deframer {
+    /// A deframer waiting for the first delimiter's data.
+    pub fn new() -> Deframer {
+        Deframer::default()
+    }
+
+    /// Feeds one byte: the packet it completes, if any.
+    pub fn push(&mut self, b: u8) -> Option<Packet> {
+        if b != 0 {
+            if self.len < MAX_FRAME {
+                self.buf[self.len] = b;
+                self.len += 1;
+            } else {
+                self.overlong = true;
+            }
+            return None;
+        }
+        let (len, overlong) = (self.len, self.overlong);
+        self.len = 0;
+        self.overlong = false;
+        if len == 0 {
+            return None;
+        }
+        let p = if overlong { None } else { unframe(&self.buf[..len]) };
+        if p.is_none() {
+            self.dropped += 1;
+        }
+        p
+    }
+
+    /// Frames dropped so far as undecodable or too long (garbage on the line).
+    pub fn dropped(&self) -> u32 {
+        self.dropped
+    }
+}
+
+/// Decodes one COBS frame (without its delimiter) into a packet, if it is one.
+fn unframe(f: &[u8]) -> Option<Packet> {
+    let mut out = [0u8; MAX_PACKET];
+    let (mut i, mut n) = (0, 0);
+    while i < f.len() {
+        let code = f[i] as usize;
+        let end = i + code;
+        if code == 0 || end > f.len() {
+            return None;
+        }
+        for &b in &f[i + 1..end] {
+            *out.get_mut(n)? = b;
+            n += 1;
+        }
+        i = end;
+        // Packets are shorter than 254 bytes, so every code but the last stands for a zero.
+        if i < f.len() {
+            *out.get_mut(n)? = 0;
+            n += 1;
+        }
+    }
+    Packet::from_bytes(&out[..n])
+}
+
 /// Where an upload stands, from the robot's side.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SenderState {
@@ -616,6 +714,7 @@ pub struct Receiver {
     announced: Option<u32>,
     records: Vec<Event>,
     header: Option<UploadHeader>,
+    robot: Option<u32>,
 }
 
 #[cfg(feature = "std")]
@@ -643,6 +742,7 @@ impl Receiver {
             announced: None,
             records: Vec::new(),
             header: None,
+            robot: None,
         }
     }
 
@@ -692,6 +792,9 @@ impl Receiver {
                     return bad(format!("expected constant {k}, got {p:02x?}"));
                 }
                 self.constants[k as usize - 1] = u32_at(p);
+                if k == 1 {
+                    self.robot = Some(self.constants[0]);
+                }
                 // From constant 2 on, the rule says how many constants follow.
                 let own = match (k, RuleKind::from_code(self.constants[1])) {
                     (1, _) => 0,
@@ -746,6 +849,16 @@ impl Receiver {
         Ok(())
     }
 
+    /// The robot's number, once its first constant has arrived.
+    pub fn robot(&self) -> Option<u32> {
+        self.robot
+    }
+
+    /// Packets processed so far (each once, repeats not counted).
+    pub fn processed(&self) -> u32 {
+        self.processed
+    }
+
     /// Whether the whole log has arrived and checked out.
     pub fn is_complete(&self) -> bool {
         self.stage == Stage::Complete
@@ -765,6 +878,43 @@ impl Receiver {
                 announced: self.announced,
             }),
         }
+    }
+}
+
+#[cfg(test)]
+mod framing_tests {
+    use super::*;
+
+    #[test]
+    fn frames_carry_any_packet_through_a_stream_and_garbage_costs_only_what_it_overlaps() {
+        let packets: Vec<Packet> = [
+            &[0u8][..],
+            &[0, 0, 0],
+            &[1, 2, 3, 4, 5, 6, 7, 8],
+            &[0xAC, 0, 1, 0, 0],
+            &[7, 0, 0, 0, 9, 0, 0, 0],
+            &[0xFF; 8],
+        ]
+        .iter()
+        .map(|b| Packet::from_bytes(b).unwrap())
+        .collect();
+        let mut stream = vec![0x55, 0x13, 0x00]; // garbage, then a delimiter
+        for p in &packets {
+            let (f, n) = frame(p.as_bytes());
+            assert!(f[..n - 1].iter().all(|&b| b != 0) && f[n - 1] == 0 && n <= MAX_FRAME);
+            stream.extend_from_slice(&f[..n]);
+        }
+        stream.extend_from_slice(&[9; 40]); // a long run of garbage with no delimiter
+        stream.push(0);
+        stream.extend_from_slice(&frame(packets[2].as_bytes()).0[..10]);
+        let mut d = Deframer::new();
+        let got: Vec<Packet> = stream.iter().filter_map(|&b| d.push(b)).collect();
+        let mut want = packets.clone();
+        want.push(packets[2]);
+        assert_eq!(got, want);
+        // Garbage before the first delimiter (a three-byte "frame" that does not decode)
+        // and the overlong run are the two frames dropped.
+        assert_eq!(d.dropped(), 2);
     }
 }
 

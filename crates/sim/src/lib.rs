@@ -22,6 +22,7 @@
 
 #![warn(missing_docs)]
 
+pub mod base;
 pub mod bench;
 pub mod broadcast;
 pub mod campaign;

@@ -163,6 +163,7 @@ struct SimLink<'a, R> {
     now: u64,
     air_ms: u64,
     ack: Option<(u64, Packet)>,
+    sent: Vec<Packet>,
 }
 
 impl<R: rand::Rng> Clock for SimLink<'_, R> {
@@ -174,6 +175,7 @@ impl<R: rand::Rng> Clock for SimLink<'_, R> {
 impl<R: rand::Rng> IrLink for SimLink<'_, R> {
     fn send(&mut self, packet: &[u8]) {
         let p = Packet::from_bytes(packet).expect("the sender's packets fit");
+        self.sent.push(p);
         self.ack = self
             .channel
             .data(p)
@@ -204,18 +206,30 @@ pub fn upload<R: rand::Rng>(
     params: &UplinkParams,
     channel: &mut Channel<R>,
 ) -> UploadReport {
+    upload_recorded(header, events, params, channel).0
+}
+
+/// As [`upload`], with every packet the robot put on the air, in order (repeats included):
+/// what a base on a real line must see of the same upload over the same channel.
+pub fn upload_recorded<R: rand::Rng>(
+    header: &UploadHeader,
+    events: &[Event],
+    params: &UplinkParams,
+    channel: &mut Channel<R>,
+) -> (UploadReport, Vec<Packet>) {
     let timeout_ms = (params.timeout * 1000.0).round().max(1.0) as u64;
     let air_ms = (params.airtime * 1000.0).round().max(0.0) as u64;
     let mut sender = Sender::new(header, events, timeout_ms, params.tries);
-    let mut link = SimLink { channel, base: Receiver::new(), now: 0, air_ms, ack: None };
+    let mut link = SimLink { channel, base: Receiver::new(), now: 0, air_ms, ack: None, sent: Vec::new() };
     let state = preyswarm_robot::board::upload(&mut link, &mut sender);
-    UploadReport {
+    let report = UploadReport {
         outcome: link.base.outcome(),
         packets_sent: sender.packets_sent(),
         packets: sender.packet_count() as u32,
         time_s: link.now as f64 / 1000.0,
         robot_delivered: state == SenderState::Delivered,
-    }
+    };
+    (report, link.sent)
 }
 
 /// One row of the link's reliability table.
