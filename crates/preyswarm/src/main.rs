@@ -144,6 +144,12 @@ enum Command {
     /// The base station: receive the robots' log uploads from a serial IR tower into a run
     /// directory.
     Base(BaseArgs),
+    /// The record sheets of a day with robots: E0 trials timed by hand, prey counted.
+    #[command(subcommand)]
+    Sheet(SheetKind),
+    /// Turn a filled record sheet into the files calibrate and analyse read.
+    #[command(subcommand)]
+    Import(ImportKind),
     /// Record one robot's control cycles to replay on its firmware, or check a replay.
     #[command(after_long_help = help::trace())]
     Trace(TraceArgs),
@@ -417,6 +423,66 @@ struct ScheduleArgs {
     /// Replace the output directory whole if it already holds other outputs.
     #[arg(long)]
     force: bool,
+}
+
+#[derive(Subcommand)]
+enum SheetKind {
+    /// E0's sheet (e0.csv to fill, e0.html to print): a row per trial for the robot, its
+    /// time to find a prey and whether it found it.
+    E0 {
+        /// Rows (trials) on the sheet.
+        #[arg(long, default_value_t = 15, value_parser = |s: &str| bounded(s, 10_000))]
+        trials: u32,
+        /// Directory for the sheet (default: sheet-e0).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace the output directory whole if it already holds other outputs.
+        #[arg(long)]
+        force: bool,
+    },
+    /// A run's prey-count sheet (counts.csv to fill, counts.html to print): a row every
+    /// `--every` seconds for the prey lying in the arena.
+    Counts {
+        #[command(flatten)]
+        source: Source,
+        /// Seconds between counts.
+        #[arg(long, default_value_t = 60, value_parser = |s: &str| bounded(s, 86_400))]
+        every: u32,
+        /// Directory for the sheet (default: sheet-counts).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace the output directory whole if it already holds other outputs.
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum ImportKind {
+    /// A filled E0 sheet as trials.csv (time_s, found, robot), for `analyse --e0` and
+    /// calibrate's `[e0] file`.
+    E0 {
+        /// The filled sheet.
+        sheet: PathBuf,
+        /// Directory for trials.csv and its manifest (default: e0-trials).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace the output directory whole if it already holds other outputs.
+        #[arg(long)]
+        force: bool,
+    },
+    /// A filled prey-count sheet as the timeseries.csv (time_s, prey_in_arena) of a run
+    /// directory, such as the one `preyswarm base` wrote.
+    Counts {
+        /// The filled sheet.
+        sheet: PathBuf,
+        /// The run directory (its summary.json gives the run's length).
+        #[arg(long)]
+        run: PathBuf,
+        /// Replace the directory's timeseries.csv if it has one.
+        #[arg(long)]
+        force: bool,
+    },
 }
 
 #[derive(Args)]
@@ -727,6 +793,9 @@ fn command_dir(command: &str) -> &'static str {
         "macro" => "macro",
         "schedule" => "schedule",
         "trace" => "trace",
+        "sheet-e0" => "sheet-e0",
+        "sheet-counts" => "sheet-counts",
+        "import-e0" => "e0-trials",
         "base" => "base",
         _ => "runs/model",
     }
@@ -879,6 +948,80 @@ fn schedule_cmd(a: &ScheduleArgs) -> Result<()> {
         a.seed,
         dir.display()
     );
+    Ok(())
+}
+
+/// `preyswarm sheet`: a record sheet's CSV template and printable page.
+fn sheet_cmd(k: &SheetKind) -> Result<()> {
+    use preyswarm_study::records;
+    let (command, out, force, files, what) = match k {
+        SheetKind::E0 { trials, out, force } => (
+            "sheet-e0",
+            out,
+            *force,
+            vec![("e0.csv", records::e0_csv(*trials)), ("e0.html", records::e0_html(*trials))],
+            format!("{trials} E0 trials"),
+        ),
+        SheetKind::Counts { source, every, out, force } => {
+            let loaded = source.load()?;
+            let duration = loaded.config.run.duration.ceil() as u32;
+            let name = loaded.source.to_string().replace('`', "");
+            (
+                "sheet-counts",
+                out,
+                *force,
+                vec![
+                    ("counts.csv", records::counts_csv(duration, *every)),
+                    ("counts.html", records::counts_html(duration, *every, &name)),
+                ],
+                format!("prey counts every {every} s of {name}'s {duration} s"),
+            )
+        }
+    };
+    let manifest = serde_json::to_vec_pretty(&serde_json::json!({
+        "provenance": preyswarm_sim::provenance::block(), "command": command,
+    }))?;
+    let same = |m: &serde_json::Value| m["command"].as_str() == Some(command);
+    let all = files.iter().map(|(n, t)| (*n, t.as_bytes())).chain([("manifest.json", manifest.as_slice())]);
+    let dir = write_out(out.as_ref(), command_dir(command), force, &same, all)?;
+    out!("the sheet of {what}: fill {}/{}, or print {}/{}", dir.display(), files[0].0, dir.display(), files[1].0);
+    Ok(())
+}
+
+/// `preyswarm import`: a filled record sheet into the files the analyses read.
+fn import_cmd(k: &ImportKind) -> Result<()> {
+    use preyswarm_study::records;
+    let read = |p: &PathBuf| std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()));
+    match k {
+        ImportKind::E0 { sheet, out, force } => {
+            let trials = records::import_e0(&read(sheet)?, &sheet.display().to_string())?;
+            let manifest = serde_json::to_vec_pretty(&serde_json::json!({
+                "provenance": preyswarm_sim::provenance::block(), "command": "import-e0",
+                "sheet": sheet.display().to_string(),
+            }))?;
+            let same = |m: &serde_json::Value| m["command"].as_str() == Some("import-e0");
+            let files = [("trials.csv", trials.as_bytes()), ("manifest.json", manifest.as_slice())];
+            let dir = write_out(out.as_ref(), command_dir("import-e0"), *force, &same, files)?;
+            out!("{} trials: {}/trials.csv", trials.lines().count() - 1, dir.display());
+        }
+        ImportKind::Counts { sheet, run, force } => {
+            let summary: serde_json::Value = serde_json::from_str(&read(&run.join("summary.json"))?)
+                .with_context(|| format!("{} is not JSON", run.join("summary.json").display()))?;
+            let duration = summary["duration_s"]
+                .as_f64()
+                .filter(|d| *d > 0.0 && *d <= preyswarm_sim::config::MAX_DURATION_S)
+                .ok_or_else(|| anyhow!("{}: no run length (duration_s)", run.join("summary.json").display()))?;
+            let ts = records::import_counts(&read(sheet)?, &sheet.display().to_string(), duration)?;
+            let target = run.join("timeseries.csv");
+            if target.exists() && !force {
+                bail!("{} exists: give --force to replace it", target.display());
+            }
+            let tmp = run.join(".timeseries.csv.tmp");
+            std::fs::write(&tmp, ts.as_bytes()).with_context(|| format!("cannot write {}", tmp.display()))?;
+            std::fs::rename(&tmp, &target).with_context(|| format!("cannot write {}", target.display()))?;
+            out!("prey counts of {} s: {}", duration, target.display());
+        }
+    }
     Ok(())
 }
 
@@ -1213,6 +1356,8 @@ fn main() -> ExitCode {
         Command::Schedule(a) => schedule_cmd(a),
         Command::Trace(a) => trace_cmd(a),
         Command::Base(a) => base_cmd(a),
+        Command::Sheet(k) => sheet_cmd(k),
+        Command::Import(k) => import_cmd(k),
         Command::View(a) => view_cmd(a),
         Command::Sensitivity(a) => sensitivity_cmd(a),
         Command::Calibrate(a) => calibrate_cmd(a),

@@ -394,3 +394,67 @@ fn schedule_writes_the_sheet_of_a_seed_s_prey_whole() {
     let o = preyswarm(&["schedule", "--preset", "thesis-efficiency", "--out", run.to_str().unwrap()]);
     assert!(!o.status.success());
 }
+
+#[test]
+fn record_sheets_filled_in_import_into_what_the_analyses_read() {
+    let d = tmp("sheets");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    // E0: a sheet of three trials, two of them filled.
+    let o = preyswarm(&["sheet", "e0", "--trials", "3", "--out", &s(&d.join("e0"))]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sheet = text(&d.join("e0/e0.csv"));
+    assert!(text(&d.join("e0/e0.html")).contains("<td>3</td>"));
+    let filled = sheet.replace("1,,,,", "1,2,06:56,yes,").replace("2,,,,", "2,Mind4,300.5,no,stopped");
+    std::fs::write(d.join("e0.csv"), filled).unwrap();
+    let o = preyswarm(&["import", "e0", &s(&d.join("e0.csv")), "--out", &s(&d.join("trials"))]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(text(&d.join("trials/trials.csv")), "time_s,found,robot\n416,true,Mind2\n300.5,false,Mind4\n");
+    let o = preyswarm(&["analyse", "--e0", &s(&d.join("trials/trials.csv")), "-q", "--out", &s(&d.join("e0-report"))]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // A bad cell is named by file and line, and nothing is written.
+    std::fs::write(d.join("bad.csv"), sheet.replace("3,,,,", "3,1,soon,yes,")).unwrap();
+    let o = preyswarm(&["import", "e0", &s(&d.join("bad.csv")), "--out", &s(&d.join("bad"))]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("bad.csv, line 4: time `soon` is not a time"));
+    assert!(!o.status.success() && !d.join("bad").exists());
+
+    // Counts: a 600 s run's sheet, counted every 120 s, into a run directory as the base
+    // station writes it.
+    let o = preyswarm(&[
+        "sheet",
+        "counts",
+        "--preset",
+        "thesis-efficiency",
+        "--set",
+        "run.duration=600",
+        "--every",
+        "120",
+        "--out",
+        &s(&d.join("counts")),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let counts = text(&d.join("counts/counts.csv"));
+    assert_eq!(counts.lines().count(), 7, "{counts}");
+    let filled = counts
+        .replace("0,00:00,,", "0,00:00,0,")
+        .replace("240,04:00,,", "240,04:00,2,")
+        .replace("480,08:00,,", "480,08:00,1,");
+    std::fs::write(d.join("counts.csv"), filled).unwrap();
+    let run = d.join("base");
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::write(run.join("events.csv"), "time_s,robot,event\n3.0,Mind1,exit\n200.4,Mind1,retrieval\n").unwrap();
+    std::fs::write(
+        run.join("summary.json"),
+        r#"{"duration_s": 600.0, "logs_lost": [], "robots": [{"name": "Mind1"}]}"#,
+    )
+    .unwrap();
+    std::fs::write(run.join("manifest.json"), r#"{"command": "base"}"#).unwrap();
+    let o = preyswarm(&["import", "counts", &s(&d.join("counts.csv")), "--run", &s(&run)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let logs = preyswarm_study::logs::RunLogs::read_dir(&run).unwrap();
+    let prey = logs.prey_in_arena.expect("the counts are the run's prey_in_arena");
+    assert_eq!(prey.len(), 601);
+    assert_eq!((prey[0], prey[239], prey[240], prey[479], prey[480], prey[600]), (0, 0, 2, 2, 1, 1));
+    // Again without --force: refused, the file kept.
+    let o = preyswarm(&["import", "counts", &s(&d.join("counts.csv")), "--run", &s(&run)]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("give --force"));
+}

@@ -34,6 +34,7 @@ pub mod macroscopic;
 pub mod metrics;
 pub mod model;
 pub mod ranges;
+pub mod records;
 pub mod reproduce;
 pub mod sensitivity;
 pub mod sheets;

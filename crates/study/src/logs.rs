@@ -486,7 +486,7 @@ mod tests {
         let e = parse_events("time_s,robot,event\n1.0,Mind1,left\n", "e.csv").unwrap_err();
         assert_eq!(
             e.to_string(),
-            "e.csv:2: unknown event `left`: expected one of exit, retrieval, timeout, collision, heard_success, heard_failure"
+            "e.csv:2: unknown event `left`: expected one of exit, retrieval, timeout, collision, heard_success, heard_failure, overflow"
         );
         let e = parse_events("time_s,robot,event\n1.0,Mind1,exit\nabc,Mind1,exit\n", "e.csv").unwrap_err();
         assert_eq!(e.line, Some(3));
