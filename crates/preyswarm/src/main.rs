@@ -398,12 +398,8 @@ struct MacroArgs {
     /// Master seed of the trials and runs.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Directory for the report (default: macro).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Replace the output directory whole if it already holds other outputs.
-    #[arg(long)]
-    force: bool,
+    #[command(flatten)]
+    dir: OutDir,
     /// Print nothing but errors.
     #[arg(long, short)]
     quiet: bool,
@@ -417,7 +413,14 @@ struct ScheduleArgs {
     /// base run and its control.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Directory for the sheet (default: schedule).
+    #[command(flatten)]
+    dir: OutDir,
+}
+
+/// Where a command writes: `--out` and `--force`.
+#[derive(Args)]
+struct OutDir {
+    /// Directory for the outputs (default: one named for the command, here).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Replace the output directory whole if it already holds other outputs.
@@ -433,12 +436,8 @@ enum SheetKind {
         /// Rows (trials) on the sheet.
         #[arg(long, default_value_t = 15, value_parser = |s: &str| bounded(s, 10_000))]
         trials: u32,
-        /// Directory for the sheet (default: sheet-e0).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Replace the output directory whole if it already holds other outputs.
-        #[arg(long)]
-        force: bool,
+        #[command(flatten)]
+        dir: OutDir,
     },
     /// A run's prey-count sheet (counts.csv to fill, counts.html to print): a row every
     /// `--every` seconds for the prey lying in the arena.
@@ -448,12 +447,8 @@ enum SheetKind {
         /// Seconds between counts.
         #[arg(long, default_value_t = 60, value_parser = |s: &str| bounded(s, 86_400))]
         every: u32,
-        /// Directory for the sheet (default: sheet-counts).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Replace the output directory whole if it already holds other outputs.
-        #[arg(long)]
-        force: bool,
+        #[command(flatten)]
+        dir: OutDir,
     },
 }
 
@@ -464,12 +459,8 @@ enum ImportKind {
     E0 {
         /// The filled sheet.
         sheet: PathBuf,
-        /// Directory for trials.csv and its manifest (default: e0-trials).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Replace the output directory whole if it already holds other outputs.
-        #[arg(long)]
-        force: bool,
+        #[command(flatten)]
+        dir: OutDir,
     },
     /// A filled prey-count sheet as the timeseries.csv (time_s, prey_in_arena) of a run
     /// directory, such as the one `preyswarm base` wrote.
@@ -503,12 +494,12 @@ struct BaseArgs {
     /// How many times a robot sends a packet at most (uplink.tries).
     #[arg(long, default_value_t = 10, value_parser = |s: &str| bounded(s, 1000))]
     tries: u32,
-    /// Directory for the run (default: base).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Replace the output directory whole if it already holds other outputs.
-    #[arg(long)]
-    force: bool,
+    /// Stop waiting when nothing has arrived for this many seconds, and write what did
+    /// (fewer uploads than --robots, said so).
+    #[arg(long, default_value_t = 900.0, value_parser = |s: &str| seconds(s, 86_400.0))]
+    give_up: f64,
+    #[command(flatten)]
+    dir: OutDir,
     /// Print nothing but errors.
     #[arg(long, short)]
     quiet: bool,
@@ -524,12 +515,8 @@ struct TraceArgs {
     /// The robot to record, from 1, in the colony's order.
     #[arg(long, default_value_t = 1)]
     robot: usize,
-    /// Directory for trace.bin and its manifest (default: trace).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Replace the output directory whole if it already holds other outputs.
-    #[arg(long)]
-    force: bool,
+    #[command(flatten)]
+    dir: OutDir,
     /// Instead of recording: compare DIR/firmware-out.bin, a firmware's replay, with
     /// DIR/trace.bin, cycle for cycle and packet for packet.
     #[arg(long, value_name = "DIR", conflicts_with_all = ["preset", "file", "sets", "out", "force"])]
@@ -937,9 +924,9 @@ fn schedule_cmd(a: &ScheduleArgs) -> Result<()> {
     files.push(preyswarm_report::OutFile::new("manifest.json".into(), serde_json::to_vec_pretty(&manifest)?));
     let same = |m: &serde_json::Value| m["command"].as_str() == Some("schedule");
     let dir = write_out(
-        a.out.as_ref(),
+        a.dir.out.as_ref(),
         command_dir("schedule"),
-        a.force,
+        a.dir.force,
         &same,
         files.iter().map(|f| (f.path.as_str(), f.bytes.as_slice())),
     )?;
@@ -954,22 +941,20 @@ fn schedule_cmd(a: &ScheduleArgs) -> Result<()> {
 /// `preyswarm sheet`: a record sheet's CSV template and printable page.
 fn sheet_cmd(k: &SheetKind) -> Result<()> {
     use preyswarm_study::records;
-    let (command, out, force, files, what) = match k {
-        SheetKind::E0 { trials, out, force } => (
+    let (command, dir, files, what) = match k {
+        SheetKind::E0 { trials, dir } => (
             "sheet-e0",
-            out,
-            *force,
+            dir,
             vec![("e0.csv", records::e0_csv(*trials)), ("e0.html", records::e0_html(*trials))],
             format!("{trials} E0 trials"),
         ),
-        SheetKind::Counts { source, every, out, force } => {
+        SheetKind::Counts { source, every, dir } => {
             let loaded = source.load()?;
             let duration = loaded.config.run.duration.ceil() as u32;
             let name = loaded.source.to_string().replace('`', "");
             (
                 "sheet-counts",
-                out,
-                *force,
+                dir,
                 vec![
                     ("counts.csv", records::counts_csv(duration, *every)),
                     ("counts.html", records::counts_html(duration, *every, &name)),
@@ -983,7 +968,7 @@ fn sheet_cmd(k: &SheetKind) -> Result<()> {
     }))?;
     let same = |m: &serde_json::Value| m["command"].as_str() == Some(command);
     let all = files.iter().map(|(n, t)| (*n, t.as_bytes())).chain([("manifest.json", manifest.as_slice())]);
-    let dir = write_out(out.as_ref(), command_dir(command), force, &same, all)?;
+    let dir = write_out(dir.out.as_ref(), command_dir(command), dir.force, &same, all)?;
     out!("the sheet of {what}: fill {}/{}, or print {}/{}", dir.display(), files[0].0, dir.display(), files[1].0);
     Ok(())
 }
@@ -993,7 +978,7 @@ fn import_cmd(k: &ImportKind) -> Result<()> {
     use preyswarm_study::records;
     let read = |p: &PathBuf| std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()));
     match k {
-        ImportKind::E0 { sheet, out, force } => {
+        ImportKind::E0 { sheet, dir } => {
             let trials = records::import_e0(&read(sheet)?, &sheet.display().to_string())?;
             let manifest = serde_json::to_vec_pretty(&serde_json::json!({
                 "provenance": preyswarm_sim::provenance::block(), "command": "import-e0",
@@ -1001,7 +986,7 @@ fn import_cmd(k: &ImportKind) -> Result<()> {
             }))?;
             let same = |m: &serde_json::Value| m["command"].as_str() == Some("import-e0");
             let files = [("trials.csv", trials.as_bytes()), ("manifest.json", manifest.as_slice())];
-            let dir = write_out(out.as_ref(), command_dir("import-e0"), *force, &same, files)?;
+            let dir = write_out(dir.out.as_ref(), command_dir("import-e0"), dir.force, &same, files)?;
             out!("{} trials: {}/trials.csv", trials.lines().count() - 1, dir.display());
         }
         ImportKind::Counts { sheet, run, force } => {
@@ -1025,7 +1010,8 @@ fn import_cmd(k: &ImportKind) -> Result<()> {
     Ok(())
 }
 
-/// `preyswarm base`: the base station on a serial port, until `--robots` uploads are over.
+/// `preyswarm base`: the base station on a serial port, until `--robots` uploads are over
+/// or nothing has arrived for `--give-up` seconds.
 fn base_cmd(a: &BaseArgs) -> Result<()> {
     use std::io::{IsTerminal, Read, Write};
     let mut port = serialport::new(&a.port, a.baud)
@@ -1035,7 +1021,7 @@ fn base_cmd(a: &BaseArgs) -> Result<()> {
     let idle_ms = (a.ack_timeout * 1000.0 * (a.tries + 1) as f64).round() as u64;
     let mut base = preyswarm_sim::base::Base::new(idle_ms);
     let (start, live) = (std::time::Instant::now(), !a.quiet && std::io::stderr().is_terminal());
-    let (mut buf, mut reply, mut reported) = ([0u8; 256], Vec::new(), 0);
+    let (mut buf, mut reply, mut reported, mut last_byte) = ([0u8; 256], Vec::new(), 0, 0u64);
     if !a.quiet {
         out!("listening on {} at {} baud for {} uploads", a.port, a.baud, a.robots);
     }
@@ -1046,6 +1032,21 @@ fn base_cmd(a: &BaseArgs) -> Result<()> {
             Err(e) => return Err(e).with_context(|| format!("reading {}", a.port)),
         };
         let now = start.elapsed().as_millis() as u64;
+        if n > 0 {
+            last_byte = now;
+        } else if now.saturating_sub(last_byte) as f64 > a.give_up * 1000.0 {
+            if base.uploads().is_empty() {
+                bail!("nothing arrived on {} for {} s: no run directory written", a.port, a.give_up);
+            }
+            base.finish();
+            eprintln!(
+                "warning: nothing arrived for {} s: writing the {} uploads received, of the {} expected",
+                a.give_up,
+                base.closed(),
+                a.robots
+            );
+            break;
+        }
         reply.clear();
         let changed = base.feed(&buf[..n], now, &mut reply) | base.tick(now);
         if !reply.is_empty() {
@@ -1062,14 +1063,23 @@ fn base_cmd(a: &BaseArgs) -> Result<()> {
             eprint!("\r\x1b[2K{}", u.status());
         }
     }
+    while reported < base.closed() && !a.quiet {
+        out!("{}{}", if live { "\r\x1b[2K" } else { "" }, base.uploads()[reported].status());
+        reported += 1;
+    }
     let manifest = serde_json::json!({
         "command": "base", "port": a.port, "baud": a.baud, "ack_timeout_s": a.ack_timeout, "tries": a.tries,
         "uploads": base.uploads().len(),
     });
     let files = base.run_files(manifest);
     let same = |m: &serde_json::Value| m["command"].as_str() == Some("base");
-    let dir =
-        write_out(a.out.as_ref(), command_dir("base"), a.force, &same, files.iter().map(|(n, b)| (*n, b.as_slice())))?;
+    let dir = write_out(
+        a.dir.out.as_ref(),
+        command_dir("base"),
+        a.dir.force,
+        &same,
+        files.iter().map(|(n, b)| (*n, b.as_slice())),
+    )?;
     let whole = base
         .uploads()
         .iter()
@@ -1125,7 +1135,7 @@ fn trace_cmd(a: &TraceArgs) -> Result<()> {
     let json = serde_json::to_vec_pretty(&manifest)?;
     let same = |m: &serde_json::Value| m["command"].as_str() == Some("trace");
     let files = [("trace.bin", bytes.as_slice()), ("manifest.json", json.as_slice())];
-    let dir = write_out(a.out.as_ref(), command_dir("trace"), a.force, &same, files)?;
+    let dir = write_out(a.dir.out.as_ref(), command_dir("trace"), a.dir.force, &same, files)?;
     out!(
         "{} cycles of robot {} (seed {}, {source}), {} events logged: {}/trace.bin",
         rec.trace.cycles.len(),
@@ -1180,7 +1190,7 @@ fn macro_cmd(a: &MacroArgs) -> Result<()> {
             "config": &*loaded.config,
         }),
     };
-    write_report("macro", a.out.as_ref(), a.force, report, vec![], &lines, a.quiet)
+    write_report("macro", a.dir.out.as_ref(), a.dir.force, report, vec![], &lines, a.quiet)
 }
 
 /// A plan's text, its name for errors, and the directory its paths are relative to: the

@@ -289,3 +289,35 @@ fn the_base_survives_a_robot_that_disconnects_garbage_and_uploads_in_a_row() {
     }
     assert!(!events.contains("Mind1"));
 }
+
+#[test]
+fn a_base_waiting_for_robots_that_never_come_writes_what_arrived() {
+    let params = UplinkParams { loss: 0.0, corruption: 0.0, ack_corruption: 0.0, ..UplinkParams::default() };
+    let (mut master, path, _slave) = pty();
+    let out = tmp("give-up");
+    let child = Command::new(env!("CARGO_BIN_EXE_preyswarm"))
+        .args(["base", "--port", &path, "--robots", "4", "--ack-timeout", "0.05", "--give-up", "1", "-q", "--out"])
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let (h, l) = (header(7, 5), log(5, 7));
+    let mut channel = Channel::new(params, stream(1, Stream::Uplink, 7));
+    let mut link = LineLink {
+        line: &mut master,
+        channel: &mut channel,
+        deframer: Deframer::new(),
+        now: 0,
+        answered: false,
+        sent: Vec::new(),
+        stop_after: None,
+    };
+    assert_eq!(upload(&mut link, &mut Sender::new(&h, &l, 1000, 10)), SenderState::Delivered);
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("writing the 1 uploads received, of the 4 expected"));
+    let s = summary(&out);
+    assert_eq!(s["robots"][0]["name"], "Mind7");
+    assert_eq!(s["robots"][0]["upload"]["whole"], true);
+}
