@@ -61,6 +61,18 @@ struct LineLink<'a> {
     stop_after: Option<usize>,
 }
 
+impl<'a> LineLink<'a> {
+    /// A robot on `line` whose packets cross `channel`; it goes silent after `stop_after`
+    /// packets, if given (a robot that disconnects).
+    fn new(
+        line: &'a mut File,
+        channel: &'a mut Channel<preyswarm_world::rng::StreamRng>,
+        stop_after: Option<usize>,
+    ) -> Self {
+        LineLink { line, channel, deframer: Deframer::new(), now: 0, answered: false, sent: Vec::new(), stop_after }
+    }
+}
+
 impl Clock for LineLink<'_> {
     fn now_ms(&mut self) -> u64 {
         self.now
@@ -184,15 +196,7 @@ fn the_base_on_a_line_equals_the_in_process_uplink_packet_for_packet() {
         std::thread::sleep(Duration::from_millis(300));
         for (i, (h, l)) in uploads.iter().enumerate() {
             let mut channel = Channel::new(params, stream(9 + k as u64, Stream::Uplink, i as u64));
-            let mut link = LineLink {
-                line: &mut master,
-                channel: &mut channel,
-                deframer: Deframer::new(),
-                now: 0,
-                answered: false,
-                sent: Vec::new(),
-                stop_after: None,
-            };
+            let mut link = LineLink::new(&mut master, &mut channel, None);
             let mut sender = Sender::new(h, l, 1000, params.tries);
             let state = upload(&mut link, &mut sender);
             assert_eq!(link.sent, expected[i].1, "loss {loss}, robot {}: the packets on the air", i + 1);
@@ -257,15 +261,7 @@ fn the_base_survives_a_robot_that_disconnects_garbage_and_uploads_in_a_row() {
     let send = |master: &mut File, robot: u32, stop_after: Option<usize>| {
         let (h, l) = (header(robot, 12), log(12, robot));
         let mut channel = Channel::new(params, stream(1, Stream::Uplink, robot as u64));
-        let mut link = LineLink {
-            line: master,
-            channel: &mut channel,
-            deframer: Deframer::new(),
-            now: 0,
-            answered: false,
-            sent: Vec::new(),
-            stop_after,
-        };
+        let mut link = LineLink::new(master, &mut channel, stop_after);
         upload(&mut link, &mut Sender::new(&h, &l, 1000, 3))
     };
     // Robot 1 goes after seven packets (its record count never arrives); garbage follows.
@@ -304,15 +300,7 @@ fn a_base_waiting_for_robots_that_never_come_writes_what_arrived() {
     std::thread::sleep(Duration::from_millis(300));
     let (h, l) = (header(7, 5), log(5, 7));
     let mut channel = Channel::new(params, stream(1, Stream::Uplink, 7));
-    let mut link = LineLink {
-        line: &mut master,
-        channel: &mut channel,
-        deframer: Deframer::new(),
-        now: 0,
-        answered: false,
-        sent: Vec::new(),
-        stop_after: None,
-    };
+    let mut link = LineLink::new(&mut master, &mut channel, None);
     assert_eq!(upload(&mut link, &mut Sender::new(&h, &l, 1000, 10)), SenderState::Delivered);
     let o = child.wait_with_output().unwrap();
     assert!(o.status.success());
