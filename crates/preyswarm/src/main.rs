@@ -668,39 +668,52 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
         scaled.push(Checked::new(c, &format!("bench --robots {n} --seconds {}", a.seconds))?);
     }
     out!(
-        "{:<28} {:>7} {:>5} {:>14} {:>14} {:>12}",
+        "{:<28} {:>7} {:>5} {:>12} {:>12} {:>11} {:>11} {:>7} {:>9}",
         "configuration",
         "robots",
         "runs",
         "robot-s",
         "robot-s/s",
-        "ns/robot-s"
+        "ns/robot-s",
+        "minimal ns",
+        "ratio",
+        "B/robot"
     );
-    let mut all = vec![bench::measure("thesis-efficiency (2400 s)", &preset.config, a.min_wall)?];
-    let print = |m: &bench::Measurement| {
+    // Each configuration, then the minimal step on as many robots in the same arena, so
+    // that the ratio to the limit is measured in the same stretch of a noisy machine.
+    let mut per = Vec::new();
+    let configs = std::iter::once(("thesis-efficiency (2400 s)".to_string(), &preset.config))
+        .chain(scaled.iter().map(|c| (format!("density-matched ({} s)", a.seconds), c)));
+    for (k, (label, c)) in configs.enumerate() {
+        let m = bench::measure(&label, c, a.min_wall)?;
+        let floor = bench::measure_minimal("minimal", c, a.min_wall);
+        let bytes = bench::bytes_per_robot(c)?.map_or("-".to_string(), |b| format!("{b:.0}"));
         out!(
-            "{:<28} {:>7} {:>5} {:>14.0} {:>14.0} {:>12.0}",
+            "{:<28} {:>7} {:>5} {:>12.0} {:>12.0} {:>11.0} {:>11.0} {:>7.2} {:>9}",
             m.label,
             m.robots,
             m.runs,
             m.robot_seconds,
             m.rate(),
-            m.ns_per_robot_second()
-        )
-    };
-    print(&all[0]);
-    for c in &scaled {
-        let m = bench::measure(&format!("density-matched ({} s)", a.seconds), c, a.min_wall)?;
-        print(&m);
-        all.push(m);
+            m.ns_per_robot_second(),
+            floor.ns_per_robot_second(),
+            m.ns_per_robot_second() / floor.ns_per_robot_second(),
+            bytes
+        );
+        if k > 0 {
+            per.push(m.ns_per_robot_second());
+        }
     }
-    if all.len() > 2 {
-        let per: Vec<f64> = all[1..].iter().map(|m| m.ns_per_robot_second()).collect();
+    if per.len() > 1 {
         let lo = per.iter().cloned().fold(f64::INFINITY, f64::min);
         let hi = per.iter().cloned().fold(0.0, f64::max);
         out!("cost per robot-second, largest over smallest across the scaled runs: {:.2}", hi / lo);
     }
-    out!("one thread; robot-s/s is also the figure per core");
+    out!(
+        "one thread; robot-s/s is also the figure per core. minimal: the benchmark's own floor step \
+         (integration, grid rebuild, 3x3 contacts, front cone) on as many robots; ratio: preyswarm's \
+         cost over it; B/robot: peak resident memory of one run over its robots"
+    );
     Ok(())
 }
 

@@ -83,3 +83,252 @@ pub fn measure(label: &str, config: &Checked, min_wall_s: f64) -> Result<Measure
         }
     }
 }
+
+/// The floor a swarm step can reach, written for the benchmark: the least any simulator of
+/// these robots must do each 100 ms step, with none of preyswarm's sensing, control or
+/// prey. Robots are points of `radius` in a disc, in structure-of-arrays `f64`; each step
+/// integrates their motion (straight at top speed, a small random turn), rebuilds a
+/// uniform grid (a counting sort by cell), resolves contacts in the 3×3 cells around each
+/// robot (pushing overlapping pairs apart), and queries the front cone (the nearest robot
+/// within the front sensor's range and half-angle). Its cost per robot-step is the limit a
+/// real step is compared with, measured in the same run.
+#[derive(Clone, Debug)]
+pub struct MinimalSwarm {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    heading: Vec<f64>,
+    next_x: Vec<f64>,
+    next_y: Vec<f64>,
+    seen: Vec<f32>,
+    cell_of: Vec<u32>,
+    start: Vec<u32>,
+    order: Vec<u32>,
+    side: usize,
+    cell: f64,
+    arena: f64,
+    radius: f64,
+    rng: rand_xoshiro::Xoshiro256PlusPlus,
+}
+
+/// The front sensor's range and half-angle the minimal step's cone query uses (the
+/// defaults of `[front_sensor]`).
+const CONE: (f64, f64) = (0.35, 22.0);
+
+impl MinimalSwarm {
+    /// `robots` robots of `radius` spread over a disc of radius `arena` (metres).
+    pub fn new(robots: usize, arena: f64, radius: f64, seed: u64) -> MinimalSwarm {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+        let (mut x, mut y, mut heading) =
+            (Vec::with_capacity(robots), Vec::with_capacity(robots), Vec::with_capacity(robots));
+        for _ in 0..robots {
+            let r = (arena - radius) * rng.random::<f64>().sqrt();
+            let a = std::f64::consts::TAU * rng.random::<f64>();
+            x.push(r * a.cos());
+            y.push(r * a.sin());
+            heading.push(std::f64::consts::TAU * rng.random::<f64>());
+        }
+        let cell = (2.0 * radius).max(CONE.0);
+        let side = ((2.0 * arena / cell).ceil() as usize).max(1);
+        MinimalSwarm {
+            next_x: x.clone(),
+            next_y: y.clone(),
+            x,
+            y,
+            heading,
+            seen: vec![0.0; robots],
+            cell_of: vec![0; robots],
+            start: vec![0; side * side + 1],
+            order: vec![0; robots],
+            side,
+            cell,
+            arena,
+            radius,
+            rng,
+        }
+    }
+
+    fn cell_index(&self, x: f64, y: f64) -> usize {
+        let c = |v: f64| (((v + self.arena) / self.cell) as usize).min(self.side - 1);
+        c(y) * self.side + c(x)
+    }
+
+    /// One 100 ms step of every robot.
+    pub fn step(&mut self) {
+        use rand::RngExt;
+        let (dt, speed) = (0.1, 0.12);
+        let n = self.x.len();
+        // Integration, kept inside the arena.
+        let limit = self.arena - self.radius;
+        for i in 0..n {
+            self.heading[i] += 0.2 * (self.rng.random::<f64>() - 0.5);
+            let (s, c) = self.heading[i].sin_cos();
+            let (mut x, mut y) = (self.x[i] + speed * dt * c, self.y[i] + speed * dt * s);
+            let d = x.hypot(y);
+            if d > limit {
+                (x, y) = (x * limit / d, y * limit / d);
+                self.heading[i] += std::f64::consts::PI;
+            }
+            self.x[i] = x;
+            self.y[i] = y;
+        }
+        // Grid rebuild: a counting sort of the robots by cell.
+        self.start.iter_mut().for_each(|s| *s = 0);
+        for i in 0..n {
+            let k = self.cell_index(self.x[i], self.y[i]);
+            self.cell_of[i] = k as u32;
+            self.start[k + 1] += 1;
+        }
+        for k in 1..self.start.len() {
+            self.start[k] += self.start[k - 1];
+        }
+        let mut fill = self.start.clone();
+        for i in 0..n {
+            let k = self.cell_of[i] as usize;
+            self.order[fill[k] as usize] = i as u32;
+            fill[k] += 1;
+        }
+        // Contacts and the front cone, from the 3×3 cells around each robot.
+        let (min_d2, range2, cos_half) = ((2.0 * self.radius).powi(2), CONE.0 * CONE.0, CONE.1.to_radians().cos());
+        for i in 0..n {
+            let (xi, yi) = (self.x[i], self.y[i]);
+            let (hs, hc) = self.heading[i].sin_cos();
+            let (cx, cy) = (self.cell_of[i] as usize % self.side, self.cell_of[i] as usize / self.side);
+            let (mut px, mut py, mut nearest) = (0.0, 0.0, f64::INFINITY);
+            for gy in cy.saturating_sub(1)..=(cy + 1).min(self.side - 1) {
+                for gx in cx.saturating_sub(1)..=(cx + 1).min(self.side - 1) {
+                    let k = gy * self.side + gx;
+                    for &j in &self.order[self.start[k] as usize..self.start[k + 1] as usize] {
+                        let j = j as usize;
+                        if j == i {
+                            continue;
+                        }
+                        let (dx, dy) = (self.x[j] - xi, self.y[j] - yi);
+                        let d2 = dx * dx + dy * dy;
+                        if d2 < min_d2 && d2 > 0.0 {
+                            let d = d2.sqrt();
+                            let push = 0.5 * (2.0 * self.radius - d) / d;
+                            px -= dx * push;
+                            py -= dy * push;
+                        }
+                        if d2 < range2 && d2 < nearest && dx * hc + dy * hs >= d2.sqrt() * cos_half {
+                            nearest = d2;
+                        }
+                    }
+                }
+            }
+            self.next_x[i] = xi + px;
+            self.next_y[i] = yi + py;
+            self.seen[i] = if nearest.is_finite() { nearest.sqrt() as f32 } else { f32::INFINITY };
+        }
+        std::mem::swap(&mut self.x, &mut self.next_x);
+        std::mem::swap(&mut self.y, &mut self.next_y);
+    }
+
+    /// How many robots see another in their front cone now (for tests).
+    pub fn seeing(&self) -> usize {
+        self.seen.iter().filter(|s| s.is_finite()).count()
+    }
+
+    /// Positions now (for tests).
+    pub fn positions(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.x.iter().copied().zip(self.y.iter().copied())
+    }
+}
+
+/// Runs the minimal step on as many robots, in the same arena, as `config` for
+/// `config.run.duration` simulated seconds at a time until `min_wall_s` have passed.
+pub fn measure_minimal(label: &str, config: &Checked, min_wall_s: f64) -> Measurement {
+    let n = config.colony.robots;
+    let steps = (config.run.duration * preyswarm_robot::CYCLES_PER_S as f64).round() as u64;
+    let start = Instant::now();
+    let (mut runs, mut robot_seconds) = (0u32, 0.0);
+    loop {
+        runs += 1;
+        let mut s = MinimalSwarm::new(n as usize, config.arena.radius, config.body.radius, runs as u64);
+        for _ in 0..steps {
+            s.step();
+        }
+        std::hint::black_box(s.seeing());
+        robot_seconds += n as f64 * config.run.duration;
+        let wall = start.elapsed().as_secs_f64();
+        if wall >= min_wall_s {
+            return Measurement { label: label.to_string(), robots: n, runs, robot_seconds, wall_s: wall };
+        }
+    }
+}
+
+/// The process's resident set now, in bytes (Linux; `None` elsewhere).
+pub fn resident_bytes() -> Option<u64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    Some(pages * 4096)
+}
+
+/// The process's peak resident set since the last [`reset_peak`], in bytes (Linux).
+pub fn peak_resident_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// Resets the peak resident set to the present one (Linux; a no-op elsewhere).
+pub fn reset_peak() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// The peak resident memory per robot of one run of `config` with seed 1 (time series
+/// off): the process's peak resident set during the run, less its resident set before,
+/// over the robots. `None` where the system does not say.
+pub fn bytes_per_robot(config: &Checked) -> Result<Option<f64>, crate::RunError> {
+    reset_peak();
+    let before = resident_bytes();
+    run(config, 1, RunOptions { timeseries: false, ..RunOptions::default() })?;
+    let peak = peak_resident_bytes();
+    Ok(before.zip(peak).map(|(b, p)| p.saturating_sub(b) as f64 / config.colony.robots as f64))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two(a: (f64, f64, f64), b: (f64, f64, f64)) -> MinimalSwarm {
+        let mut s = MinimalSwarm::new(2, 1.2, 0.09, 1);
+        (s.x, s.y, s.heading) = (vec![a.0, b.0], vec![a.1, b.1], vec![a.2, b.2]);
+        s
+    }
+
+    #[test]
+    fn the_minimal_step_pushes_overlapping_robots_apart_and_sees_only_ahead() {
+        // 10 cm apart (bodies of 9 cm overlap by 8 cm), both heading +x: after a step they
+        // are further apart, and only the one behind sees the other.
+        let mut s = two((0.0, 0.0, 0.0), (0.10, 0.0, 0.0));
+        s.step();
+        let p: Vec<(f64, f64)> = s.positions().collect();
+        assert!(p[1].0 - p[0].0 > 0.15, "{p:?}");
+        assert!(s.seen[0].is_finite() && s.seen[1].is_infinite(), "{:?}", s.seen);
+        // Far apart: no push, nobody seen.
+        let mut s = two((-0.8, 0.0, 0.0), (0.8, 0.0, std::f64::consts::PI));
+        s.step();
+        assert_eq!(s.seeing(), 0);
+        // The same seed, the same swarm.
+        let run = || {
+            let mut s = MinimalSwarm::new(500, 5.0, 0.09, 3);
+            (0..50).for_each(|_| s.step());
+            s.positions().collect::<Vec<_>>()
+        };
+        assert_eq!(run(), run());
+    }
+
+    #[test]
+    fn memory_per_robot_is_measured_where_the_system_says() {
+        let mut c = crate::Loaded::preset("thesis-efficiency", &["run.duration=5".into()]).unwrap().config.into_inner();
+        c = at_thesis_density(&c, 2000);
+        let c = Checked::new(c, "test").unwrap();
+        if cfg!(target_os = "linux") {
+            let b = bytes_per_robot(&c).unwrap().expect("Linux reports the resident set");
+            assert!(b > 100.0 && b < 1e6, "{b} bytes per robot");
+        }
+    }
+}
