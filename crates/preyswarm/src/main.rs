@@ -1023,6 +1023,17 @@ fn import_cmd(k: &ImportKind) -> Result<()> {
     Ok(())
 }
 
+/// Prints a line for each upload the base has closed since `reported` (over the live line
+/// on a terminal).
+fn report_closed(base: &preyswarm_sim::base::Base, reported: &mut usize, quiet: bool, live: bool) {
+    while *reported < base.closed() {
+        if !quiet {
+            out!("{}{}", if live { "\r\x1b[2K" } else { "" }, base.uploads()[*reported].status());
+        }
+        *reported += 1;
+    }
+}
+
 /// `preyswarm base`: the base station on a serial port, until `--robots` uploads are over
 /// or nothing has arrived for `--give-up` seconds.
 fn base_cmd(a: &BaseArgs) -> Result<()> {
@@ -1066,20 +1077,12 @@ fn base_cmd(a: &BaseArgs) -> Result<()> {
             port.write_all(&reply).and_then(|_| port.flush()).with_context(|| format!("writing {}", a.port))?;
         }
         // A line per upload once it is over; the open one live on a terminal.
-        while reported < base.closed() {
-            if !a.quiet {
-                out!("{}{}", if live { "\r\x1b[2K" } else { "" }, base.uploads()[reported].status());
-            }
-            reported += 1;
-        }
+        report_closed(&base, &mut reported, a.quiet, live);
         if let (true, true, Some(u)) = (changed, live, base.uploads().last().filter(|u| u.outcome.is_none())) {
             eprint!("\r\x1b[2K{}", u.status());
         }
     }
-    while reported < base.closed() && !a.quiet {
-        out!("{}{}", if live { "\r\x1b[2K" } else { "" }, base.uploads()[reported].status());
-        reported += 1;
-    }
+    report_closed(&base, &mut reported, a.quiet, live);
     let manifest = serde_json::json!({
         "command": "base", "port": a.port, "baud": a.baud, "ack_timeout_s": a.ack_timeout, "tries": a.tries,
         "uploads": base.uploads().len(),

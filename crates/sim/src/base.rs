@@ -164,8 +164,8 @@ impl Base {
 
     /// The run directory's files: `events.csv` (the whole logs, in time order),
     /// `summary.json` (each upload's robot, header, packets, retries and outcome; the
-    /// lost logs; the run's length, the longest any header reports) and the manifest's
-    /// fields beyond provenance (`extra`). Closes the open upload first.
+    /// lost logs; the run's length, the longest any header reports) and `manifest.json`
+    /// (`manifest` with the provenance block added). Closes the open upload first.
     pub fn run_files(&mut self, manifest: serde_json::Value) -> Vec<(&'static str, Vec<u8>)> {
         self.close_open();
         let mut rows = Vec::new();

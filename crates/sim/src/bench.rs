@@ -102,6 +102,7 @@ pub struct MinimalSwarm {
     seen: Vec<f32>,
     cell_of: Vec<u32>,
     start: Vec<u32>,
+    fill: Vec<u32>,
     order: Vec<u32>,
     side: usize,
     cell: f64,
@@ -139,6 +140,7 @@ impl MinimalSwarm {
             seen: vec![0.0; robots],
             cell_of: vec![0; robots],
             start: vec![0; side * side + 1],
+            fill: vec![0; side * side + 1],
             order: vec![0; robots],
             side,
             cell,
@@ -182,11 +184,11 @@ impl MinimalSwarm {
         for k in 1..self.start.len() {
             self.start[k] += self.start[k - 1];
         }
-        let mut fill = self.start.clone();
+        self.fill.copy_from_slice(&self.start);
         for i in 0..n {
             let k = self.cell_of[i] as usize;
-            self.order[fill[k] as usize] = i as u32;
-            fill[k] += 1;
+            self.order[self.fill[k] as usize] = i as u32;
+            self.fill[k] += 1;
         }
         // Contacts and the front cone, from the 3×3 cells around each robot.
         let (min_d2, range2, cos_half) = ((2.0 * self.radius).powi(2), CONE.0 * CONE.0, CONE.1.to_radians().cos());
