@@ -128,6 +128,9 @@ enum Command {
     Config(ConfigArgs),
     /// Measure simulation throughput in robot-seconds per wall-second (one thread).
     Bench(BenchArgs),
+    /// `bench`'s probe of one run's memory and set-up and end times (JSON on stdout).
+    #[command(hide = true)]
+    BenchFootprint(FootprintArgs),
     /// Measure the log uplink: logs delivered whole, upload time and altered logs against loss.
     Uplink(UplinkArgs),
     /// Run the study's whole campaign (E0, E1, E2) and write the report.
@@ -588,7 +591,21 @@ struct RunArgs {
     /// Also write trajectory.bin, a compact recording for `preyswarm view --replay`.
     #[arg(long)]
     record: bool,
+    /// Threads for this one run's step (default 1); the outputs are the same bytes on any
+    /// number. Worth it from about 10000 robots.
+    #[arg(long, value_parser = threads, default_value_t = 1)]
+    threads: usize,
+    /// Write the per-robot time series (the pl_ columns of timeseries.csv, the rows of
+    /// robot_timeseries.csv) above 10000 robots too, where they are off by default: at a
+    /// million robots they are 10⁶ rows a second.
+    #[arg(long)]
+    robot_series: bool,
 }
+
+/// Robots above which a run writes no per-robot time series unless asked.
+const ROBOT_SERIES_LIMIT: u32 = 10_000;
+/// Robots above which `run` prints no line per robot.
+const PRINT_ROBOTS_LIMIT: usize = 20;
 
 #[derive(Args)]
 struct BenchArgs {
@@ -601,6 +618,23 @@ struct BenchArgs {
     /// Least wall time per measurement, in seconds (at most 3600).
     #[arg(long, default_value_t = 2.0, value_parser = |s: &str| seconds(s, 3600.0))]
     min_wall: f64,
+    /// Thread counts to measure each configuration on (one run's step over them).
+    #[arg(long, num_args = 1.., value_delimiter = ',', value_parser = threads, default_values_t = vec![1usize])]
+    threads: Vec<usize>,
+}
+
+/// `bench`'s probe, run in a fresh process of its own so that its memory is the run's.
+#[derive(Args)]
+struct FootprintArgs {
+    /// Robots at the thesis's density (0: the thesis-efficiency preset itself).
+    #[arg(long)]
+    robots: u32,
+    /// Simulated seconds.
+    #[arg(long, value_parser = |s: &str| seconds(s, 100_000.0))]
+    seconds: f64,
+    /// Threads.
+    #[arg(long, value_parser = threads)]
+    threads: usize,
 }
 
 fn run_cmd(a: &RunArgs) -> Result<()> {
@@ -608,7 +642,13 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
     let seed = a.seed.unwrap_or(loaded.config.run.seed);
     let default = format!("runs/{}-s{seed}-{}", loaded.name(), output::config_hash(&loaded));
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(&default));
-    let options = preyswarm_sim::RunOptions { trajectory_every: if a.record { 5 } else { 0 }, ..Default::default() };
+    let robot_series = a.robot_series || loaded.config.colony.robots <= ROBOT_SERIES_LIMIT;
+    let options = preyswarm_sim::RunOptions {
+        trajectory_every: if a.record { 5 } else { 0 },
+        threads: a.threads,
+        robot_series,
+        ..Default::default()
+    };
     let same = output::same_run(&loaded, seed);
     let result = output::run_into(&out, existing(a.force, a.out.as_ref(), &same), &loaded, seed, options, !a.quiet)?;
     if !a.quiet {
@@ -630,7 +670,15 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
                 .map(|v| format!("{:.5} prey/s ({:.2} prey/h)", v, v * 3600.0))
                 .unwrap_or_else(|| "undefined".into())
         );
-        for r in &result.robots {
+        if result.robots.len() > PRINT_ROBOTS_LIMIT {
+            out!("{} robots: each one's figures are in summary.json", result.robots.len());
+        }
+        if !robot_series {
+            out!(
+                "no per-robot time series above {ROBOT_SERIES_LIMIT} robots (--robot-series writes them): timeseries.csv has the colony's columns"
+            );
+        }
+        for r in result.robots.iter().take_while(|_| result.robots.len() <= PRINT_ROBOTS_LIMIT) {
             let counts = match (r.retrievals, r.timeouts) {
                 (Some(a), Some(b)) => format!("retrievals {a:>2}  timeouts {b:>2}"),
                 _ => "log lost".to_string(),
@@ -659,60 +707,112 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
     Ok(())
 }
 
-fn bench_cmd(a: &BenchArgs) -> Result<()> {
+/// The configuration `bench` measures for `robots` (0: the thesis-efficiency preset).
+fn bench_config(robots: u32, seconds: f64) -> Result<Checked> {
     let preset = Loaded::preset("thesis-efficiency", &[])?;
-    let mut scaled = Vec::with_capacity(a.robots.len());
-    for &n in &a.robots {
-        let mut c = bench::at_thesis_density(&preset.config, n);
-        c.run.duration = a.seconds;
-        scaled.push(Checked::new(c, &format!("bench --robots {n} --seconds {}", a.seconds))?);
+    if robots == 0 {
+        return Ok(preset.config);
     }
-    out!(
-        "{:<28} {:>7} {:>5} {:>12} {:>12} {:>11} {:>11} {:>7} {:>9}",
+    let mut c = bench::at_thesis_density(&preset.config, robots);
+    c.run.duration = seconds;
+    Ok(Checked::new(c, &format!("bench --robots {robots} --seconds {seconds}"))?)
+}
+
+/// A run's [`bench::Footprint`], measured by this program in a process of its own.
+fn footprint_of(robots: u32, seconds: f64, threads: usize) -> Result<bench::Footprint> {
+    let exe = std::env::current_exe()?;
+    let out = std::process::Command::new(exe)
+        .args(["bench-footprint", "--robots", &robots.to_string(), "--seconds", &seconds.to_string()])
+        .args(["--threads", &threads.to_string()])
+        .stderr(std::process::Stdio::inherit())
+        .output()?;
+    if !out.status.success() {
+        bail!("measuring the footprint of {robots} robots failed ({})", out.status);
+    }
+    Ok(serde_json::from_slice(&out.stdout)?)
+}
+
+fn footprint_cmd(a: &FootprintArgs) -> Result<()> {
+    let c = bench_config(a.robots, a.seconds)?;
+    let f = bench::footprint(&c, a.threads)?;
+    out!("{}", serde_json::to_string(&f)?);
+    Ok(())
+}
+
+fn bench_cmd(a: &BenchArgs) -> Result<()> {
+    let header = [
         "configuration",
         "robots",
+        "threads",
         "runs",
-        "robot-s",
         "robot-s/s",
+        "per core",
         "ns/robot-s",
         "minimal ns",
         "ratio",
-        "B/robot"
-    );
-    // Each configuration, then the minimal step on as many robots in the same arena, so
-    // that the ratio to the limit is measured in the same stretch of a noisy machine.
+        "B/robot",
+        "set-up s",
+        "end s",
+    ];
+    let widths = [28, 7, 7, 4, 10, 10, 10, 10, 6, 7, 8, 6];
+    let cells: Vec<String> = header
+        .iter()
+        .zip(widths)
+        .enumerate()
+        .map(|(k, (h, w))| if k == 0 { format!("{h:<w$}") } else { format!("{h:>w$}") })
+        .collect();
+    out!("{}", cells.join(" "));
+    // Each configuration on each thread count, then the minimal step on as many robots in
+    // the same arena, so that the ratio to the limit is measured in the same stretch of a
+    // noisy machine.
     let mut per = Vec::new();
-    let configs = std::iter::once(("thesis-efficiency (2400 s)".to_string(), &preset.config))
-        .chain(scaled.iter().map(|c| (format!("density-matched ({} s)", a.seconds), c)));
-    for (k, (label, c)) in configs.enumerate() {
-        let m = bench::measure(&label, c, a.min_wall)?;
-        let floor = bench::measure_minimal("minimal", c, a.min_wall);
-        let bytes = bench::bytes_per_robot(c)?.map_or("-".to_string(), |b| format!("{b:.0}"));
-        out!(
-            "{:<28} {:>7} {:>5} {:>12.0} {:>12.0} {:>11.0} {:>11.0} {:>7.2} {:>9}",
-            m.label,
-            m.robots,
-            m.runs,
-            m.robot_seconds,
-            m.rate(),
-            m.ns_per_robot_second(),
-            floor.ns_per_robot_second(),
-            m.ns_per_robot_second() / floor.ns_per_robot_second(),
-            bytes
-        );
-        if k > 0 {
-            per.push(m.ns_per_robot_second());
+    for robots in std::iter::once(0).chain(a.robots.iter().copied()) {
+        let c = bench_config(robots, a.seconds)?;
+        let label = if robots == 0 {
+            "thesis-efficiency (2400 s)".to_string()
+        } else {
+            format!("density-matched ({} s)", a.seconds)
+        };
+        for &threads in &a.threads {
+            let m = bench::measure(&label, &c, threads, a.min_wall)?;
+            let floor = bench::measure_minimal("minimal", &c, a.min_wall);
+            let f = footprint_of(robots, a.seconds, threads)?;
+            let bytes = f.bytes_per_robot.map_or("-".to_string(), |b| format!("{b:.0}"));
+            let ns = m.ns_per_robot_second();
+            out!(
+                "{:<28} {:>7} {:>7} {:>4} {:>10.0} {:>10.0} {:>10.0} {:>10.0} {:>6.2} {:>7} {:>8.2} {:>6.2}",
+                m.label,
+                m.robots,
+                threads,
+                m.runs,
+                m.rate(),
+                m.rate() / threads as f64,
+                ns,
+                floor.ns_per_robot_second(),
+                ns / floor.ns_per_robot_second(),
+                bytes,
+                f.setup_s,
+                f.teardown_s
+            );
+            if robots > 0 && threads == a.threads[0] {
+                per.push(ns);
+            }
         }
     }
     if per.len() > 1 {
         let lo = per.iter().cloned().fold(f64::INFINITY, f64::min);
         let hi = per.iter().cloned().fold(0.0, f64::max);
-        out!("cost per robot-second, largest over smallest across the scaled runs: {:.2}", hi / lo);
+        out!(
+            "cost per robot-second on {} thread(s), largest over smallest across the scaled runs: {:.2}",
+            a.threads[0],
+            hi / lo
+        );
     }
     out!(
-        "one thread; robot-s/s is also the figure per core. minimal: the benchmark's own floor step \
-         (integration, grid rebuild, 3x3 contacts, front cone) on as many robots; ratio: preyswarm's \
-         cost over it; B/robot: peak resident memory of one run over its robots"
+        "robot-s/s: the whole process; per core: over its threads. minimal: the benchmark's own floor step \
+         (integration, grid rebuild, 3x3 contacts, front cone) on one thread and as many robots; ratio: \
+         preyswarm's cost over it; B/robot: peak resident memory of one run over its robots, set-up s and \
+         end s: its set-up and its end (uploads, results, freeing), each measured in a process of its own"
     );
     Ok(())
 }
@@ -1374,6 +1474,7 @@ fn main() -> ExitCode {
             false => out!("{}", l.config.to_commented_toml().trim_end()),
         }),
         Command::Bench(a) => bench_cmd(a),
+        Command::BenchFootprint(a) => footprint_cmd(a),
         Command::Uplink(a) => uplink_cmd(a),
         Command::Reproduce(a) => reproduce_cmd(a),
         Command::Analyse(a) => analyse_cmd(a),

@@ -137,7 +137,7 @@ pub struct HeapLog {
 impl LogBuffer for HeapLog {
     fn with_capacity(capacity: u32) -> Self {
         let capacity = (capacity as usize).max(1);
-        HeapLog { events: Vec::with_capacity(capacity.min(256)), capacity }
+        HeapLog { events: Vec::new(), capacity }
     }
     fn events(&self) -> &[Event] {
         &self.events

@@ -1,11 +1,12 @@
 //! Throughput benchmarks, in robot-seconds simulated per wall-second.
 //!
 //! A robot-second is one robot simulated for one second (ten control cycles with their
-//! world steps). The figure is per thread: every run here is single-threaded, so it is
-//! also the figure per core.
+//! world steps). A measurement gives the figure for the whole process, on the threads it
+//! was given; over the threads, it is the figure per core.
 
 use crate::config::{Checked, Config};
 use crate::run::{RunOptions, run};
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// A configuration of `robots` robots at the thesis's density: the arena, nest, light,
@@ -61,15 +62,15 @@ impl Measurement {
     }
 }
 
-/// Runs `config` with seeds 1, 2, … until at least `min_wall_s` wall seconds have passed,
-/// without recording time series, and measures the throughput.
-pub fn measure(label: &str, config: &Checked, min_wall_s: f64) -> Result<Measurement, crate::RunError> {
+/// Runs `config` on `threads` threads with seeds 1, 2, … until at least `min_wall_s` wall
+/// seconds have passed, without recording time series, and measures the throughput.
+pub fn measure(label: &str, config: &Checked, threads: usize, min_wall_s: f64) -> Result<Measurement, crate::RunError> {
     let start = Instant::now();
     let mut robot_seconds = 0.0;
     let mut runs = 0u32;
     loop {
         runs += 1;
-        let r = run(config, runs as u64, RunOptions { timeseries: false, ..RunOptions::default() })?;
+        let r = run(config, runs as u64, RunOptions { timeseries: false, threads, ..RunOptions::default() })?;
         robot_seconds += r.robot_cycles as f64 / preyswarm_robot::CYCLES_PER_S as f64;
         let wall = start.elapsed().as_secs_f64();
         if wall >= min_wall_s {
@@ -280,15 +281,43 @@ pub fn reset_peak() {
     let _ = std::fs::write("/proc/self/clear_refs", "5");
 }
 
-/// The peak resident memory per robot of one run of `config` with seed 1 (time series
-/// off): the process's peak resident set during the run, less its resident set before,
-/// over the robots. `None` where the system does not say.
-pub fn bytes_per_robot(config: &Checked) -> Result<Option<f64>, crate::RunError> {
+/// What one run of a configuration costs besides its steps: peak memory per robot, and
+/// the wall time of its set-up and of its end.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Footprint {
+    /// The process's peak resident set during the run, less its resident set before, over
+    /// the robots, in bytes (`None` where the system does not say). Measured in a fresh
+    /// process, it is the run's own: memory an earlier run freed would hide part of it.
+    pub bytes_per_robot: Option<f64>,
+    /// Building the run: the robots' traits, poses and calibration, the prey schedule, the
+    /// world and its first sense, in seconds.
+    pub setup_s: f64,
+    /// The run's end: every log uploaded, the result gathered, and all of it freed, in
+    /// seconds.
+    pub teardown_s: f64,
+}
+
+/// Runs `config` with seed 1 for its duration on `threads` threads, as a run without time
+/// series does, and measures its [`Footprint`].
+pub fn footprint(config: &Checked, threads: usize) -> Result<Footprint, crate::RunError> {
     reset_peak();
     let before = resident_bytes();
-    run(config, 1, RunOptions { timeseries: false, ..RunOptions::default() })?;
+    let t0 = Instant::now();
+    let threads = preyswarm_world::Threads::new(threads).map_err(crate::RunError::Threads)?;
+    let mut sim = crate::Sim::on_threads(config, 1, threads)?;
+    let setup_s = t0.elapsed().as_secs_f64();
+    let cycles = (config.run.duration * preyswarm_robot::CYCLES_PER_S as f64).round() as u64;
+    for _ in 0..cycles {
+        sim.step();
+    }
+    let t1 = Instant::now();
+    let result = crate::run::gather(sim, config, 1, cycles, crate::config::Stop::Duration, None);
+    std::hint::black_box(result.prey_retrieved);
     let peak = peak_resident_bytes();
-    Ok(before.zip(peak).map(|(b, p)| p.saturating_sub(b) as f64 / config.colony.robots as f64))
+    drop(result);
+    let teardown_s = t1.elapsed().as_secs_f64();
+    let bytes_per_robot = before.zip(peak).map(|(b, p)| p.saturating_sub(b) as f64 / config.colony.robots as f64);
+    Ok(Footprint { bytes_per_robot, setup_s, teardown_s })
 }
 
 #[cfg(test)]
@@ -329,8 +358,12 @@ mod tests {
         c = at_thesis_density(&c, 2000);
         let c = Checked::new(c, "test").unwrap();
         if cfg!(target_os = "linux") {
-            let b = bytes_per_robot(&c).unwrap().expect("Linux reports the resident set");
-            assert!(b > 100.0 && b < 1e6, "{b} bytes per robot");
+            for threads in [1, 2] {
+                let f = footprint(&c, threads).unwrap();
+                let b = f.bytes_per_robot.expect("Linux reports the resident set");
+                assert!(b > 100.0 && b < 1e6, "{b} bytes per robot");
+                assert!(f.setup_s > 0.0 && f.teardown_s > 0.0, "{f:?}");
+            }
         }
     }
 }

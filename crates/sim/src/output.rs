@@ -93,7 +93,9 @@ pub fn write_files<'a>(
 
 /// Writes a whole run directory (with `trajectory.bin` when the run was recorded).
 pub fn write_run(dir: &Path, existing: Existing<'_>, loaded: &Loaded, result: &RunResult) -> Result<(), OutDirError> {
-    let names = result.robots.iter().map(|r| r.name.as_str());
+    // Rows made without the per-robot series carry no P_l: no robot gets a column.
+    let per_robot = result.timeseries.first().is_none_or(|r| r.p_leave.len() == result.robots.len());
+    let names = result.robots.iter().take_while(|_| per_robot).map(|r| r.name.as_str());
     let files = run_files(loaded, result, Some(timeseries_csvs(&result.timeseries, names)));
     write_files(dir, existing, files.iter().map(|(n, b)| (*n, b.as_slice())))
 }
@@ -189,12 +191,13 @@ pub fn run_into(
     let long = std::fs::File::create(&long_path).map_err(io(&long_path))?;
     // A write error names the directory: the row goes to both files at once.
     let dir = staging.path().to_path_buf();
-    let names = result.robots.iter().map(|r| r.name.as_str());
+    let names = result.robots.iter().take_while(|_| options.robot_series).map(|r| r.name.as_str());
     let mut out = TimeseriesWriter::new(BufWriter::new(wide), BufWriter::new(long), names).map_err(io(&dir))?;
     let mut input = BufReader::new(std::fs::File::open(&scratch).map_err(io(&scratch))?);
     let mut fill = crate::run::RowFiller::new(&result);
     let rows_bar = Progress::counted("write", result.duration_s.floor() as u64 + 1, "rows", !progress);
-    while let Some(mut row) = read_row(&mut input, result.robots.len()).map_err(io(&scratch))? {
+    let per_robot = if options.robot_series { result.robots.len() } else { 0 };
+    while let Some(mut row) = read_row(&mut input, per_robot).map_err(io(&scratch))? {
         fill.fill(&mut row);
         out.row(&row).map_err(io(&dir))?;
         if row.time_s % 1024 == 0 {

@@ -20,10 +20,19 @@ use crate::step::{Sim, robot_name};
 /// The magic bytes that open a recording.
 pub const MAGIC: &[u8; 8] = b"PSWTRJ02";
 
-/// Builds a recording frame by frame.
+/// The most bytes a recording's frames may take by default (1 GiB): beyond, it keeps every
+/// other frame and records half as often.
+pub const RECORD_BUDGET: usize = 1 << 30;
+
+/// Builds a recording frame by frame, within a budget of bytes: when the frames would
+/// take more, every other frame is dropped and frames come half as often from then on,
+/// so a recording of any run covers it whole, evenly, in bounded memory.
 #[derive(Clone, Debug, Default)]
 pub struct Recorder {
     frames: Vec<u8>,
+    /// Where each frame begins in `frames`.
+    starts: Vec<usize>,
+    budget: usize,
     count: u32,
     robots: u32,
     cycles_per_frame: u32,
@@ -31,8 +40,15 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// A recording of `sim`, one frame every `cycles_per_frame` control cycles.
+    /// A recording of `sim`, one frame every `cycles_per_frame` control cycles, within
+    /// [`RECORD_BUDGET`].
     pub fn new(sim: &Sim, cycles_per_frame: u32) -> Recorder {
+        Recorder::with_budget(sim, cycles_per_frame, RECORD_BUDGET)
+    }
+
+    /// As [`Recorder::new`], its frames within `budget` bytes (at least two frames are
+    /// always kept).
+    pub fn with_budget(sim: &Sim, cycles_per_frame: u32, budget: usize) -> Recorder {
         let p = sim.world.params();
         let mut header = Vec::new();
         for v in [
@@ -52,6 +68,8 @@ impl Recorder {
         }
         Recorder {
             frames: Vec::new(),
+            starts: Vec::new(),
+            budget,
             count: 0,
             robots: sim.members.len() as u32,
             cycles_per_frame: cycles_per_frame.max(1),
@@ -59,13 +77,21 @@ impl Recorder {
         }
     }
 
-    /// Control cycles between frames.
+    /// Control cycles between frames (doubled each time the budget is reached).
     pub fn cycles_per_frame(&self) -> u32 {
         self.cycles_per_frame
     }
 
-    /// Appends the current state of `sim`.
+    /// Appends the current state of `sim` (at a cycle that is a multiple of
+    /// [`Recorder::cycles_per_frame`]).
     pub fn frame(&mut self, sim: &Sim, cycle: u32) {
+        if self.frames.len() > self.budget && self.count >= 2 && self.cycles_per_frame <= u32::MAX / 2 {
+            self.halve();
+            if !cycle.is_multiple_of(self.cycles_per_frame) {
+                return;
+            }
+        }
+        self.starts.push(self.frames.len());
         let f = &mut self.frames;
         let w = &sim.world;
         f.extend_from_slice(&cycle.to_le_bytes());
@@ -88,6 +114,22 @@ impl Recorder {
             f.extend_from_slice(&(q.pos.y as f32).to_le_bytes());
         }
         self.count += 1;
+    }
+
+    /// Keeps every other frame (the first, the third, …) and records half as often.
+    fn halve(&mut self) {
+        let mut kept = 0;
+        let ends: Vec<usize> = self.starts.iter().skip(1).copied().chain([self.frames.len()]).collect();
+        let mut starts = Vec::with_capacity(self.starts.len() / 2 + 1);
+        for (&a, &b) in self.starts.iter().zip(&ends).step_by(2) {
+            self.frames.copy_within(a..b, kept);
+            starts.push(kept);
+            kept += b - a;
+        }
+        self.frames.truncate(kept);
+        self.count = starts.len() as u32;
+        self.starts = starts;
+        self.cycles_per_frame *= 2;
     }
 
     /// The whole file.
@@ -282,5 +324,33 @@ mod tests {
             matches!(decode(&r.trajectory.as_ref().unwrap()[..100]), Err(DecodeError::Truncated { at }) if at < 100)
         );
         assert_eq!(decode(b"not a recording"), Err(DecodeError::BadMagic));
+    }
+
+    #[test]
+    fn a_recording_over_its_budget_keeps_every_other_frame_and_records_half_as_often() {
+        let l = Loaded::preset("thesis-efficiency", &["run.duration=300".into()]).unwrap();
+        let whole = run(&l.config, 3, RunOptions { trajectory_every: 5, ..RunOptions::default() }).unwrap();
+        let whole = decode(whole.trajectory.as_ref().unwrap()).unwrap();
+        // The same run by hand, with a budget of about 100 frames.
+        let mut sim = Sim::new(&l.config, 3).unwrap();
+        let one = whole.frames[0].robots.len() * 14 + 14;
+        let mut rec = Recorder::with_budget(&sim, 5, 100 * one);
+        rec.frame(&sim, 0);
+        for cycle in 1..=3000u32 {
+            sim.step();
+            if cycle.is_multiple_of(rec.cycles_per_frame()) {
+                rec.frame(&sim, cycle);
+            }
+        }
+        assert!(rec.frames.len() <= 100 * one + 2 * (one + 8 * 40), "{} bytes", rec.frames.len());
+        let small = decode(&rec.finish()).unwrap();
+        // 601 frames every 5 cycles become every 40 cycles: 76 frames, each the same as the
+        // whole recording's frame at its cycle.
+        assert_eq!(small.cycles_per_frame, 40);
+        assert_eq!(small.frames.len(), 76);
+        for (k, f) in small.frames.iter().enumerate() {
+            assert_eq!(f.cycle, 40 * k as u32);
+            assert_eq!(f, &whole.frames[8 * k]);
+        }
     }
 }

@@ -10,11 +10,12 @@ use crate::step::{RunError, Sim, robot_name};
 use crate::tally::Trips;
 use crate::timeseries::Row;
 use crate::uplink::{Channel, upload};
+use preyswarm_robot::Controller;
 use preyswarm_robot::leaving::{LeavingRule, reached_p_min, replay};
 use preyswarm_robot::uplink::{Outcome, UploadHeader};
 use preyswarm_robot::{CYCLES_PER_S, Event, EventKind, Thresholds, cycles, seconds};
-use preyswarm_world::Traits;
 use preyswarm_world::rng::{Stream, stream};
+use preyswarm_world::{Traits, World};
 use serde::Serialize;
 
 /// What to record besides the event logs.
@@ -28,13 +29,25 @@ pub struct RunOptions {
     /// default): a run whose logs grow beyond it stops with an error rather than exhaust
     /// memory.
     pub max_logged_events: usize,
+    /// Threads one run's step uses (docs/model.md §7.19): an execution choice, not part of
+    /// the configuration, since the outputs are the same bits on any number.
+    pub threads: usize,
+    /// Record each robot's P_l and state in the time series (the `pl_` columns and
+    /// `robot_timeseries.csv`); without, the rows hold the colony's columns only.
+    pub robot_series: bool,
 }
 
 pub use crate::step::MAX_LOGGED_EVENTS;
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { timeseries: true, trajectory_every: 0, max_logged_events: MAX_LOGGED_EVENTS }
+        RunOptions {
+            timeseries: true,
+            trajectory_every: 0,
+            max_logged_events: MAX_LOGGED_EVENTS,
+            threads: 1,
+            robot_series: true,
+        }
     }
 }
 
@@ -201,7 +214,7 @@ pub const MAX_TIMESERIES_BYTES: f64 = 1e9;
 pub fn run(config: &Checked, seed: u64, options: RunOptions) -> Result<RunResult, RunError> {
     if options.timeseries {
         // One row per second: its counts, and a P_l per robot.
-        let row_bytes = 112.0 + 9.0 * config.colony.robots as f64;
+        let row_bytes = 112.0 + if options.robot_series { 9.0 * config.colony.robots as f64 } else { 0.0 };
         let longest = (MAX_TIMESERIES_BYTES / row_bytes).floor();
         if config.run.duration > longest {
             return Err(RunError::TooLongToHold { duration_s: config.run.duration, longest_s: longest });
@@ -229,13 +242,13 @@ pub fn run_streaming(
     options: RunOptions,
     sink: &mut dyn FnMut(Row),
 ) -> Result<RunResult, RunError> {
-    let mut sim = Sim::new(config, seed)?;
-    let n = sim.controllers.len();
+    let threads = preyswarm_world::Threads::new(options.threads).map_err(RunError::Threads)?;
+    let mut sim = Sim::on_threads(config, seed, threads)?;
     let total_cycles = (config.run.duration * CYCLES_PER_S as f64).round() as u64;
     let mut stopped = Stop::Duration;
     let scheduled = preyswarm_world::prey::scheduled_prey(&config.prey, config.run.duration);
     if options.timeseries {
-        sink(Row::of(&sim, 0));
+        sink(Row::of(&sim, 0, options.robot_series));
     }
     let mut recorder = (options.trajectory_every > 0).then(|| Recorder::new(&sim, options.trajectory_every));
     if let Some(r) = recorder.as_mut() {
@@ -252,7 +265,7 @@ pub fn run_streaming(
         }
         if cycle.is_multiple_of(CYCLES_PER_S as u64) {
             if options.timeseries {
-                sink(Row::of(&sim, (cycle / CYCLES_PER_S as u64) as u32));
+                sink(Row::of(&sim, (cycle / CYCLES_PER_S as u64) as u32, options.robot_series));
             }
             let logged: usize = sim.controllers.iter().map(|c| c.log().len()).sum();
             if logged > options.max_logged_events {
@@ -272,54 +285,41 @@ pub fn run_streaming(
             break;
         }
     }
-    let end = cycle as u32;
+    Ok(gather(sim, config, seed, cycle, stopped, recorder.map(|r| r.finish())))
+}
 
-    // The logs reach the base.
-    let mut robots = Vec::with_capacity(n);
-    for (i, c) in sim.controllers.iter().enumerate() {
-        let (log, header, upload_summary) = if config.uplink.enabled {
-            let header = c.upload_header(sim.members[i]);
-            let mut channel = Channel::new(config.uplink, stream(seed, Stream::Uplink, i as u64));
-            let report = upload(&header, c.log(), &config.uplink, &mut channel);
-            let (arrived, reason) = match report.outcome {
-                Outcome::Whole { header, records } => (Some((records, header)), None),
-                Outcome::Lost(r) => (None, Some(r.to_string())),
-            };
-            let summary = UploadSummary {
-                whole: arrived.is_some(),
-                lost_reason: reason,
-                packets: report.packets,
-                packets_sent: report.packets_sent,
-                time_s: report.time_s,
-                robot_delivered: report.robot_delivered,
-            };
-            let (log, header) = arrived.unzip();
-            (log, header, Some(summary))
-        } else {
-            (Some(c.log().to_vec()), Some(c.upload_header(sim.members[i])), None)
-        };
-        let count = |k: EventKind| log.as_ref().map(|l| l.iter().filter(|e| e.kind == k).count() as u32);
-        let rule = c.rule().params();
-        robots.push(RobotRecord {
-            name: robot_name(sim.members[i]),
-            pool_id: sim.members[i],
-            final_p_leave: c.leaving_probability(),
-            reached_p_min_s: reached_p_min(&replay(rule.build(), c.log(), cycles(c.params().t_l)), rule.p_min)
-                .map(|c| seconds(c as u64)),
-            exits: count(EventKind::Exit),
-            retrievals: count(EventKind::Retrieval),
-            timeouts: count(EventKind::Timeout),
-            duty_time_s: None,
-            upload: upload_summary,
-            log_dropped: c.log_dropped(),
-            distance_m: sim.world.robot(i).distance,
-            final_state: c.state().name(),
-            traits: *sim.world.traits(i),
-            thresholds: *c.thresholds(),
-            log,
-            header,
+/// The end of a run after `cycle` control cycles: every robot's log reaches the base, and
+/// what arrived becomes the run's result. Takes the colony apart as it goes, robot by
+/// robot, so that a large colony's memory does not double at its end.
+pub(crate) fn gather(
+    sim: Sim,
+    config: &Checked,
+    seed: u64,
+    cycle: u64,
+    stopped: Stop,
+    trajectory: Option<Vec<u8>>,
+) -> RunResult {
+    let end = cycle as u32;
+    let threads = sim.threads().clone();
+    let (world, mut controllers, members, activity) = sim.into_parts();
+    // The logs reach the base, a chunk of robots at a time from the last, on the run's
+    // threads (each upload has its own channel stream): each chunk's controllers are freed
+    // once its records are made, and their storage shrinks, so that a large colony's
+    // memory does not double at its end.
+    let mut chunks = Vec::new();
+    while !controllers.is_empty() {
+        let from = controllers.len().saturating_sub(1 << 16);
+        let chunk = &controllers[from..];
+        let records: Result<Vec<RobotRecord>, std::convert::Infallible> = threads.try_map(chunk.len(), |k| {
+            let i = from + k;
+            Ok(robot_record(&chunk[k], members[i], i, &world, config, seed))
         });
+        chunks.push(records.unwrap_or_else(|e| match e {}));
+        controllers.truncate(from);
+        controllers.shrink_to_fit();
     }
+    let robots: Vec<RobotRecord> = chunks.into_iter().rev().flatten().collect();
+    let robot_cycles = cycle * robots.len() as u64;
     let mut result = RunResult {
         config: Config::clone(config),
         seed,
@@ -328,16 +328,63 @@ pub fn run_streaming(
         timeseries: Vec::new(),
         duty_time_s: 0.0,
         robots,
-        prey_appeared: sim.world.prey_appeared(),
-        prey_retrieved: sim.world.prey_retrieved(),
-        prey_vanished: sim.world.prey_vanished(),
-        first_grasp_s: sim.world.first_grasp_s(),
-        robot_cycles: cycle * n as u64,
-        activity: sim.activity,
-        trajectory: recorder.map(|r| r.finish()),
+        prey_appeared: world.prey_appeared(),
+        prey_retrieved: world.prey_retrieved(),
+        prey_vanished: world.prey_vanished(),
+        first_grasp_s: world.first_grasp_s(),
+        robot_cycles,
+        activity,
+        trajectory,
     };
     tally_logs(&mut result, end);
-    Ok(result)
+    result
+}
+
+/// Robot `i`'s record at the end of a run: its log uploaded (or taken directly, with the
+/// link switched off), what arrived counted. Its duty time is filled in later.
+fn robot_record(c: &Controller, member: u32, i: usize, world: &World, config: &Checked, seed: u64) -> RobotRecord {
+    let (log, header, upload_summary) = if config.uplink.enabled {
+        let header = c.upload_header(member);
+        let mut channel = Channel::new(config.uplink, stream(seed, Stream::Uplink, i as u64));
+        let report = upload(&header, c.log(), &config.uplink, &mut channel);
+        let (arrived, reason) = match report.outcome {
+            Outcome::Whole { header, records } => (Some((records, header)), None),
+            Outcome::Lost(r) => (None, Some(r.to_string())),
+        };
+        let summary = UploadSummary {
+            whole: arrived.is_some(),
+            lost_reason: reason,
+            packets: report.packets,
+            packets_sent: report.packets_sent,
+            time_s: report.time_s,
+            robot_delivered: report.robot_delivered,
+        };
+        let (log, header) = arrived.unzip();
+        (log, header, Some(summary))
+    } else {
+        (Some(c.log().to_vec()), Some(c.upload_header(member)), None)
+    };
+    let count = |k: EventKind| log.as_ref().map(|l| l.iter().filter(|e| e.kind == k).count() as u32);
+    let rule = c.rule().params();
+    RobotRecord {
+        name: robot_name(member),
+        pool_id: member,
+        final_p_leave: c.leaving_probability(),
+        reached_p_min_s: reached_p_min(&replay(rule.build(), c.log(), cycles(c.params().t_l)), rule.p_min)
+            .map(|c| seconds(c as u64)),
+        exits: count(EventKind::Exit),
+        retrievals: count(EventKind::Retrieval),
+        timeouts: count(EventKind::Timeout),
+        duty_time_s: None,
+        upload: upload_summary,
+        log_dropped: c.log_dropped(),
+        distance_m: world.robot(i).distance,
+        final_state: c.state().name(),
+        traits: *world.traits(i),
+        thresholds: *c.thresholds(),
+        log,
+        header,
+    }
 }
 
 /// Fills each robot's duty time and the colony's from the logs that reached the base.

@@ -12,7 +12,7 @@ use preyswarm_robot::leaving::LeavingRule;
 use preyswarm_robot::{CalibrationError, Controller, Readings, Thresholds};
 use preyswarm_world::rng::{Stream, StreamRng, stream, stream_seed};
 use preyswarm_world::world::{calibration_samples, nest_poses};
-use preyswarm_world::{PreySchedule, Traits, World};
+use preyswarm_world::{PreySchedule, Threads, Traits, World};
 use std::fmt;
 
 /// Why a run could not start.
@@ -37,6 +37,8 @@ pub enum RunError {
         /// When, in seconds.
         at_s: f64,
     },
+    /// The threads asked for could not be started.
+    Threads(String),
     /// A robot's thresholds could not be calibrated.
     Calibration {
         /// The robot's name.
@@ -53,6 +55,7 @@ impl fmt::Display for RunError {
                 write!(f, "{robots} robots do not fit in the arena (raise arena.radius or lower colony.robots)")
             }
             RunError::Calibration { robot, cause } => write!(f, "{robot}: {cause}"),
+            RunError::Threads(why) => f.write_str(why),
             RunError::LogsTooLarge { events, at_s } => write!(
                 f,
                 "the robots' logs hold {events} events at {at_s} s, more than a run may keep ({}): shorten run.duration, or use fewer robots or longer trips (controller.t_l, controller.exit_period)",
@@ -96,6 +99,7 @@ pub struct Sim {
     /// Whether any robot's rule listens to cues: only then are broadcasts delivered.
     listening: bool,
     broadcast_rng: StreamRng,
+    threads: Threads,
 }
 
 /// One robot's board in the simulator: the readings the world sensed for it, the command
@@ -137,19 +141,40 @@ pub struct Activity {
     pub circling: u64,
 }
 
+impl std::ops::Add for Activity {
+    type Output = Activity;
+    fn add(self, o: Activity) -> Activity {
+        Activity {
+            active: self.active + o.active,
+            blocked: self.blocked + o.blocked,
+            circling: self.circling + o.circling,
+        }
+    }
+}
+
 impl Sim {
     /// Builds the world and calibrates every robot.
     pub fn new(config: &Checked, seed: u64) -> Result<Sim, RunError> {
+        Sim::on_threads(config, seed, Threads::default())
+    }
+
+    /// As [`Sim::new`], calibrating the robots on `threads`, on which the run's steps will
+    /// run too ([`Sim::set_threads`]).
+    pub fn on_threads(config: &Checked, seed: u64, threads: Threads) -> Result<Sim, RunError> {
         let wp = config.world_params();
         let members = config.members();
         let n = members.len();
         let poses = nest_poses(&wp, n, config.colony.start_inner, config.colony.start_outer)
             .ok_or(RunError::NoRoom { robots: n })?;
-        let traits: Vec<Traits> = members.iter().map(|&id| config.traits.draw(config.colony.pool_seed, id)).collect();
-        let bodies: Vec<_> = traits.iter().zip(&poses).map(|(&t, &(pos, heading))| (t, pos, heading)).collect();
+        // Built straight from the poses, which go as they are used: a million robots' set-up
+        // holds no more copies than it must.
+        let traits = threads
+            .try_map(n, |k| Ok::<_, std::convert::Infallible>(config.traits.draw(config.colony.pool_seed, members[k])));
+        let traits = traits.unwrap_or_else(|e| match e {});
+        let bodies: Vec<_> = traits.into_iter().zip(poses).map(|(t, (pos, heading))| (t, pos, heading)).collect();
         let seconds = config.run.duration.ceil() as u32;
         let schedule = PreySchedule::generate(&wp.prey, seconds, seed);
-        Sim::with_setup(config, seed, &bodies, schedule, &members)
+        Sim::setup(config, seed, &bodies, schedule, &members, threads)
     }
 
     /// Builds a run with explicit bodies (traits, position, heading), prey schedule and pool
@@ -162,14 +187,28 @@ impl Sim {
         schedule: PreySchedule,
         members: &[u32],
     ) -> Result<Sim, RunError> {
+        Sim::setup(config, seed, bodies, schedule, members, Threads::default())
+    }
+
+    fn setup(
+        config: &Checked,
+        seed: u64,
+        bodies: &[(Traits, preyswarm_world::Vec2, f64)],
+        schedule: PreySchedule,
+        members: &[u32],
+        threads: Threads,
+    ) -> Result<Sim, RunError> {
         let wp = config.world_params();
-        let mut controllers = Vec::with_capacity(bodies.len());
-        for (i, (traits, _, _)) in bodies.iter().enumerate() {
-            let [grip, ahead, nest] = calibration_samples(&wp, traits, seed, i as u64);
+        // Each robot calibrates from its own stream: on any thread, the same thresholds.
+        let thresholds = threads.try_map(bodies.len(), |i| {
+            let [grip, ahead, nest] = calibration_samples(&wp, &bodies[i].0, seed, i as u64);
             let samples =
                 preyswarm_robot::CalibrationSamples { prey_in_gripper: &grip, prey_ahead: &ahead, in_nest: &nest };
-            let thresholds = Thresholds::calibrate(&samples, &config.controller.calibration)
-                .map_err(|cause| RunError::Calibration { robot: robot_name(members[i]), cause })?;
+            Thresholds::calibrate(&samples, &config.controller.calibration)
+                .map_err(|cause| RunError::Calibration { robot: robot_name(members[i]), cause })
+        })?;
+        let mut controllers = Vec::with_capacity(bodies.len());
+        for (i, thresholds) in thresholds.into_iter().enumerate() {
             let mut c = Controller::new(
                 config.controller,
                 thresholds,
@@ -183,9 +222,10 @@ impl Sim {
         }
         let controllers_listen = controllers.iter().any(|c| c.rule().uses_cues());
         let mut world = World::new(wp, bodies, schedule, seed);
+        world.set_threads(threads.clone());
         let mut readings = vec![Readings::default(); bodies.len()];
         world.sense(&mut readings);
-        Ok(Sim {
+        let mut sim = Sim {
             world,
             controllers,
             members: members.to_vec(),
@@ -195,7 +235,21 @@ impl Sim {
             broadcast: config.broadcast,
             listening: controllers_listen,
             broadcast_rng: stream(seed, Stream::Broadcast, 0),
-        })
+            threads: Threads::default(),
+        };
+        sim.set_threads(threads);
+        Ok(sim)
+    }
+
+    /// The threads the run's per-robot phases use.
+    pub fn threads(&self) -> &Threads {
+        &self.threads
+    }
+
+    /// The run taken apart at its end: the world, the controllers, the pool numbers and the
+    /// colony's activity.
+    pub fn into_parts(self) -> (World, Vec<Controller>, Vec<u32>, Activity) {
+        (self.world, self.controllers, self.members, self.activity)
     }
 
     /// The readings each robot will act on in its next control cycle.
@@ -208,21 +262,34 @@ impl Sim {
         &self.commands
     }
 
+    /// Runs the per-robot phases of every step (control, sensing, contacts) on `threads`:
+    /// a run gives the same bits on any number of threads (docs/model.md §7.19).
+    pub fn set_threads(&mut self, threads: Threads) {
+        self.world.set_threads(threads.clone());
+        self.threads = threads;
+    }
+
     /// One control cycle of every robot, then one world step and a new sense.
     pub fn step(&mut self) {
         use preyswarm_robot::{Behaviour, State};
-        let a = &mut self.activity;
-        for ((c, r), m) in self.controllers.iter_mut().zip(&self.readings).zip(&mut self.commands) {
-            *m = preyswarm_robot::board::cycle(&mut SimBoard { readings: r, command: m, cycle: c.cycle() }, c);
-            if c.state() != State::Rest {
-                a.active += 1;
-                match c.behaviour() {
-                    Behaviour::AvoidObstacle => a.blocked += 1,
-                    Behaviour::SearchNest if m.left != 0.0 && m.left == -m.right => a.circling += 1,
-                    _ => {}
+        let readings = &self.readings;
+        self.activity = self.activity
+            + self.threads.sum2(&mut self.controllers, &mut self.commands, |i, c, m| {
+                *m = preyswarm_robot::board::cycle(
+                    &mut SimBoard { readings: &readings[i], command: m, cycle: c.cycle() },
+                    c,
+                );
+                let mut a = Activity::default();
+                if c.state() != State::Rest {
+                    a.active = 1;
+                    match c.behaviour() {
+                        Behaviour::AvoidObstacle => a.blocked = 1,
+                        Behaviour::SearchNest if m.left != 0.0 && m.left == -m.right => a.circling = 1,
+                        _ => {}
+                    }
                 }
-            }
-        }
+                a
+            });
         if self.listening {
             deliver(&self.broadcast, &self.world, &mut self.controllers, &mut self.broadcast_rng);
         }

@@ -28,16 +28,16 @@ pub struct Row {
     /// Colony duty time so far, in robot-seconds (docs/model.md §7.12), from the logs that reached the
     /// base.
     pub duty_time_s: f64,
-    /// Each robot's leaving probability.
+    /// Each robot's leaving probability (empty without the per-robot series).
     pub p_leave: Vec<f64>,
-    /// Each robot's state.
+    /// Each robot's state (empty without the per-robot series).
     pub robot_states: Vec<State>,
 }
 
 impl Row {
     /// The colony at whole second `second` (retrievals and duty time are filled in from
-    /// the logs once they reach the base).
-    pub fn of(sim: &Sim, second: u32) -> Row {
+    /// the logs once they reach the base), with each robot's P_l and state if `per_robot`.
+    pub fn of(sim: &Sim, second: u32, per_robot: bool) -> Row {
         let mut states = [0u32; 5];
         for c in &sim.controllers {
             states[c.state().index()] += 1;
@@ -51,8 +51,8 @@ impl Row {
             prey_rate: preyswarm_world::prey::rate_at(&sim.world.params().prey, second as f64),
             retrievals: 0,
             duty_time_s: 0.0,
-            p_leave: sim.controllers.iter().map(|c| c.leaving_probability()).collect(),
-            robot_states: sim.controllers.iter().map(|c| c.state()).collect(),
+            p_leave: if per_robot { sim.controllers.iter().map(|c| c.leaving_probability()).collect() } else { vec![] },
+            robot_states: if per_robot { sim.controllers.iter().map(|c| c.state()).collect() } else { vec![] },
         }
     }
 

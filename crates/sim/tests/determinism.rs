@@ -74,3 +74,71 @@ fn a_run_too_long_to_hold_its_time_series_in_memory_is_refused_by_run() {
     let e = run(&loaded.config, 1, RunOptions::default()).unwrap_err();
     assert!(e.to_string().contains("streams it to disk"), "{e}");
 }
+
+/// 10 000 robots at the thesis's density for 10 s: enough robots that every per-robot
+/// phase is split among the threads.
+fn crowd(sets: &[&str]) -> Loaded {
+    let base = Loaded::preset("thesis-efficiency", &[]).unwrap().config.into_inner();
+    let mut c = preyswarm_sim::bench::at_thesis_density(&base, 10_000);
+    c.run.duration = 10.0;
+    let file = tmp(&format!("crowd{}.toml", sets.len()));
+    std::fs::write(&file, toml::to_string(&c).unwrap()).unwrap();
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Loaded::file(&file, &sets).unwrap()
+}
+
+fn crowd_files(loaded: &Loaded, options: RunOptions, dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    output::run_into(dir, output::Existing::Refuse, loaded, 4, options, false).unwrap();
+    let mut names: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    names.sort();
+    names.into_iter().map(|n| (n.clone(), std::fs::read(dir.join(&n)).unwrap())).collect()
+}
+
+#[test]
+fn one_run_on_one_two_or_three_threads_writes_the_same_bytes() {
+    assert_eq!(preyswarm_world::Threads::new(3).unwrap().count(), 3, "a pool of three threads starts");
+    let loaded = crowd(&[]);
+    let options = |threads| RunOptions { threads, trajectory_every: 5, ..RunOptions::default() };
+    let one = crowd_files(&loaded, options(1), &tmp("crowd-1"));
+    let names: Vec<&str> = one.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(
+        names,
+        ["events.csv", "manifest.json", "robot_timeseries.csv", "summary.json", "timeseries.csv", "trajectory.bin"]
+    );
+    // The run did something worth comparing: exits of many robots, contacts, prey.
+    let events = String::from_utf8(one[0].1.clone()).unwrap();
+    assert!(events.lines().filter(|l| l.contains(",exit")).count() > 100, "{}", &events[..200]);
+    let summary: serde_json::Value = serde_json::from_slice(&one[3].1).unwrap();
+    assert!(summary["blocked_s"].as_f64().unwrap() > 0.0, "{}", summary["blocked_s"]);
+    for threads in [2, 3] {
+        let other = crowd_files(&loaded, options(threads), &tmp(&format!("crowd-{threads}")));
+        for ((name, a), (_, b)) in one.iter().zip(&other) {
+            assert!(a == b, "{name} differs on {threads} threads");
+        }
+    }
+}
+
+#[test]
+fn without_the_per_robot_series_the_colony_columns_are_the_same() {
+    let loaded = crowd(&["run.duration=3"]);
+    let with = crowd_files(&loaded, RunOptions::default(), &tmp("series-on"));
+    let without = crowd_files(
+        &loaded,
+        RunOptions { robot_series: false, threads: 2, ..RunOptions::default() },
+        &tmp("series-off"),
+    );
+    let text = |f: &[(String, Vec<u8>)], name: &str| {
+        String::from_utf8(f.iter().find(|(n, _)| n == name).unwrap().1.clone()).unwrap()
+    };
+    // The long form keeps its header only; the wide form loses exactly the pl_ columns.
+    assert_eq!(text(&without, "robot_timeseries.csv"), "time_s,robot,state,p_leave\n");
+    assert_eq!(text(&with, "robot_timeseries.csv").lines().count(), 1 + 4 * 10_000);
+    let colony =
+        |t: String| -> Vec<String> { t.lines().map(|l| l.split(',').take(13).collect::<Vec<_>>().join(",")).collect() };
+    let (w, wo) = (text(&with, "timeseries.csv"), text(&without, "timeseries.csv"));
+    assert_eq!(wo.lines().next().unwrap().split(',').count(), 13);
+    assert_eq!(w.lines().next().unwrap().split(',').count(), 13 + 10_000);
+    assert_eq!(colony(w), colony(wo));
+    assert_eq!(text(&with, "events.csv"), text(&without, "events.csv"));
+}

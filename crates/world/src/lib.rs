@@ -13,7 +13,8 @@
 //! - [`prey`]: the prey schedule (appearance times and positions, shareable by paired runs);
 //! - [`grid`]: the uniform-grid spatial index that keeps a step O(N);
 //! - [`world`]: the state of the arena and its step (actuate, move, contacts, sense);
-//! - [`rng`]: seeding of independent random streams.
+//! - [`rng`]: seeding of independent random streams;
+//! - [`threads`]: a step's per-robot phases over several threads, deterministically.
 
 #![warn(missing_docs)]
 
@@ -23,12 +24,14 @@ pub mod params;
 pub mod prey;
 pub mod rng;
 pub mod sensors;
+pub mod threads;
 pub mod traits;
 pub mod world;
 
 pub use geometry::Vec2;
 pub use params::WorldParams;
 pub use prey::{PreyArrival, PreySchedule};
+pub use threads::Threads;
 pub use traits::{Dist, TraitDists, Traits};
 pub use world::{RobotView, World};
 

@@ -343,7 +343,7 @@ impl Params for LightParams {
 impl Params for PreyParams {
     const PARAMS: &'static [Param] = &[
         Param::new("rate", "1/s", "expected new prey per second (at the start, with a schedule)", Thesis)
-            .range(0.0, 100.0),
+            .range(0.0, 100000.0),
         Param::new(
             "schedule",
             "",
@@ -405,8 +405,8 @@ impl Params for PreyParams {
                 };
                 return Err(c.fail(&key("from"), s.from, &allowed));
             }
-            if !(s.rate.is_finite() && (0.0..=100.0).contains(&s.rate)) {
-                return Err(c.fail(&key("rate"), s.rate, "must be a rate from 0 to 100 prey per second"));
+            if !(s.rate.is_finite() && (0.0..=100_000.0).contains(&s.rate)) {
+                return Err(c.fail(&key("rate"), s.rate, "must be a rate from 0 to 100000 prey per second"));
             }
             if !(s.ramp.is_finite() && (0.0..=1e8).contains(&s.ramp)) {
                 return Err(c.fail(&key("ramp"), s.ramp, "must be from 0 to 100000000 s"));

@@ -12,6 +12,7 @@ use crate::params::WorldParams;
 use crate::prey::PreySchedule;
 use crate::rng::{Stream, StreamRng, stream};
 use crate::sensors::{FrontModel, back_raw, coverage, front_raw, to_reading};
+use crate::threads::Threads;
 use crate::traits::Traits;
 use crate::{DT, Vec2};
 use preyswarm_robot::{BUMPER_READING, Command, GripperMotor, Readings};
@@ -112,6 +113,26 @@ pub struct World {
     appeared: u32,
     retrieved: u32,
     first_grasp_s: Option<f64>,
+    threads: Threads,
+}
+
+/// What sensing and contact detection read of the world, borrowed apart from the bodies so
+/// that each robot's phase can change its own body on any thread.
+struct Env<'a> {
+    p: &'a WorldParams,
+    pos: &'a [Vec2],
+    dir: &'a [Vec2],
+    prey: &'a [Prey],
+    robot_grid: &'a Grid,
+    prey_grid: &'a Grid,
+    front_model: FrontModel,
+}
+
+/// Whether a prey at `rel` (in the robot's frame: x forward, y left) lies between the
+/// gripper's jaws.
+fn in_jaws(p: &WorldParams, rel: Vec2) -> bool {
+    let gap = rel.x - p.body.radius - p.prey.radius;
+    (-0.01..=p.body.grip_depth).contains(&gap) && rel.y.abs() <= p.body.grip_half_width
 }
 
 impl World {
@@ -161,6 +182,7 @@ impl World {
             appeared: 0,
             retrieved: 0,
             first_grasp_s: None,
+            threads: Threads::default(),
         };
         w.rebuild_grids();
         w.arrive(0);
@@ -168,6 +190,12 @@ impl World {
         w.rebuild_grids();
         w.update_contacts();
         w
+    }
+
+    /// Runs the per-robot phases of each step (sensing, contacts) on `threads`: the
+    /// results are the same bits on any number of threads.
+    pub fn set_threads(&mut self, threads: Threads) {
+        self.threads = threads;
     }
 
     /// The parameters.
@@ -280,9 +308,22 @@ impl World {
     /// The readings every robot's sensors give now, one per robot.
     pub fn sense(&mut self, out: &mut [Readings]) {
         debug_assert_eq!(out.len(), self.robots.len());
-        for (i, out) in out.iter_mut().enumerate() {
-            *out = self.sense_one(i);
-        }
+        let (env, robots, threads) = self.split();
+        threads.for_each2(robots, out, |i, b, out| *out = env.sense_one(i, b));
+    }
+
+    /// The world apart from its bodies, the bodies, and the threads to step them on.
+    fn split(&mut self) -> (Env<'_>, &mut [Body], &Threads) {
+        let env = Env {
+            p: &self.p,
+            pos: &self.pos,
+            dir: &self.dir,
+            prey: &self.prey,
+            robot_grid: &self.robot_grid,
+            prey_grid: &self.prey_grid,
+            front_model: self.front_model,
+        };
+        (env, &mut self.robots, &self.threads)
     }
 
     fn arrive(&mut self, second: u32) {
@@ -416,11 +457,8 @@ impl World {
         }
     }
 
-    /// Whether a prey at `rel` (in the robot's frame: x forward, y left) lies between the
-    /// gripper's jaws.
     fn in_jaws(&self, rel: Vec2) -> bool {
-        let gap = rel.x - self.p.body.radius - self.p.prey.radius;
-        (-0.01..=self.p.body.grip_depth).contains(&gap) && rel.y.abs() <= self.p.body.grip_half_width
+        in_jaws(&self.p, rel)
     }
 
     /// Robot `i` lets go of its prey where it is; a prey left inside the nest is retrieved.
@@ -649,48 +687,54 @@ impl World {
     }
 
     fn update_contacts(&mut self) {
+        let (env, robots, threads) = self.split();
+        threads.for_each(robots, |i, b| (b.front_bumper, b.back_bumper) = env.bumpers(i, b.shoved));
+    }
+}
+
+impl Env<'_> {
+    /// Robot `i`'s front and back bumpers: pressed by the wall, a nest-mate or a prey it
+    /// does not hold within touching distance, or by the prey it `shoved` in the step.
+    fn bumpers(&self, i: usize, shoved: Option<Vec2>) -> (bool, bool) {
         let (r, pr, big) = (self.p.body.radius, self.p.prey.radius, self.p.arena.radius);
         let robot_touch = (2.0 * r + CONTACT) * (2.0 * r + CONTACT);
         let prey_touch = (r + pr + CONTACT) * (r + pr + CONTACT);
         let wall = (big - r - CONTACT).max(0.0);
-        for i in 0..self.robots.len() {
-            let (p, h) = (self.pos[i], self.dir[i]);
-            let (mut front, mut back) = (false, false);
-            // The front whisker and the back lever between them cover the whole body: a
-            // contact within 90° of the heading presses the whisker, any other the lever
-            // (`dir` need not be normalised).
-            let mut touch = |dir: Vec2| {
-                if h.dot(dir) >= 0.0 {
-                    front = true;
-                } else {
-                    back = true;
-                }
-            };
-            if p.norm2() >= wall * wall {
-                touch(p);
+        let (p, h) = (self.pos[i], self.dir[i]);
+        let (mut front, mut back) = (false, false);
+        // The front whisker and the back lever between them cover the whole body: a
+        // contact within 90° of the heading presses the whisker, any other the lever
+        // (`dir` need not be normalised).
+        let mut touch = |dir: Vec2| {
+            if h.dot(dir) >= 0.0 {
+                front = true;
+            } else {
+                back = true;
             }
-            if let Some(n) = self.robots[i].shoved {
-                touch(n);
-            }
-            self.robot_grid.for_each_near(p, |j, o| {
-                let o = o - p;
-                if j != i && o.norm2() <= robot_touch {
-                    touch(o);
-                }
-            });
-            self.prey_grid.for_each_near(p, |k, o| {
-                let o = o - p;
-                if o.norm2() <= prey_touch && self.prey[k].alive && !self.prey[k].held_by(i) {
-                    touch(o);
-                }
-            });
-            let b = &mut self.robots[i];
-            b.front_bumper = front;
-            b.back_bumper = back;
+        };
+        if p.norm2() >= wall * wall {
+            touch(p);
         }
+        if let Some(n) = shoved {
+            touch(n);
+        }
+        self.robot_grid.for_each_near(p, |j, o| {
+            let o = o - p;
+            if j != i && o.norm2() <= robot_touch {
+                touch(o);
+            }
+        });
+        self.prey_grid.for_each_near(p, |k, o| {
+            let o = o - p;
+            if o.norm2() <= prey_touch && self.prey[k].alive && !self.prey[k].held_by(i) {
+                touch(o);
+            }
+        });
+        (front, back)
     }
 
-    fn sense_one(&mut self, i: usize) -> Readings {
+    /// What robot `i`'s sensors read now; draws the sensor noise from its body's stream.
+    fn sense_one(&self, i: usize, b: &mut Body) -> Readings {
         let fs = self.p.front_sensor;
         let (r, pr) = (self.p.body.radius, self.p.prey.radius);
         let (p, h) = (self.pos[i], self.dir[i]);
@@ -714,20 +758,19 @@ impl World {
             }
         });
         // After a step's removals every prey in the grid is alive.
-        let mut in_jaws = false;
+        let mut in_jaws_now = false;
         self.prey_grid.for_each_near(s, |_, o| {
-            if self.in_jaws((o - p).unrotate_by(h)) {
+            if in_jaws(self.p, (o - p).unrotate_by(h)) {
                 // Between the jaws a prey fills the sensor's whole view.
-                in_jaws = true;
+                in_jaws_now = true;
             } else {
                 see(o, pr, 1.0);
             }
         });
-        let covered = if in_jaws { 1.0 } else { 1.0 - uncovered };
+        let covered = if in_jaws_now { 1.0 } else { 1.0 - uncovered };
         let back_pos = p - h * r;
         let d_back = back_pos.norm();
         let cos_facing = if d_back > 1e-9 { h.dot(back_pos) / d_back } else { 1.0 };
-        let b = &mut self.robots[i];
         let t = b.traits;
         let raw_front = front_raw(&fs, &self.p.light, s.norm(), covered);
         let raw_back = back_raw(&self.p.light, d_back, cos_facing);

@@ -1,0 +1,173 @@
+//! Per-robot work of one step spread over threads, deterministically (docs/model.md §7.19).
+//!
+//! A step's sensing, contacts and control are per-robot: each robot's result depends on
+//! the state at the start of that phase and changes only that robot (its readings, its
+//! bumpers, its own noise stream). Such a phase gives the same bits whichever thread runs
+//! which robot and in whatever order, so a run is byte-identical on any number of threads.
+//! What does depend on order (the moves, swept one robot after another; the world's own
+//! random stream) stays on the calling thread.
+
+/// Robots a thread takes at a time: small enough to balance a step, large enough that
+/// handing out work costs little beside it. A phase of fewer than two chunks' robots runs
+/// on the calling thread: a thesis colony of 4 robots gains nothing from a pool.
+#[cfg(feature = "parallel")]
+const CHUNK: usize = 512;
+
+/// Where a step's per-robot phases run: on this thread alone, or on a pool of threads.
+#[derive(Clone, Default)]
+pub struct Threads {
+    #[cfg(feature = "parallel")]
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+}
+
+impl std::fmt::Debug for Threads {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Threads({})", self.count())
+    }
+}
+
+impl Threads {
+    /// `n` threads (1: this thread alone, without a pool). Built without the `parallel`
+    /// feature, every phase runs on this thread whatever `n` is.
+    pub fn new(n: usize) -> Result<Threads, String> {
+        #[cfg(feature = "parallel")]
+        if n > 1 {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .thread_name(|k| format!("preyswarm-step-{k}"))
+                .build()
+                .map_err(|e| format!("could not start {n} threads: {e}"))?;
+            return Ok(Threads { pool: Some(std::sync::Arc::new(pool)) });
+        }
+        let _ = n;
+        Ok(Threads::default())
+    }
+
+    /// How many threads run a phase.
+    pub fn count(&self) -> usize {
+        #[cfg(feature = "parallel")]
+        if let Some(p) = &self.pool {
+            return p.current_num_threads();
+        }
+        1
+    }
+
+    /// Calls `f(i, &mut a[i], &mut b[i])` for every `i` (the slices have one length) and
+    /// returns the sum of what it returns. `f` must touch nothing shared but through `&`:
+    /// the calls may run on any thread in any order, so only a sum whose order does not
+    /// matter (integers) keeps a run deterministic.
+    pub fn sum2<A, B, S, F>(&self, a: &mut [A], b: &mut [B], f: F) -> S
+    where
+        A: Send,
+        B: Send,
+        S: Send + Default + std::ops::Add<Output = S>,
+        F: Fn(usize, &mut A, &mut B) -> S + Sync + Send,
+    {
+        debug_assert_eq!(a.len(), b.len());
+        #[cfg(feature = "parallel")]
+        if let Some(pool) = self.pool.as_ref().filter(|_| a.len() >= 2 * CHUNK) {
+            use rayon::prelude::*;
+            return pool.install(|| {
+                a.par_iter_mut()
+                    .zip(b.par_iter_mut())
+                    .enumerate()
+                    .with_min_len(CHUNK)
+                    .map(|(i, (x, y))| f(i, x, y))
+                    .reduce(S::default, |s, t| s + t)
+            });
+        }
+        a.iter_mut().zip(b.iter_mut()).enumerate().fold(S::default(), |s, (i, (x, y))| s + f(i, x, y))
+    }
+
+    /// Calls `f(i, &mut a[i], &mut b[i])` for every `i`, on any thread in any order (see
+    /// [`Threads::sum2`]).
+    pub fn for_each2<A, B, F>(&self, a: &mut [A], b: &mut [B], f: F)
+    where
+        A: Send,
+        B: Send,
+        F: Fn(usize, &mut A, &mut B) + Sync + Send,
+    {
+        self.sum2(a, b, |i, x, y| {
+            f(i, x, y);
+            Nothing
+        });
+    }
+
+    /// Calls `f(i, &mut a[i])` for every `i`, on any thread in any order (see
+    /// [`Threads::sum2`]).
+    pub fn for_each<A, F>(&self, a: &mut [A], f: F)
+    where
+        A: Send,
+        F: Fn(usize, &mut A) + Sync + Send,
+    {
+        #[cfg(feature = "parallel")]
+        if let Some(pool) = self.pool.as_ref().filter(|_| a.len() >= 2 * CHUNK) {
+            use rayon::prelude::*;
+            return pool.install(|| a.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, x)| f(i, x)));
+        }
+        a.iter_mut().enumerate().for_each(|(i, x)| f(i, x));
+    }
+}
+
+impl Threads {
+    /// `[f(0), f(1), …, f(n − 1)]`, the calls made on any thread in any order, or the error
+    /// of the lowest `i` whose call fails (the same error on any number of threads).
+    pub fn try_map<T, E, F>(&self, n: usize, f: F) -> Result<Vec<T>, E>
+    where
+        T: Send,
+        E: Send,
+        F: Fn(usize) -> Result<T, E> + Sync + Send,
+    {
+        #[cfg(feature = "parallel")]
+        if let Some(pool) = self.pool.as_ref().filter(|_| n >= 2 * CHUNK) {
+            use rayon::prelude::*;
+            let all: Result<Vec<T>, E> = pool.install(|| (0..n).into_par_iter().with_min_len(CHUNK).map(&f).collect());
+            // Which failure a pool meets first depends on its threads: name the first.
+            return all.or_else(|_| (0..n).map(&f).collect());
+        }
+        let mut all = Vec::with_capacity(n);
+        for i in 0..n {
+            all.push(f(i)?);
+        }
+        Ok(all)
+    }
+}
+
+/// The sum of calls that return nothing.
+#[derive(Default)]
+struct Nothing;
+
+impl std::ops::Add for Nothing {
+    type Output = Nothing;
+    fn add(self, _: Nothing) -> Nothing {
+        Nothing
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_item_is_visited_once_with_its_index_on_any_number_of_threads() {
+        for n in [1, 2, 3] {
+            let t = Threads::new(n).unwrap();
+            let mut a: Vec<u64> = (0..5000).collect();
+            let mut b = vec![0u64; 5000];
+            let s: u64 = t.sum2(&mut a, &mut b, |i, x, y| {
+                *y = *x * 2 + i as u64;
+                1
+            });
+            assert_eq!(s, 5000);
+            assert!(b.iter().enumerate().all(|(i, &y)| y == 3 * i as u64));
+            t.for_each(&mut b, |i, y| *y -= i as u64);
+            assert!(b.iter().enumerate().all(|(i, &y)| y == 2 * i as u64));
+            let squares: Result<Vec<usize>, usize> = t.try_map(5000, |i| Ok(i * i));
+            assert_eq!(squares.unwrap(), (0..5000).map(|i| i * i).collect::<Vec<_>>());
+            let failed: Result<Vec<usize>, usize> = t.try_map(5000, |i| if i % 1500 == 1499 { Err(i) } else { Ok(i) });
+            assert_eq!(failed, Err(1499), "the lowest failure on {n} threads");
+            #[cfg(feature = "parallel")]
+            assert_eq!(t.count(), n);
+        }
+    }
+}
