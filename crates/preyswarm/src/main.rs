@@ -610,7 +610,8 @@ const PRINT_ROBOTS_LIMIT: usize = 20;
 #[derive(Args)]
 struct BenchArgs {
     /// Robot counts to measure at the thesis's density, besides the thesis-efficiency preset.
-    #[arg(long, num_args = 1.., value_delimiter = ',', default_values_t = vec![100u32, 1000, 10000])]
+    #[arg(long, num_args = 1.., value_delimiter = ',', default_values_t = vec![100u32, 1000, 10000],
+          value_parser = clap::value_parser!(u32).range(1..))]
     robots: Vec<u32>,
     /// Simulated seconds per run of the scaled configurations (at most 100000).
     #[arg(long, default_value_t = 60.0, value_parser = |s: &str| seconds(s, 100_000.0))]
@@ -629,10 +630,10 @@ struct FootprintArgs {
     /// Robots at the thesis's density (0: the thesis-efficiency preset itself).
     #[arg(long)]
     robots: u32,
-    /// Simulated seconds.
+    /// Simulated seconds of the run.
     #[arg(long, value_parser = |s: &str| seconds(s, 100_000.0))]
     seconds: f64,
-    /// Threads.
+    /// Threads of the run's step.
     #[arg(long, value_parser = threads)]
     threads: usize,
 }

@@ -289,8 +289,8 @@ pub fn run_streaming(
 }
 
 /// The end of a run after `cycle` control cycles: every robot's log reaches the base, and
-/// what arrived becomes the run's result. Takes the colony apart as it goes, robot by
-/// robot, so that a large colony's memory does not double at its end.
+/// what arrived becomes the run's result. Takes the colony apart as it goes, a chunk of
+/// robots at a time.
 pub(crate) fn gather(
     sim: Sim,
     config: &Checked,
