@@ -458,3 +458,30 @@ fn record_sheets_filled_in_import_into_what_the_analyses_read() {
     let o = preyswarm(&["import", "counts", &s(&d.join("counts.csv")), "--run", &s(&run)]);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("give --force"));
 }
+
+#[test]
+fn a_large_run_on_two_threads_writes_the_colony_series_unless_asked_for_each_robot() {
+    let d = tmp("large");
+    let base = preyswarm_sim::config::Loaded::preset("thesis-efficiency", &[]).unwrap().config.into_inner();
+    let mut c = preyswarm_sim::bench::at_thesis_density(&base, 10_001);
+    c.run.duration = 2.0;
+    let file = d.join("large.toml");
+    std::fs::write(&file, c.to_toml()).unwrap();
+    let run = |extra: &[&str], out: &Path| {
+        let o = preyswarm(
+            &[&["run", file.to_str().unwrap(), "--threads", "2", "--out", out.to_str().unwrap()], extra].concat(),
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).to_string()
+    };
+    let said = run(&[], &d.join("colony"));
+    assert!(said.contains("10001 robots: each one's figures are in summary.json"), "{said}");
+    assert!(said.contains("--robot-series") && !said.contains("Mind1 "), "{said}");
+    assert_eq!(text(&d.join("colony/robot_timeseries.csv")), "time_s,robot,state,p_leave\n");
+    assert!(!text(&d.join("colony/timeseries.csv")).contains("pl_Mind1"));
+    run(&["--robot-series"], &d.join("each"));
+    assert_eq!(text(&d.join("each/robot_timeseries.csv")).lines().count(), 1 + 3 * 10_001);
+    assert!(text(&d.join("each/timeseries.csv")).lines().next().unwrap().ends_with("pl_Mind10001"));
+    // The same run either way.
+    assert_eq!(text(&d.join("colony/events.csv")), text(&d.join("each/events.csv")));
+}

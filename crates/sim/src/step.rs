@@ -166,8 +166,8 @@ impl Sim {
         let n = members.len();
         let poses = nest_poses(&wp, n, config.colony.start_inner, config.colony.start_outer)
             .ok_or(RunError::NoRoom { robots: n })?;
-        // Built straight from the poses, which go as they are used: a million robots' set-up
-        // holds no more copies than it must.
+        // Each pool robot's traits come from its own stream, so they are drawn on the run's
+        // threads; the poses and traits go as the bodies are built from them.
         let traits = threads
             .try_map(n, |k| Ok::<_, std::convert::Infallible>(config.traits.draw(config.colony.pool_seed, members[k])));
         let traits = traits.unwrap_or_else(|e| match e {});
