@@ -33,7 +33,6 @@ pub struct Recorder {
     /// Where each frame begins in `frames`.
     starts: Vec<usize>,
     budget: usize,
-    count: u32,
     robots: u32,
     cycles_per_frame: u32,
     header: Vec<u8>,
@@ -70,7 +69,6 @@ impl Recorder {
             frames: Vec::new(),
             starts: Vec::new(),
             budget,
-            count: 0,
             robots: sim.members.len() as u32,
             cycles_per_frame: cycles_per_frame.max(1),
             header,
@@ -85,7 +83,7 @@ impl Recorder {
     /// Appends the current state of `sim` (at a cycle that is a multiple of
     /// [`Recorder::cycles_per_frame`]).
     pub fn frame(&mut self, sim: &Sim, cycle: u32) {
-        if self.frames.len() > self.budget && self.count >= 2 && self.cycles_per_frame <= u32::MAX / 2 {
+        if self.frames.len() > self.budget && self.starts.len() >= 2 && self.cycles_per_frame <= u32::MAX / 2 {
             self.halve();
             if !cycle.is_multiple_of(self.cycles_per_frame) {
                 return;
@@ -113,7 +111,6 @@ impl Recorder {
             f.extend_from_slice(&(q.pos.x as f32).to_le_bytes());
             f.extend_from_slice(&(q.pos.y as f32).to_le_bytes());
         }
-        self.count += 1;
     }
 
     /// Keeps every other frame (the first, the third, …) and records half as often.
@@ -127,7 +124,6 @@ impl Recorder {
             kept += b - a;
         }
         self.frames.truncate(kept);
-        self.count = starts.len() as u32;
         self.starts = starts;
         self.cycles_per_frame *= 2;
     }
@@ -136,7 +132,7 @@ impl Recorder {
     pub fn finish(&self) -> Vec<u8> {
         let mut out = Vec::with_capacity(self.frames.len() + self.header.len() + 20);
         out.extend_from_slice(MAGIC);
-        for v in [self.robots, self.count, self.cycles_per_frame] {
+        for v in [self.robots, self.starts.len() as u32, self.cycles_per_frame] {
             out.extend_from_slice(&v.to_le_bytes());
         }
         out.extend_from_slice(&self.header);

@@ -310,11 +310,11 @@ pub(crate) fn gather(
     while !controllers.is_empty() {
         let from = controllers.len().saturating_sub(1 << 16);
         let chunk = &controllers[from..];
-        let records: Result<Vec<RobotRecord>, std::convert::Infallible> = threads.try_map(chunk.len(), |k| {
+        let records = threads.map(chunk.len(), |k| {
             let i = from + k;
-            Ok(robot_record(&chunk[k], members[i], i, &world, config, seed))
+            robot_record(&chunk[k], members[i], i, &world, config, seed)
         });
-        chunks.push(records.unwrap_or_else(|e| match e {}));
+        chunks.push(records);
         controllers.truncate(from);
         controllers.shrink_to_fit();
     }

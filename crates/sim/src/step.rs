@@ -168,9 +168,7 @@ impl Sim {
             .ok_or(RunError::NoRoom { robots: n })?;
         // Each pool robot's traits come from its own stream, so they are drawn on the run's
         // threads; the poses and traits go as the bodies are built from them.
-        let traits = threads
-            .try_map(n, |k| Ok::<_, std::convert::Infallible>(config.traits.draw(config.colony.pool_seed, members[k])));
-        let traits = traits.unwrap_or_else(|e| match e {});
+        let traits = threads.map(n, |k| config.traits.draw(config.colony.pool_seed, members[k]));
         let bodies: Vec<_> = traits.into_iter().zip(poses).map(|(t, (pos, heading))| (t, pos, heading)).collect();
         let seconds = config.run.duration.ceil() as u32;
         let schedule = PreySchedule::generate(&wp.prey, seconds, seed);

@@ -110,7 +110,17 @@ impl Threads {
 }
 
 impl Threads {
-    /// `[f(0), f(1), …, f(n − 1)]`, the calls made on any thread in any order, or the error
+    /// `[f(0), f(1), …, f(n − 1)]`, the calls made on any thread in any order.
+    pub fn map<T, F>(&self, n: usize, f: F) -> Vec<T>
+    where
+        T: Send,
+        F: Fn(usize) -> T + Sync + Send,
+    {
+        let all: Result<Vec<T>, std::convert::Infallible> = self.try_map(n, |i| Ok(f(i)));
+        all.unwrap_or_else(|e| match e {})
+    }
+
+    /// As [`Threads::map`] for calls that may fail: the results, or the error
     /// of the lowest `i` whose call fails (the same error on any number of threads).
     pub fn try_map<T, E, F>(&self, n: usize, f: F) -> Result<Vec<T>, E>
     where
