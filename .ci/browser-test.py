@@ -4,10 +4,11 @@
 Drives Debian's chromium through chromedriver's WebDriver API (standard library only),
 checks through the page itself what a person would see, saves screenshots to
 target/browser-test/, and reports the frame rate at 100 robots. With --readme-screenshot, it only remakes the
-README's docs/viewer.png.
+README's docs/viewer.png and docs/viewer-heat.png.
 """
 import base64
 import json
+import math
 import re
 import os
 import select
@@ -312,6 +313,96 @@ def fps_test(b):
         v.stop()
 
 
+HEAT_PIXEL = """
+    const c = document.getElementById('arena'), g = c.getContext('2d'), R = arguments[0];
+    const s = (c.width / 2 - 8) / R, cx = c.width / 2, cy = c.height / 2;
+    return Array.from(g.getImageData(Math.round(cx + arguments[1] * s), Math.round(cy - arguments[2] * s), 1, 1).data);
+"""
+
+
+def heat_pixel(b, radius, x, y):
+    """The arena canvas's pixel [r, g, b, a] at (x, y) m."""
+    return b.cmd("POST", "/execute/sync", {"script": HEAT_PIXEL, "args": [radius, x, y]})
+
+
+def large_colony_test(b):
+    """100,000 robots at the thesis's density: a heat map, at 20 frames per second or more."""
+    v = Viewer("--preset", "thesis-efficiency", "--thesis-density", "100000", "--threads", "2", "--seed", "4")
+    try:
+        state = json.loads(http("GET", v.url + "api/state")[1])
+        radius, nest = state["arena"]["radius"], state["arena"]["nest"]
+        b.get(v.url)
+        n = wait_for(lambda: ps(b, "heatRobots") == 100000 and 100000, timeout=30)
+        check("large: 100,000 robots come as a heat map that counts each of them",
+              n == 100000 and ps(b, "robotsDrawn") == 0 and state["robots"] == [] and state["count"] == 100000)
+        # At first every robot rests in the nest: grey there (#999999 over white), nothing
+        # drawn between the nest and the prey annulus.
+        centre, between = heat_pixel(b, radius, nest * 0.3, 0.0), heat_pixel(b, radius, 0.0, -(nest * 1.25))
+        grey = abs(centre[0] - centre[1]) < 6 and abs(centre[1] - centre[2]) < 6 and centre[0] < 200
+        floor = between[0] >= 250 and between[2] >= 200  # the floor under the nest's light
+        check("large: the resting colony is drawn grey in the nest and the floor empty beside it",
+              grey and floor, f"{centre} {between}")
+        time.sleep(4.0)
+        fps = ps(b, "fps")
+        print(f"measured: {fps:.0f} frames per second at 100,000 robots in headless Chromium "
+              f"(last frame drawn in {ps(b, 'drawMs'):.1f} ms)", flush=True)
+        check("large: the page draws 100,000 robots at 20 frames per second or more", fps >= 20, f"{fps:.1f} fps")
+        bars = b.js("return document.getElementById('bars-title').textContent;")
+        check("large: P_l is drawn as a histogram of the colony", "each bin of P_l" in bars, bars)
+        b.js(f"window.preyswarm.clickAt({nest * 0.5}, 0);")
+        d = wait_for(lambda: b.js("return document.getElementById('details').textContent;") or None)
+        near = json.loads(http("GET", v.url + f"api/robot?i={ps(b, 'selected')}")[1])
+        check("large: clicking a point shows the robot nearest it",
+              d and d.startswith(near["name"] + ":") and math.hypot(near["x"] - nest * 0.5, near["y"]) < 0.05 * nest, (d or "")[:60])
+        b.screenshot("live-100000-robots.png")
+    finally:
+        v.stop()
+
+
+def searching_in_recording(path, second):
+    """(robots searching, retrieving or depositing; prey) in the frame of a trajectory.bin at
+    this second, read here from the bytes as crates/sim/src/record.rs lays them out."""
+    import struct
+    with open(path, "rb") as f:
+        buf = f.read()
+    n, count, _per = struct.unpack_from("<3I", buf, 8)
+    at = 8 + 12 + 6 * 4
+    for _ in range(n):
+        at += 1 + buf[at]
+    for _ in range(count):
+        cycle, _app, _ret, p = struct.unpack_from("<3IH", buf, at)
+        at += 14
+        if cycle == round(second * 10):
+            return sum(1 <= buf[at + 14 * i + 10] <= 3 for i in range(n)), p
+        at += 14 * n + 8 * p
+    return None
+
+
+def large_replay_test(b):
+    """A recording of 5,000 robots plays back as a heat map, each frame read when shown."""
+    d = tempfile.mkdtemp(prefix="preyswarm-replay-large-")
+    subprocess.run([BIN, "run", "--preset", "thesis-efficiency", "--thesis-density", "5000", "--set", "run.duration=60",
+                    "--record", "-q", "--threads", "2", "--out", d], check=True)
+    v = Viewer("--replay", d)
+    try:
+        b.get(v.url)
+        n = wait_for(lambda: ps(b, "heatRobots") == 5000 and 5000, timeout=30)
+        check("replay: a recording of 5,000 robots is drawn as a heat map of all of them", n == 5000 and ps(b, "robotsDrawn") == 0)
+        b.click("#play")
+        b.js("var t = document.getElementById('timeline'); t.value = 100; t.dispatchEvent(new Event('input'));")
+        t = ps(b, "time")
+        # The searching robots shown at 50 s against the recording itself.
+        shown = b.js("return history.find(r => r[0] === 50);")
+        expect = searching_in_recording(os.path.join(d, "trajectory.bin"), 50.0)
+        check("replay: scrubbing a large recording jumps there, and the chart counts its searchers",
+              abs(t - 50.0) < 1e-6 and shown[1:] == list(expect) and 0 < expect[0] < 5000, f"t {t}, {shown} against {expect}")
+        b.js("window.preyswarm.clickAt(0, 0);")
+        dd = wait_for(lambda: b.js("return document.getElementById('details').textContent;") or None)
+        check("replay: clicking a large recording shows the nearest robot's log so far", dd and "event log so far" in dd, (dd or "")[:60])
+    finally:
+        v.stop()
+
+
 def replay_tests(b):
     d = tempfile.mkdtemp(prefix="preyswarm-replay-")
     subprocess.run([BIN, "run", "--preset", "thesis-efficiency", "--set", "run.duration=300", "--record", "-q", "--out", d], check=True)
@@ -440,6 +531,17 @@ def readme_screenshot(b):
         os.replace(path, os.path.join(ROOT, "docs", "viewer.png"))
     finally:
         v.stop()
+    # And a large colony's heat map, half a minute in.
+    v = Viewer("--preset", "thesis-efficiency", "--thesis-density", "100000", "--threads", "2", "--seed", "4")
+    try:
+        b.get(v.url)
+        wait_for(lambda: ps(b, "time") >= 30, timeout=120)
+        b.js(f"window.preyswarm.clickAt({0.0}, {0.0});")
+        time.sleep(1.0)
+        path = b.screenshot("viewer-heat.png")
+        os.replace(path, os.path.join(ROOT, "docs", "viewer-heat.png"))
+    finally:
+        v.stop()
 
 
 def main():
@@ -452,10 +554,10 @@ def main():
             readme_screenshot(b)
         finally:
             b.quit()
-        print("wrote docs/viewer.png")
+        print("wrote docs/viewer.png and docs/viewer-heat.png")
         return 0
     try:
-        for t in (live_tests, moving_patch_test, rate_test, replay_tests, replay_patch_test, foreign_page_test, busy_server_test, symlink_replay_test, fps_test):
+        for t in (live_tests, large_colony_test, large_replay_test, moving_patch_test, rate_test, replay_tests, replay_patch_test, foreign_page_test, busy_server_test, symlink_replay_test, fps_test):
             try:
                 t(b)
             except Exception as e:  # a broken test is a failure, not a crash of the suite

@@ -304,6 +304,10 @@ struct ViewArgs {
     /// Port on 127.0.0.1 (0 picks a free one).
     #[arg(long, default_value_t = 7878)]
     port: u16,
+    /// Threads the live run's step is spread over (as `run --threads`; pays from about
+    /// 10,000 robots).
+    #[arg(long, value_parser = threads, default_value_t = 1)]
+    threads: usize,
 }
 
 #[derive(Args)]
@@ -555,19 +559,32 @@ struct Source {
     /// Override any key, e.g. `--set colony.robots=40` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
+    /// N robots at the thesis's density: the arena, nest, light, prey annulus, prey rate
+    /// and the distances the robots assume scaled as in `bench --robots`, added as `--set`
+    /// overrides after the others (the manifest lists them).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    thesis_density: Option<u32>,
 }
 
 impl Source {
     fn load(&self) -> Result<Loaded> {
-        let loaded = match (&self.preset, &self.file) {
-            (Some(p), None) => Loaded::preset(p, &self.sets)?,
-            (None, Some(f)) => Loaded::file(f, &self.sets)?,
-            (None, None) => {
-                bail!("name a preset (--preset NAME) or a configuration file; `preyswarm presets` lists the presets")
-            }
-            (Some(_), Some(_)) => unreachable!("clap rejects both"),
+        let load = |sets: &[String]| -> Result<Loaded> {
+            Ok(match (&self.preset, &self.file) {
+                (Some(p), None) => Loaded::preset(p, sets)?,
+                (None, Some(f)) => Loaded::file(f, sets)?,
+                (None, None) => {
+                    bail!(
+                        "name a preset (--preset NAME) or a configuration file; `preyswarm presets` lists the presets"
+                    )
+                }
+                (Some(_), Some(_)) => unreachable!("clap rejects both"),
+            })
         };
-        Ok(loaded)
+        let loaded = load(&self.sets)?;
+        let Some(n) = self.thesis_density else { return Ok(loaded) };
+        let mut sets = self.sets.clone();
+        sets.extend(bench::thesis_density_sets(&loaded.config, n));
+        load(&sets).with_context(|| format!("--thesis-density {n}"))
     }
 }
 
@@ -1454,7 +1471,7 @@ fn view_cmd(a: &ViewArgs) -> Result<()> {
         None => {
             let loaded = a.source.load()?;
             let seed = a.seed.unwrap_or(loaded.config.run.seed);
-            view::Watch::Live(Box::new(loaded), seed)
+            view::Watch::Live(Box::new(loaded), seed, a.threads)
         }
     };
     view::serve(what, a.port)

@@ -20,6 +20,7 @@ use preyswarm_sim::record::Recording;
 use preyswarm_sim::tally::Trips;
 use preyswarm_sim::{Sim, robot_name};
 use preyswarm_study::logs::{RobotLog, parse_events};
+use preyswarm_world::Threads;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, RwLock};
@@ -28,14 +29,64 @@ use std::time::{Duration, Instant};
 const PAGE: &str = include_str!("view.html");
 /// The most cycles waiting to be simulated.
 const MAX_PENDING: u64 = 1_000_000;
-/// The most robots the page draws.
-const MAX_ROBOTS: u32 = 2000;
+/// The most robots a live view may have.
+const MAX_ROBOTS: u32 = 1_000_000;
+/// The most robots the page draws one by one; a larger colony is drawn as a heat map.
+const MAX_DRAWN: usize = 2000;
+/// The side of the heat map's square grid over the arena, in cells.
+const HEAT_CELLS: usize = 128;
+/// The heat map's layers: the robots in each of the five states (by `State::index`),
+/// then the prey.
+const HEAT_LAYERS: usize = 6;
+/// Bins of the P_l histogram drawn for a large colony, 0.001 wide from 0; the last
+/// holds every P_l from 0.059 up.
+const PL_BINS: usize = 60;
 
 fn viewable(c: &Config) -> Result<(), String> {
     if c.colony.robots > MAX_ROBOTS {
         return Err(format!("the viewer shows at most {MAX_ROBOTS} robots (colony.robots = {})", c.colony.robots));
     }
     Ok(())
+}
+
+/// The cell of the heat map holding (x, y) in an arena of this radius. The grid covers
+/// the arena's bounding square, row 0 at its top (y = +radius), column 0 at its left; a
+/// point on or beyond an edge is in the edge's cell.
+fn heat_cell(x: f64, y: f64, radius: f64) -> usize {
+    let g = HEAT_CELLS as f64;
+    let col = ((x + radius) / (2.0 * radius) * g).floor().clamp(0.0, g - 1.0) as usize;
+    let row = ((radius - y) / (2.0 * radius) * g).floor().clamp(0.0, g - 1.0) as usize;
+    row * HEAT_CELLS + col
+}
+
+/// The heat map of a colony: cell after cell (row by row), the robots in each state and
+/// the prey in it, [`HEAT_LAYERS`] counts a cell, each a little-endian u16 (saturating).
+fn heat(sim: &Sim) -> Vec<u8> {
+    let w = &sim.world;
+    let radius = w.params().arena.radius;
+    let mut counts = vec![0u16; HEAT_CELLS * HEAT_CELLS * HEAT_LAYERS];
+    let mut add = |x: f64, y: f64, layer: usize| {
+        let c = &mut counts[heat_cell(x, y, radius) * HEAT_LAYERS + layer];
+        *c = c.saturating_add(1);
+    };
+    for (i, c) in sim.controllers.iter().enumerate() {
+        let p = w.robot(i).pos;
+        add(p.x, p.y, c.state().index());
+    }
+    for q in w.prey() {
+        add(q.pos.x, q.pos.y, HEAT_LAYERS - 1);
+    }
+    counts.iter().flat_map(|c| c.to_le_bytes()).collect()
+}
+
+/// The robots in each bin of P_l ([`PL_BINS`] bins 0.001 wide; the last is open above).
+fn pl_histogram(sim: &Sim) -> Vec<u32> {
+    let mut bins = vec![0u32; PL_BINS];
+    for c in &sim.controllers {
+        let bin = (c.leaving_probability() / 0.001).floor().max(0.0) as usize;
+        bins[bin.min(PL_BINS - 1)] += 1;
+    }
+    bins
 }
 
 struct Live {
@@ -58,8 +109,8 @@ struct Live {
 }
 
 impl Live {
-    fn new(config: Checked, seed: u64, version: u64) -> Result<Live> {
-        let sim = Sim::new(&config, seed).map_err(|e| anyhow::anyhow!("{e}"))?;
+    fn new(config: Checked, seed: u64, version: u64, threads: Threads) -> Result<Live> {
+        let sim = Sim::on_threads(&config, seed, threads).map_err(|e| anyhow::anyhow!("{e}"))?;
         let n = sim.controllers.len();
         let mut l = Live {
             trips: Trips::new(n),
@@ -112,13 +163,25 @@ impl Live {
         self.trips.nu_per_hour(self.cycle as u32)
     }
 
+    /// The state the page polls. A colony of more than [`MAX_DRAWN`] robots comes as a heat
+    /// map and a P_l histogram instead of each robot and prey.
     fn snapshot(&self) -> String {
         let w = &self.sim.world;
         let p = w.params();
+        let count = self.sim.controllers.len();
+        let large = count > MAX_DRAWN;
+        let (heat, pl_hist) = if large {
+            use base64::Engine as _;
+            let counts = base64::engine::general_purpose::STANDARD.encode(heat(&self.sim));
+            (json!({ "cells": HEAT_CELLS, "layers": HEAT_LAYERS, "counts": counts }), json!(pl_histogram(&self.sim)))
+        } else {
+            (Value::Null, Value::Null)
+        };
         let robots: Vec<Value> = self
             .sim
             .controllers
             .iter()
+            .take(if large { 0 } else { count })
             .enumerate()
             .map(|(i, c)| {
                 let v = w.robot(i);
@@ -133,8 +196,11 @@ impl Live {
                 })
             })
             .collect();
-        let prey: Vec<[f64; 2]> =
-            w.prey().map(|q| [(q.pos.x * 1e4).round() / 1e4, (q.pos.y * 1e4).round() / 1e4]).collect();
+        let prey: Vec<[f64; 2]> = w
+            .prey()
+            .take(if large { 0 } else { usize::MAX })
+            .map(|q| [(q.pos.x * 1e4).round() / 1e4, (q.pos.y * 1e4).round() / 1e4])
+            .collect();
         json!({
             "mode": "live",
             "version": self.version,
@@ -153,8 +219,12 @@ impl Live {
             }),
             "arena": { "radius": p.arena.radius, "nest": p.arena.nest_radius, "body": p.body.radius, "prey": p.prey.radius,
                        "inner": p.prey.inner_radius, "outer": p.prey.outer_radius },
+            "count": count,
             "robots": robots,
             "prey": prey,
+            "prey_count": w.prey_in_arena(),
+            "heat": heat,
+            "pl_hist": pl_hist,
             "appeared": w.prey_appeared(),
             "retrieved": w.prey_retrieved(),
             "nu": self.nu(),
@@ -164,11 +234,23 @@ impl Live {
         .to_string()
     }
 
+    /// The robot nearest (x, y), if there is one.
+    fn nearest(&self, x: f64, y: f64) -> Option<usize> {
+        let w = &self.sim.world;
+        (0..self.sim.controllers.len())
+            .map(|i| (i, w.robot(i).pos))
+            .min_by(|a, b| ((a.1.x - x).hypot(a.1.y - y)).total_cmp(&(b.1.x - x).hypot(b.1.y - y)))
+            .map(|(i, _)| i)
+    }
+
     fn robot(&self, i: usize) -> Option<Value> {
         let c = self.sim.controllers.get(i)?;
         let v = self.sim.world.robot(i);
         let log: Vec<Value> = c.log().iter().map(|e| json!([e.time_s(), e.kind.name()])).collect();
         Some(json!({
+            "i": i,
+            "x": v.pos.x,
+            "y": v.pos.y,
             "name": robot_name(self.sim.members[i]),
             "state": c.state().name(),
             "behaviour": format!("{:?}", c.behaviour()),
@@ -294,7 +376,8 @@ fn control(shared: &Shared, body: &Value) -> Result<Value, String> {
             let seed = body["seed"].as_u64().unwrap_or(live.seed.wrapping_add(1));
             let version = live.version + 1;
             let (speed, playing) = (live.speed, live.playing);
-            let mut fresh = Live::new(c, seed, version).map_err(|e| e.to_string())?;
+            let threads = live.sim.threads().clone();
+            let mut fresh = Live::new(c, seed, version, threads).map_err(|e| e.to_string())?;
             fresh.speed = speed;
             fresh.playing = playing;
             *live = fresh;
@@ -344,13 +427,25 @@ fn handle(mode: &Mode, page: &str, req: &Request) -> Response {
             let from = if version == Some(live.version) { since.min(live.history.len()) } else { 0 };
             json_response(200, &json!({ "version": live.version, "from": from, "rows": &live.history[from..] }))
         }
-        ("GET", "/api/robot", Mode::Live(s)) => match req.query("i").and_then(|v| v.parse::<usize>().ok()) {
-            Some(i) => match s.live.lock().expect("live lock").robot(i) {
-                Some(v) => json_response(200, &v),
-                None => Response::error(404, "no such robot"),
-            },
-            None => Response::error(400, "give the robot as ?i=INDEX"),
-        },
+        ("GET", "/api/robot", Mode::Live(s)) => {
+            let number = |k: &str| req.query(k).and_then(|v| v.parse::<f64>().ok()).filter(|v| v.is_finite());
+            let live = s.live.lock().expect("live lock");
+            let i = match (req.query("i"), number("x"), number("y")) {
+                (Some(i), _, _) => i.parse::<usize>().ok(),
+                (None, Some(x), Some(y)) => live.nearest(x, y),
+                _ => None,
+            };
+            match i {
+                Some(i) => match live.robot(i) {
+                    Some(v) => json_response(200, &v),
+                    None => Response::error(404, "no such robot"),
+                },
+                None => Response::error(
+                    400,
+                    "give the robot as ?i=INDEX, or a point as ?x=X&y=Y (m) for the robot nearest it",
+                ),
+            }
+        }
         ("POST", "/api/control", Mode::Live(s)) => match serde_json::from_slice::<Value>(&req.body) {
             Ok(body) => match control(s, &body) {
                 Ok(v) => json_response(200, &v),
@@ -372,8 +467,9 @@ fn handle(mode: &Mode, page: &str, req: &Request) -> Response {
 
 /// What the viewer shows.
 pub enum Watch {
-    /// A live run of this configuration, starting with this seed.
-    Live(Box<Loaded>, u64),
+    /// A live run of this configuration, starting with this seed, stepped on this many
+    /// threads.
+    Live(Box<Loaded>, u64, usize),
     /// The recording in this run directory.
     Replay(PathBuf),
 }
@@ -381,9 +477,10 @@ pub enum Watch {
 /// Serves the viewer until the process is stopped.
 pub fn serve(what: Watch, port: u16) -> Result<()> {
     let mode = match what {
-        Watch::Live(loaded, seed) => {
+        Watch::Live(loaded, seed, threads) => {
             viewable(&loaded.config).map_err(anyhow::Error::msg)?;
-            let live = Live::new(loaded.config, seed, 0)?;
+            let threads = Threads::new(threads).map_err(anyhow::Error::msg)?;
+            let live = Live::new(loaded.config, seed, 0, threads)?;
             let shared = Arc::new(Shared { snapshot: RwLock::new(Arc::new(live.snapshot())), live: Mutex::new(live) });
             let s = shared.clone();
             std::thread::Builder::new().name("simulation".into()).spawn(move || simulate(s))?;
@@ -460,7 +557,7 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     };
     let events = text(read_regular(dir, "events.csv", MAX_REPLAY_FILE)?, &epath, "time_s,robot,event\n")?;
     let logs = parse_events(&events, &epath.display().to_string())?;
-    let summary = text(read_regular(dir, "summary.json", 1 << 24)?, &dir.join("summary.json"), "{}")?;
+    let summary = text(read_regular(dir, "summary.json", MAX_REPLAY_FILE)?, &dir.join("summary.json"), "{}")?;
     Ok(Mode::Replay {
         trajectory: Arc::new(trajectory),
         events: Arc::new(events),
@@ -520,7 +617,7 @@ mod tests {
     #[test]
     fn the_live_tally_fed_step_by_step_equals_a_tally_of_the_whole_logs() {
         let loaded = Loaded::preset("thesis-control", &["run.duration=1200".into()]).unwrap();
-        let mut live = Live::new(loaded.config, 3, 0).unwrap();
+        let mut live = Live::new(loaded.config, 3, 0, Threads::new(1).unwrap()).unwrap();
         let mut checked = 0;
         for step in 1..=12000u32 {
             live.step();
@@ -537,6 +634,65 @@ mod tests {
         }
         assert!(checked > 5, "the control colony searches from the first second");
         assert!(live.trips.retrievals() > 0, "and retrieves within 1200 s");
+    }
+
+    #[test]
+    fn the_heat_map_counts_each_robot_by_state_in_its_cell_and_each_prey() {
+        let loaded = Loaded::preset("thesis-efficiency", &[]).unwrap();
+        let config = preyswarm_sim::bench::at_thesis_density(&loaded.config, 3000);
+        let config = Checked::new(config, "test").unwrap();
+        let mut live = Live::new(config, 2, 0, Threads::new(1).unwrap()).unwrap();
+        for _ in 0..300 {
+            live.step();
+        }
+        let (sim, radius) = (&live.sim, live.config.arena.radius);
+        let bytes = heat(sim);
+        assert_eq!(bytes.len(), HEAT_CELLS * HEAT_CELLS * HEAT_LAYERS * 2);
+        let count = |cell: usize, layer: usize| {
+            let k = 2 * (cell * HEAT_LAYERS + layer);
+            u16::from_le_bytes([bytes[k], bytes[k + 1]]) as usize
+        };
+        // Each layer holds as many as there are robots in its state (prey: in the arena).
+        let mut by_state = [0usize; HEAT_LAYERS];
+        for c in &sim.controllers {
+            by_state[c.state().index()] += 1;
+        }
+        by_state[HEAT_LAYERS - 1] = sim.world.prey_in_arena();
+        for (layer, &n) in by_state.iter().enumerate() {
+            assert_eq!((0..HEAT_CELLS * HEAT_CELLS).map(|k| count(k, layer)).sum::<usize>(), n, "layer {layer}");
+        }
+        assert!(by_state[0] > 0 && by_state[1] > 0 && by_state[5] > 0, "{by_state:?}");
+        // Each robot is in the cell over its position, row 0 at the top: count them back.
+        let g = HEAT_CELLS as f64;
+        let mut cells = vec![[0usize; HEAT_LAYERS]; HEAT_CELLS * HEAT_CELLS];
+        for (i, c) in sim.controllers.iter().enumerate() {
+            let p = sim.world.robot(i).pos;
+            let col = ((p.x / radius + 1.0) / 2.0 * g) as usize;
+            let row = ((1.0 - p.y / radius) / 2.0 * g) as usize;
+            cells[row * HEAT_CELLS + col][c.state().index()] += 1;
+        }
+        for (k, cell) in cells.iter().enumerate() {
+            for (layer, &n) in cell.iter().enumerate().take(HEAT_LAYERS - 1) {
+                assert_eq!(count(k, layer), n, "cell {k} layer {layer}");
+            }
+        }
+        assert_eq!(heat_cell(-radius, radius, radius), 0);
+        assert_eq!(heat_cell(radius, -radius, radius), HEAT_CELLS * HEAT_CELLS - 1);
+        // The P_l histogram holds every robot, each in the bin of its P_l.
+        let hist = pl_histogram(sim);
+        assert_eq!(hist.iter().sum::<u32>() as usize, sim.controllers.len());
+        let p = sim.controllers[7].leaving_probability();
+        assert!(hist[((p * 1000.0) as usize).min(PL_BINS - 1)] > 0);
+        // The robot nearest a robot's own position is that robot; the snapshot carries the
+        // map, no robot one by one, and the colony's size.
+        let at = sim.world.robot(123).pos;
+        assert_eq!(live.nearest(at.x, at.y), Some(123));
+        let snap: Value = serde_json::from_str(&live.snapshot()).unwrap();
+        assert_eq!((snap["count"].as_u64(), snap["robots"].as_array().map(Vec::len)), (Some(3000), Some(0)));
+        use base64::Engine as _;
+        let decoded =
+            base64::engine::general_purpose::STANDARD.decode(snap["heat"]["counts"].as_str().unwrap()).unwrap();
+        assert_eq!(decoded, bytes);
     }
 
     #[test]

@@ -9,31 +9,47 @@ use crate::run::{RunOptions, run};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// A configuration of `robots` robots at the thesis's density: the arena, nest, light,
-/// prey annulus and calibration poses scaled by √(robots/4) in length (so the area per
-/// robot is the thesis's), the prey rate by robots/4, the distances the controller
-/// assumes scaled with the arena, and the robots starting spread over the whole nest.
-pub fn at_thesis_density(base: &Config, robots: u32) -> Config {
+/// The `--set` overrides that put `robots` robots on `base` at the thesis's density: the
+/// arena, nest, light, prey annulus and calibration poses scaled by √(robots/4) in length
+/// (so the area per robot is the thesis's), the prey rate by robots/4, the distances the
+/// controller assumes scaled with the arena, and the robots starting spread over the whole
+/// nest. What `--thesis-density N` adds after the other overrides, so that the manifest
+/// names each value it changed.
+pub fn thesis_density_sets(base: &Config, robots: u32) -> Vec<String> {
     let s = (robots as f64 / 4.0).sqrt();
-    let mut c = base.clone();
-    c.colony.robots = robots;
-    c.colony.members = Vec::new();
-    c.arena.radius *= s;
-    c.arena.nest_radius *= s;
-    c.light.back_falloff *= s;
-    c.light.front_falloff *= s;
-    c.prey.inner_radius *= s;
-    c.prey.outer_radius = (c.prey.outer_radius * s).min(c.arena.radius - c.prey.radius);
-    c.prey.rate *= robots as f64 / 4.0;
-    c.calibration.front_distance *= s;
-    c.calibration.nest_distance *= s;
-    c.controller.switch_distance *= s;
-    c.controller.t_l *= s;
-    // Spread the robots over the whole nest, so that they start at the same density
-    // whatever their number (a ring packed at the thesis's spacing would make a solid crowd).
-    c.colony.start_inner = 0.0;
-    c.colony.start_outer = c.arena.nest_radius - c.body.radius;
-    c
+    // `{:?}` writes the shortest text that reads back as the same f64, always as a float.
+    let set = |key: &str, v: f64| format!("{key}={v:?}");
+    let radius = base.arena.radius * s;
+    let nest = base.arena.nest_radius * s;
+    vec![
+        format!("colony.robots={robots}"),
+        "colony.members=[]".to_string(),
+        set("arena.radius", radius),
+        set("arena.nest_radius", nest),
+        set("light.back_falloff", base.light.back_falloff * s),
+        set("light.front_falloff", base.light.front_falloff * s),
+        set("prey.inner_radius", base.prey.inner_radius * s),
+        set("prey.outer_radius", (base.prey.outer_radius * s).min(radius - base.prey.radius)),
+        set("prey.rate", base.prey.rate * robots as f64 / 4.0),
+        set("calibration.front_distance", base.calibration.front_distance * s),
+        set("calibration.nest_distance", base.calibration.nest_distance * s),
+        set("controller.switch_distance", base.controller.switch_distance * s),
+        set("controller.t_l", base.controller.t_l * s),
+        // Spread over the whole nest, so that they start at the same density whatever
+        // their number (a ring packed at the thesis's spacing would make a solid crowd).
+        set("colony.start_inner", 0.0),
+        set("colony.start_outer", nest - base.body.radius),
+    ]
+}
+
+/// `base` with [`thesis_density_sets`] applied: `robots` robots at the thesis's density
+/// (not range-checked: [`Checked::new`] does that).
+pub fn at_thesis_density(base: &Config, robots: u32) -> Config {
+    let mut table: toml::Table = base.to_toml().parse().expect("a configuration's TOML parses");
+    for set in thesis_density_sets(base, robots) {
+        crate::config::apply_set(&mut table, &set).expect("the density's overrides are well formed");
+    }
+    crate::config::from_table(table, "thesis density").expect("the density's overrides name keys of a configuration")
 }
 
 /// One benchmark measurement.
@@ -350,6 +366,30 @@ mod tests {
             s.positions().collect::<Vec<_>>()
         };
         assert_eq!(run(), run());
+    }
+
+    #[test]
+    fn at_the_thesis_density_each_robot_has_the_thesis_area_and_prey_rate() {
+        let base = crate::Loaded::preset("thesis-efficiency", &[]).unwrap().config.into_inner();
+        let per_robot =
+            |c: &Config| (c.arena.radius.powi(2) / c.colony.robots as f64, c.prey.rate / c.colony.robots as f64);
+        for n in [1u32, 7, 2000, 1_000_000] {
+            let c = at_thesis_density(&base, n);
+            let ((a, r), (a0, r0)) = (per_robot(&c), per_robot(&base));
+            assert!((a / a0 - 1.0).abs() < 1e-12 && (r / r0 - 1.0).abs() < 1e-12, "{n}: {a} {r} against {a0} {r0}");
+            assert_eq!(c.colony.start_outer, c.arena.nest_radius - c.body.radius);
+            assert!((c.controller.t_l / c.arena.radius - base.controller.t_l / base.arena.radius).abs() < 1e-12);
+        }
+        // Four robots: the thesis's own arena, only their start spread over the nest.
+        let mut four = at_thesis_density(&base, 4);
+        assert_ne!(four, base);
+        (four.colony.start_inner, four.colony.start_outer) = (base.colony.start_inner, base.colony.start_outer);
+        four.colony.members.clone_from(&base.colony.members);
+        assert_eq!(four, base);
+        // Through the command line's path, the overrides load to the same configuration.
+        let sets = thesis_density_sets(&base, 10_001);
+        let loaded = crate::Loaded::preset("thesis-efficiency", &sets).unwrap();
+        assert_eq!(*loaded.config, at_thesis_density(&base, 10_001));
     }
 
     #[test]
