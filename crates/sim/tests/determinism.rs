@@ -142,3 +142,59 @@ fn without_the_per_robot_series_the_colony_columns_are_the_same() {
     assert_eq!(colony(w), colony(wo));
     assert_eq!(text(&with, "events.csv"), text(&without, "events.csv"));
 }
+
+/// Everything observable of a colony: each robot's body, readings and log, and the prey.
+fn observed(sim: &preyswarm_sim::Sim) -> String {
+    let w = &sim.world;
+    let mut s = String::new();
+    for (i, c) in sim.controllers.iter().enumerate() {
+        s += &format!("{:?} {:?} {:?} {:?}\n", w.robot(i), sim.readings()[i], c.log(), w.traits(i));
+    }
+    for q in w.prey() {
+        s += &format!("{q:?}\n");
+    }
+    s + &format!("{} {} {}", w.prey_appeared(), w.prey_retrieved(), w.prey_pending())
+}
+
+/// Steps `loaded`'s colony with its bodies re-sorted into space order every `resort` steps
+/// (0: never), and says what is observable after every `every` steps.
+fn stepped(loaded: &Loaded, resort: u64, steps: u32, every: u32, threads: usize) -> Vec<String> {
+    let threads = preyswarm_world::Threads::new(threads).unwrap();
+    let mut sim = preyswarm_sim::Sim::on_threads(&loaded.config, 6, threads).unwrap();
+    sim.world.set_resort_every(resort);
+    (1..=steps)
+        .filter_map(|k| {
+            sim.step();
+            k.is_multiple_of(every).then(|| observed(&sim))
+        })
+        .collect()
+}
+
+/// Asserts two runs observed the same, naming the first line that differs.
+fn same(a: &[String], b: &[String], what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}");
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        if let Some((l, (p, q))) = x.lines().zip(y.lines()).enumerate().find(|(_, (p, q))| p != q) {
+            panic!("{what}: observation {k}, line {l}:\n{p}\n{q}");
+        }
+        assert_eq!(x, y, "{what}: observation {k}");
+    }
+}
+
+#[test]
+fn bodies_stored_in_space_order_move_sense_and_log_as_in_index_order() {
+    // A crowd of 40 in the thesis's arena, prey often: contacts, grips and contests.
+    let crowd40 = Loaded::preset("thesis-efficiency", &["colony.robots=40".into(), "prey.rate=0.5".into()]).unwrap();
+    let never = stepped(&crowd40, 0, 3000, 50, 1);
+    same(&stepped(&crowd40, 1, 3000, 50, 1), &never, "re-sorted every step");
+    same(&stepped(&crowd40, 13, 3000, 50, 1), &never, "every 13 steps");
+    let last = never.last().unwrap();
+    assert!(last.contains("holding: true") && last.contains("front_bumper: true"), "grips and contacts");
+    assert!(never.iter().any(|s| s.contains("holders: 2")), "a prey held by two robots");
+    // 10 000 robots at the thesis's density, re-sorted as a run does (every 5 s) and every
+    // 7 steps, on one and two threads.
+    let big = crowd(&[]);
+    let never = stepped(&big, 0, 100, 25, 1);
+    same(&stepped(&big, preyswarm_world::world::RESORT_EVERY, 100, 25, 2), &never, "as a run, on two threads");
+    same(&stepped(&big, 7, 100, 25, 1), &never, "every 7 steps");
+}

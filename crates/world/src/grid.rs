@@ -11,6 +11,9 @@ use crate::Vec2;
 struct Item {
     pos: Vec2,
     index: u32,
+    /// What orders the items of one cell (the robot's identity where robots are stored in
+    /// another order).
+    key: u32,
 }
 
 /// Items (robots or prey) binned into square cells covering a square around the origin.
@@ -57,11 +60,29 @@ impl Grid {
     }
 
     /// Re-bins items: `pos(i)` is the position of item i for i in 0..n, and `live(i)` says
-    /// whether it is indexed at all.
+    /// whether it is indexed at all. The items of a cell are in index order.
     pub fn rebuild(&mut self, n: usize, pos: impl Fn(usize) -> Vec2, live: impl Fn(usize) -> bool) {
+        self.rebuild_keyed(n, pos, live, |i| i as u32);
+    }
+
+    /// [`Grid::rebuild`], the items of each cell in the order of `key(i)` instead (which
+    /// must differ between items): a query then meets them in that order whatever their
+    /// indices.
+    pub fn rebuild_keyed(
+        &mut self,
+        n: usize,
+        pos: impl Fn(usize) -> Vec2,
+        live: impl Fn(usize) -> bool,
+        key: impl Fn(usize) -> u32,
+    ) {
         self.starts.fill(0);
         self.slot.clear();
         self.slot.resize(n, NO_SLOT);
+        // Keys rising with the index leave every cell's run in key order as it is filled.
+        let mut keys_rise = true;
+        for i in 1..n {
+            keys_rise &= key(i) > key(i - 1);
+        }
         for i in 0..n {
             if live(i) {
                 let c = self.cell_of(pos(i));
@@ -80,10 +101,63 @@ impl Grid {
             let c = self.slot[i];
             if c != NO_SLOT {
                 let s = self.fill[c as usize];
-                self.items[s as usize] = Item { pos: pos(i), index: i as u32 };
+                self.items[s as usize] = Item { pos: pos(i), index: i as u32, key: key(i) };
                 self.fill[c as usize] = s + 1;
                 self.slot[i] = s;
             }
+        }
+        if keys_rise {
+            return;
+        }
+        // Each cell's run is in index order: put it in key order (an insertion sort, as
+        // runs are short), and say where its items went.
+        for c in 0..self.side * self.side {
+            let (a, b) = (self.starts[c] as usize, self.starts[c + 1] as usize);
+            if b - a < 2 {
+                continue;
+            }
+            let run = &mut self.items[a..b];
+            for s in 1..run.len() {
+                let it = run[s];
+                let mut k = s;
+                while k > 0 && run[k - 1].key > it.key {
+                    run[k] = run[k - 1];
+                    k -= 1;
+                }
+                run[k] = it;
+            }
+            for (s, it) in run.iter().enumerate() {
+                self.slot[it.index as usize] = (a + s) as u32;
+            }
+        }
+    }
+
+    /// Where item `i` stands in the grid's order (cell after cell, row by row, each cell's
+    /// items in key order), if it is indexed.
+    #[inline]
+    pub fn place(&self, i: usize) -> Option<usize> {
+        self.slot.get(i).filter(|&&s| s != NO_SLOT).map(|&s| s as usize)
+    }
+
+    /// Renumbers every item to its place in the grid's order, calling `swap(a, b)` for
+    /// each exchange that puts the caller's storage of the items in that order too: the
+    /// item at place k becomes item k. Every item must be indexed (as robots all are).
+    pub fn renumber_in_order(&mut self, mut swap: impl FnMut(usize, usize)) {
+        assert_eq!(self.items.len(), self.slot.len(), "every item is indexed");
+        // Follow each cycle of the permutation: after the exchange, the item at `d`
+        // belongs there.
+        for start in 0..self.slot.len() {
+            loop {
+                let d = self.slot[start] as usize;
+                if d == start {
+                    break;
+                }
+                swap(start, d);
+                self.slot.swap(start, d);
+            }
+        }
+        for (k, it) in self.items.iter_mut().enumerate() {
+            it.index = k as u32;
         }
     }
 
@@ -142,5 +216,43 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn keyed_items_are_met_in_key_order_and_renumbering_stores_them_in_grid_order() {
+        // 300 points, several to a cell, keyed against their index.
+        let pts: Vec<Vec2> = (0..300)
+            .map(|i| Vec2::new(((i * 37) % 101) as f64 * 0.02 - 1.0, ((i * 53) % 97) as f64 * 0.02 - 1.0))
+            .collect();
+        let key = |i: usize| (1000 - i) as u32;
+        let mut g = Grid::new(1.1, 0.25);
+        g.rebuild_keyed(pts.len(), |i| pts[i], |_| true, key);
+        let mut crowded = 0;
+        for q in [Vec2::new(0.0, 0.0), Vec2::new(-0.7, 0.4), Vec2::new(0.5, -0.9)] {
+            let mut met = vec![];
+            g.for_each_near(q, |i, p| {
+                assert_eq!(p, pts[i]);
+                met.push(i);
+            });
+            // The items of each cell come together, in key order.
+            for w in met.windows(2) {
+                if g.cell_of(pts[w[0]]) == g.cell_of(pts[w[1]]) {
+                    assert!(key(w[0]) < key(w[1]), "{w:?}");
+                    crowded += 1;
+                }
+            }
+        }
+        assert!(crowded > 10, "cells hold several items: {crowded}");
+        // Each item's place in the grid's order, then the caller's storage put in it.
+        let order: Vec<usize> = (0..pts.len()).map(|i| g.place(i).unwrap()).collect();
+        let mut stored: Vec<usize> = (0..pts.len()).collect();
+        g.renumber_in_order(|a, b| stored.swap(a, b));
+        for (i, &place) in order.iter().enumerate() {
+            assert_eq!(stored[place], i, "item {i} is stored at its place");
+            assert_eq!(g.place(place), Some(place), "and renumbered to it");
+        }
+        let mut seen = vec![];
+        g.for_each_near(Vec2::new(0.0, 0.0), |i, p| seen.push((i, p)));
+        assert!(seen.iter().all(|&(i, p)| pts[stored[i]] == p));
     }
 }

@@ -5,6 +5,13 @@
 //! readings the controllers will see. Robots move one after another in index order; each
 //! move is swept against the wall and every nearby body and stops at first contact, so
 //! bodies never interpenetrate.
+//!
+//! A large colony's bodies are stored in space order (docs/model.md §7.19): every few
+//! seconds they are re-sorted by the cell of the robot grid they stand in, so that robots
+//! sensed or touched together lie together in memory. A robot's index (its identity, in
+//! every input and output) and its *slot* (where its body is stored) then differ. Nothing
+//! observable depends on the slots: robots still move in index order, and a grid cell's
+//! robots are met in index order by every query.
 
 use crate::geometry::{sweep_circle, sweep_inside};
 use crate::grid::Grid;
@@ -114,7 +121,29 @@ pub struct World {
     retrieved: u32,
     first_grasp_s: Option<f64>,
     threads: Threads,
+    /// Steps between re-sorts of the bodies into space order (0: never).
+    resort_every: u64,
+    /// Where the bodies are stored, once they have been re-sorted (until then each robot's
+    /// slot is its index).
+    order: Option<Order>,
 }
+
+/// Robots stored apart from index order: the robot in each slot, the slot of each robot,
+/// and each slot's readings before they go back into index order.
+#[derive(Clone, Debug)]
+struct Order {
+    index_of: Vec<u32>,
+    slot_of: Vec<u32>,
+    sensed: Vec<Readings>,
+}
+
+/// The fewest robots whose bodies are re-sorted into space order: below, they all fit in
+/// the processor's caches anyway.
+pub const RESORT_FROM: usize = 4096;
+/// Steps between re-sorts (5 s): robots move a few grid cells at most in that time, so
+/// their storage stays mostly in space order in between (re-sorting every second measured
+/// no faster).
+pub const RESORT_EVERY: u64 = 50;
 
 /// What sensing and contact detection read of the world, borrowed apart from the bodies so
 /// that each robot's phase can change its own body on any thread.
@@ -183,6 +212,8 @@ impl World {
             retrieved: 0,
             first_grasp_s: None,
             threads: Threads::default(),
+            resort_every: if robots.len() >= RESORT_FROM { RESORT_EVERY } else { 0 },
+            order: None,
         };
         w.rebuild_grids();
         w.arrive(0);
@@ -196,6 +227,21 @@ impl World {
     /// results are the same bits on any number of threads.
     pub fn set_threads(&mut self, threads: Threads) {
         self.threads = threads;
+    }
+
+    /// Re-sorts the bodies into space order every `steps` steps (0: never); by default
+    /// every [`RESORT_EVERY`] steps from [`RESORT_FROM`] robots. No output depends on it.
+    pub fn set_resort_every(&mut self, steps: u64) {
+        self.resort_every = steps;
+    }
+
+    /// Where robot `i`'s body is stored.
+    #[inline]
+    fn slot(&self, i: usize) -> usize {
+        match &self.order {
+            Some(o) => o.slot_of[i] as usize,
+            None => i,
+        }
     }
 
     /// The parameters.
@@ -220,6 +266,7 @@ impl World {
 
     /// The observable state of robot `i`.
     pub fn robot(&self, i: usize) -> RobotView {
+        let i = self.slot(i);
         let b = &self.robots[i];
         RobotView {
             pos: self.pos[i],
@@ -234,7 +281,7 @@ impl World {
 
     /// The traits of robot `i`.
     pub fn traits(&self, i: usize) -> &Traits {
-        &self.robots[i].traits
+        &self.robots[self.slot(i)].traits
     }
 
     /// Every prey in the arena.
@@ -294,12 +341,34 @@ impl World {
             self.place_pending();
         }
         self.rebuild_grids();
-        for (b, c) in self.robots.iter_mut().zip(commands) {
-            b.command = *c;
+        if self.resort_every > 0 && (self.steps - 1).is_multiple_of(self.resort_every) {
+            self.resort();
         }
-        for i in 0..self.robots.len() {
-            self.actuate_gripper(i);
-            self.move_robot(i);
+        match &self.order {
+            None => {
+                for (b, c) in self.robots.iter_mut().zip(commands) {
+                    b.command = *c;
+                }
+                for i in 0..self.robots.len() {
+                    self.actuate_gripper(i);
+                    self.move_robot(i);
+                }
+            }
+            Some(_) => {
+                // In index order, each through its slot (a move reads no other robot's
+                // command, so each is given just before it moves).
+                for (id, c) in commands.iter().enumerate() {
+                    let i = self.slot(id);
+                    // The robots move in index order, their bodies scattered in memory:
+                    // ask for the bodies a few moves ahead while this one moves.
+                    if let Some(&ahead) = self.order.as_ref().and_then(|o| o.slot_of.get(id + 8)) {
+                        self.prefetch(ahead as usize);
+                    }
+                    self.robots[i].command = *c;
+                    self.actuate_gripper(i);
+                    self.move_robot(i);
+                }
+            }
         }
         self.remove_retrieved();
         self.update_contacts();
@@ -308,8 +377,69 @@ impl World {
     /// The readings every robot's sensors give now, one per robot.
     pub fn sense(&mut self, out: &mut [Readings]) {
         debug_assert_eq!(out.len(), self.robots.len());
-        let (env, robots, threads) = self.split();
-        threads.for_each2(robots, out, |i, b, out| *out = env.sense_one(i, b));
+        let mut order = self.order.take();
+        {
+            let (env, robots, threads) = self.split();
+            match &mut order {
+                None => threads.for_each2(robots, out, |i, b, out| *out = env.sense_one(i, b)),
+                Some(o) => {
+                    threads.for_each2(robots, &mut o.sensed, |i, b, out| *out = env.sense_one(i, b));
+                    let (sensed, slot_of) = (&o.sensed, &o.slot_of);
+                    threads.for_each(out, |id, out| *out = sensed[slot_of[id] as usize]);
+                }
+            }
+        }
+        self.order = order;
+    }
+
+    /// Asks the processor to fetch the body, position and heading in `slot` into its cache
+    /// (a hint only: it changes no value).
+    #[inline]
+    fn prefetch(&self, slot: usize) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let body = (&self.robots[slot]) as *const Body as *const i8;
+            let lines = std::mem::size_of::<Body>().div_ceil(64);
+            // SAFETY: a prefetch is a hint: it never faults, whatever the address, and
+            // neither reads into nor writes any value the program sees.
+            unsafe {
+                for k in 0..lines {
+                    _mm_prefetch(body.wrapping_add(64 * k), _MM_HINT_T0);
+                }
+                _mm_prefetch((&self.pos[slot]) as *const Vec2 as *const i8, _MM_HINT_T0);
+                _mm_prefetch((&self.dir[slot]) as *const Vec2 as *const i8, _MM_HINT_T0);
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = slot;
+    }
+
+    /// Stores the bodies in the robot grid's order, cell after cell and by index within a
+    /// cell, just after the grid is rebuilt: a robot's slot becomes its place in the grid.
+    fn resort(&mut self) {
+        let n = self.robots.len();
+        let grid = &self.robot_grid;
+        for q in self.prey.iter_mut() {
+            for h in &mut q.holders[..q.n_holders as usize] {
+                *h = grid.place(*h).expect("every robot is in the grid");
+            }
+        }
+        let order = self.order.get_or_insert_with(|| Order {
+            index_of: (0..n as u32).collect(),
+            slot_of: vec![0; n],
+            sensed: vec![Readings::default(); n],
+        });
+        let (robots, pos, dir, index_of) = (&mut self.robots, &mut self.pos, &mut self.dir, &mut order.index_of);
+        self.robot_grid.renumber_in_order(|a, b| {
+            robots.swap(a, b);
+            pos.swap(a, b);
+            dir.swap(a, b);
+            index_of.swap(a, b);
+        });
+        for (slot, &id) in order.index_of.iter().enumerate() {
+            order.slot_of[id as usize] = slot as u32;
+        }
     }
 
     /// The world apart from its bodies, the bodies, and the threads to step them on.
@@ -394,7 +524,11 @@ impl World {
 
     fn rebuild_grids(&mut self) {
         let pos = &self.pos;
-        self.robot_grid.rebuild(pos.len(), |i| pos[i], |_| true);
+        match &self.order {
+            None => self.robot_grid.rebuild(pos.len(), |i| pos[i], |_| true),
+            // A cell's robots in index order, as queries would meet them unsorted.
+            Some(o) => self.robot_grid.rebuild_keyed(pos.len(), |i| pos[i], |_| true, |i| o.index_of[i]),
+        }
         let prey = &self.prey;
         self.prey_grid.rebuild(prey.len(), |i| prey[i].pos, |i| prey[i].alive);
     }
