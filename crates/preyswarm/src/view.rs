@@ -177,11 +177,10 @@ impl Live {
         } else {
             (Value::Null, Value::Null)
         };
-        let robots: Vec<Value> = self
-            .sim
-            .controllers
+        // A large colony is in the heat map, not robot by robot.
+        let drawn = if large { &[][..] } else { &self.sim.controllers[..] };
+        let robots: Vec<Value> = drawn
             .iter()
-            .take(if large { 0 } else { count })
             .enumerate()
             .map(|(i, c)| {
                 let v = w.robot(i);
@@ -198,7 +197,7 @@ impl Live {
             .collect();
         let prey: Vec<[f64; 2]> = w
             .prey()
-            .take(if large { 0 } else { usize::MAX })
+            .filter(|_| !large)
             .map(|q| [(q.pos.x * 1e4).round() / 1e4, (q.pos.y * 1e4).round() / 1e4])
             .collect();
         json!({
