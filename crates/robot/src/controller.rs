@@ -262,7 +262,9 @@ impl ControllerParams {
     }
 }
 
-/// Durations in control cycles, derived once from [`ControllerParams`].
+/// What the control program reads of [`ControllerParams`] as it runs, derived once: the
+/// durations in control cycles and the few other values. The parameters themselves are
+/// not kept (a large colony holds a million controllers).
 #[derive(Clone, Copy, Debug)]
 struct Timing {
     t_l: u32,
@@ -275,7 +277,11 @@ struct Timing {
     exit_period: u32,
     scan_timeout: u32,
     centre: u32,
+    lost_cycles: u32,
+    wedged_turn: bool,
     p_switch: f64,
+    nest_hysteresis: f64,
+    nest_rise: f64,
 }
 
 impl Timing {
@@ -292,7 +298,11 @@ impl Timing {
             exit_period: cycles(p.exit_period),
             scan_timeout: cycles(p.nest_scan_timeout),
             centre: cycles(p.centre_time),
+            lost_cycles: p.lost_cycles,
+            wedged_turn: p.wedged_turn,
             p_switch: p.switch_probability(),
+            nest_hysteresis: p.nest_hysteresis,
+            nest_rise: p.nest_rise,
         }
     }
 }
@@ -339,7 +349,6 @@ enum Nest {
 /// One MindS-bot's control program.
 #[derive(Clone, Debug)]
 pub struct Controller<R: LeavingRule = Rule, L: LogBuffer = DefaultLog> {
-    params: ControllerParams,
     timing: Timing,
     thresholds: Thresholds,
     rule: R,
@@ -380,7 +389,6 @@ impl<R: LeavingRule, L: LogBuffer> Controller<R, L> {
     /// `params.log_capacity` says.
     pub fn with_buffer(params: ControllerParams, thresholds: Thresholds, rule: R, seed: u64) -> Controller<R, L> {
         let mut c = Controller {
-            params,
             timing: Timing::new(&params),
             thresholds,
             rule,
@@ -443,9 +451,9 @@ impl<R: LeavingRule, L: LogBuffer> Controller<R, L> {
         &self.thresholds
     }
 
-    /// The parameters.
-    pub fn params(&self) -> &ControllerParams {
-        &self.params
+    /// T_L, the longest search, in control cycles.
+    pub fn t_l_cycles(&self) -> u32 {
+        self.timing.t_l
     }
 
     /// Control cycles run since the start of the experiment.
@@ -543,7 +551,7 @@ impl<R: LeavingRule, L: LogBuffer> Controller<R, L> {
     /// have_prey, debounced when it goes false: the gripper is recorded closed and the
     /// prey has not been missing from it for `lost_cycles` readings in a row.
     fn holding(&self) -> bool {
-        self.gripper_closed && self.not_in_gripper < self.params.lost_cycles
+        self.gripper_closed && self.not_in_gripper < self.timing.lost_cycles
     }
 
     fn coin(&mut self) -> bool {
@@ -732,7 +740,7 @@ impl<R: LeavingRule, L: LogBuffer> Controller<R, L> {
             // ever; after `avoid_phase` of it, it turns on the spot to free one bumper.
             if !matches!(self.avoid, Avoid::Turn { .. }) {
                 self.both_pressed += 1;
-                if !(self.params.wedged_turn && self.both_pressed > self.timing.avoid) {
+                if !(self.timing.wedged_turn && self.both_pressed > self.timing.avoid) {
                     self.avoid = Avoid::Idle;
                     return Command::STOP;
                 }
@@ -860,7 +868,7 @@ impl<R: LeavingRule, L: LogBuffer> Controller<R, L> {
             Explore::Approach { misses, best } => {
                 self.behaviour = Behaviour::GotoPrey;
                 let misses = if p.prey_near { 0 } else { misses + 1 };
-                if misses >= self.params.lost_cycles {
+                if misses >= self.timing.lost_cycles {
                     self.explore = self.new_search_near();
                     return self.explore(p, r);
                 }
@@ -895,14 +903,14 @@ impl<R: LeavingRule, L: LogBuffer> Controller<R, L> {
     fn search_nest(&mut self) -> Command {
         self.behaviour = Behaviour::SearchNest;
         let s = self.smoothed_back();
-        let h = self.params.nest_hysteresis;
+        let h = self.timing.nest_hysteresis;
         match self.nest {
             Nest::Scan { left, mut min, mut peak, mut rose, cycles } => {
                 if !rose {
                     min = min.min(s);
                     // A rise counts only if it is more than noise: the light's own swing
                     // as the back turns towards it is far larger.
-                    if s >= min + (self.params.nest_rise * min).max(3.0 * h) {
+                    if s >= min + (self.timing.nest_rise * min).max(3.0 * h) {
                         rose = true;
                         peak = s;
                     }

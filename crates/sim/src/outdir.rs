@@ -132,6 +132,20 @@ impl Staging {
         build(&self.tmp, files)
     }
 
+    /// Writes the file `name` of the unfinished directory through `write`, buffered, and
+    /// syncs it: for a file too large to be built in memory first.
+    pub fn stream(
+        &self,
+        name: &str,
+        write: &mut dyn FnMut(&mut dyn std::io::Write) -> std::io::Result<()>,
+    ) -> Result<(), OutDirError> {
+        let full = self.tmp.join(name);
+        let io = |e| OutDirError::Io(full.clone(), e);
+        let mut out = std::io::BufWriter::with_capacity(1 << 20, std::fs::File::create(&full).map_err(io)?);
+        write(&mut out).map_err(io)?;
+        out.into_inner().map_err(|e| io(e.into_error()))?.sync_all().map_err(io)
+    }
+
     /// Swaps the complete directory into place; what was there is removed.
     pub fn commit(self) -> Result<(), OutDirError> {
         swap_into_place(&self.tmp, &self.target).map_err(|e| OutDirError::Io(self.target.clone(), e))

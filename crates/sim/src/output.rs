@@ -10,6 +10,7 @@ use crate::run::RunResult;
 use crate::timeseries::timeseries_csvs;
 use preyswarm_robot::CYCLES_PER_S;
 use serde_json::json;
+use std::io::Write;
 use std::path::Path;
 
 /// The files of a run directory, in the order they are written.
@@ -18,19 +19,34 @@ pub const RUN_FILES: [&str; 5] =
 
 /// `events.csv`: one row per logged event.
 pub fn events_csv(result: &RunResult) -> String {
-    let mut w = crate::timeseries::csv_writer(Vec::new());
-    let _ = w.write_record(["time_s", "robot", "event"]);
+    let mut bytes = Vec::new();
+    write_events_csv(result, &mut bytes).expect("writing to memory cannot fail");
+    String::from_utf8(bytes).expect("every field is UTF-8")
+}
+
+/// Writes `events.csv` ([`events_csv`]) to `out` row by row, so that a large colony's
+/// events need not be held as text.
+pub fn write_events_csv(result: &RunResult, out: &mut dyn Write) -> std::io::Result<()> {
+    let mut w = crate::timeseries::csv_writer(out);
+    w.write_record(["time_s", "robot", "event"])?;
     for e in result.events() {
         // Times are whole control cycles, tenths of a second: written exactly.
         let (whole, tenth) = (e.cycle / CYCLES_PER_S, e.cycle % CYCLES_PER_S);
         let time = format!("{whole}.{tenth}");
-        let _ = w.write_record([time.as_str(), &result.robots[e.robot].name, e.kind.name()]);
+        w.write_record([time.as_str(), &result.robots[e.robot].name, e.kind.name()])?;
     }
-    crate::timeseries::csv_text(w)
+    w.flush()
 }
 
 /// `summary.json`: totals and per-robot results.
 pub fn summary_json(result: &RunResult) -> serde_json::Value {
+    let mut summary = totals_json(result);
+    summary["robots"] = json!(result.robots);
+    summary
+}
+
+/// `summary.json` without its `robots`.
+fn totals_json(result: &RunResult) -> serde_json::Value {
     json!({
         "seed": result.seed,
         "duration_s": result.duration_s,
@@ -46,8 +62,51 @@ pub fn summary_json(result: &RunResult) -> serde_json::Value {
         "active_s": preyswarm_robot::seconds(result.activity.active),
         "blocked_s": preyswarm_robot::seconds(result.activity.blocked),
         "circling_s": preyswarm_robot::seconds(result.activity.circling),
-        "robots": result.robots,
     })
+}
+
+/// Writes `summary.json` (the bytes [`summary_json`] pretty-printed gives) to `out`, one
+/// robot's record at a time: a million robots' records are never one JSON tree in memory.
+pub fn write_summary_json(result: &RunResult, out: &mut dyn Write) -> std::io::Result<()> {
+    /// The totals with `robots` among them, in the key order of a JSON object (sorted).
+    struct Summary<'a>(serde_json::Map<String, serde_json::Value>, &'a [crate::run::RobotRecord]);
+    /// A robot's record, made a JSON value as it is written (so that its keys sort as they
+    /// do in [`summary_json`]).
+    struct Robot<'a>(&'a crate::run::RobotRecord);
+    impl serde::Serialize for Robot<'_> {
+        fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            use serde::ser::Error as _;
+            serde::Serialize::serialize(&serde_json::to_value(self.0).map_err(S::Error::custom)?, s)
+        }
+    }
+    struct Robots<'a>(&'a [crate::run::RobotRecord]);
+    impl serde::Serialize for Robots<'_> {
+        fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            s.collect_seq(self.0.iter().map(Robot))
+        }
+    }
+    impl serde::Serialize for Summary<'_> {
+        fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            use serde::ser::SerializeMap as _;
+            let mut map = s.serialize_map(Some(self.0.len() + 1))?;
+            let mut robots = Some(Robots(self.1));
+            for (k, v) in &self.0 {
+                if k.as_str() > "robots"
+                    && let Some(r) = robots.take()
+                {
+                    map.serialize_entry("robots", &r)?;
+                }
+                map.serialize_entry(k, v)?;
+            }
+            if let Some(r) = robots {
+                map.serialize_entry("robots", &r)?;
+            }
+            map.end()
+        }
+    }
+    let serde_json::Value::Object(totals) = totals_json(result) else { unreachable!("json! made an object") };
+    serde_json::to_writer_pretty(&mut *out, &Summary(totals, &result.robots))?;
+    out.write_all(b"\n")
 }
 
 /// The FNV-1a hash of `bytes` (64 bits): a short, stable name for a configuration or a
@@ -96,27 +155,23 @@ pub fn write_run(dir: &Path, existing: Existing<'_>, loaded: &Loaded, result: &R
     // Rows made without the per-robot series carry no P_l: no robot gets a column.
     let per_robot = result.timeseries.first().is_none_or(|r| r.p_leave.len() == result.robots.len());
     let names = result.robots.iter().take_while(|_| per_robot).map(|r| r.name.as_str());
-    let files = run_files(loaded, result, Some(timeseries_csvs(&result.timeseries, names)));
-    write_files(dir, existing, files.iter().map(|(n, b)| (*n, b.as_slice())))
+    let (wide, long) = timeseries_csvs(&result.timeseries, names);
+    let staging = crate::outdir::Staging::begin(dir, existing)?;
+    staging.write([(RUN_FILES[1], wide.as_bytes()), (RUN_FILES[2], long.as_bytes())])?;
+    finish_run(staging, loaded, result)
 }
 
-/// The files of a run directory, in writing order: `events.csv`, `timeseries.csv` and
-/// `robot_timeseries.csv` (if given: [`run_into`] streams them itself), `summary.json`,
-/// `manifest.json`, and `trajectory.bin` when the run was recorded.
-fn run_files(
-    loaded: &Loaded,
-    result: &RunResult,
-    timeseries: Option<(String, String)>,
-) -> Vec<(&'static str, Vec<u8>)> {
-    let mut files = vec![(RUN_FILES[0], events_csv(result).into_bytes())];
-    if let Some((wide, long)) = timeseries {
-        files.push((RUN_FILES[1], wide.into_bytes()));
-        files.push((RUN_FILES[2], long.into_bytes()));
+/// Writes the rest of a run directory whose time series are in place: `events.csv` and
+/// `summary.json` streamed from the result, `trajectory.bin` when the run was recorded,
+/// `manifest.json` last; then swaps it into place.
+fn finish_run(staging: crate::outdir::Staging, loaded: &Loaded, result: &RunResult) -> Result<(), OutDirError> {
+    staging.stream(RUN_FILES[0], &mut |w| write_events_csv(result, w))?;
+    staging.stream(RUN_FILES[3], &mut |w| write_summary_json(result, w))?;
+    if let Some(t) = &result.trajectory {
+        staging.write([("trajectory.bin", t.as_slice())])?;
     }
-    files.push((RUN_FILES[3], pretty(&summary_json(result))));
-    files.push((RUN_FILES[4], pretty(&manifest_json(loaded, result.seed))));
-    files.extend(result.trajectory.clone().map(|t| ("trajectory.bin", t)));
-    files
+    staging.write([(RUN_FILES[4], pretty(&manifest_json(loaded, result.seed)).as_slice())])?;
+    staging.commit()
 }
 
 /// Why [`run_into`] failed: the run itself, or its directory.
@@ -210,9 +265,7 @@ pub fn run_into(
         w.into_inner().map_err(|e| e.into_error()).and_then(|f| f.sync_all()).map_err(io(p))?;
     }
     std::fs::remove_file(&scratch).map_err(io(&scratch))?;
-    let files = run_files(loaded, &result, None);
-    staging.write(files.iter().map(|(n, b)| (*n, b.as_slice()))).map_err(RunIntoError::Out)?;
-    staging.commit().map_err(RunIntoError::Out)?;
+    finish_run(staging, loaded, &result).map_err(RunIntoError::Out)?;
     Ok(result)
 }
 

@@ -13,7 +13,7 @@ use crate::uplink::{Channel, upload};
 use preyswarm_robot::Controller;
 use preyswarm_robot::leaving::{LeavingRule, reached_p_min, replay};
 use preyswarm_robot::uplink::{Outcome, UploadHeader};
-use preyswarm_robot::{CYCLES_PER_S, Event, EventKind, Thresholds, cycles, seconds};
+use preyswarm_robot::{CYCLES_PER_S, Event, EventKind, Thresholds, seconds};
 use preyswarm_world::rng::{Stream, stream};
 use preyswarm_world::{Traits, World};
 use serde::Serialize;
@@ -370,7 +370,7 @@ fn robot_record(c: &Controller, member: u32, i: usize, world: &World, config: &C
         name: robot_name(member),
         pool_id: member,
         final_p_leave: c.leaving_probability(),
-        reached_p_min_s: reached_p_min(&replay(rule.build(), c.log(), cycles(c.params().t_l)), rule.p_min)
+        reached_p_min_s: reached_p_min(&replay(rule.build(), c.log(), c.t_l_cycles()), rule.p_min)
             .map(|c| seconds(c as u64)),
         exits: count(EventKind::Exit),
         retrievals: count(EventKind::Retrieval),

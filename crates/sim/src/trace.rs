@@ -71,7 +71,7 @@ pub fn record(config: &Checked, seed: u64, robot: usize) -> Result<Recorded, Tra
         controller_seed: stream_seed(seed, Stream::Controller, i as u64),
         start_searching: config.colony.start == Start::Search,
         cycles,
-        controller: *c.params(),
+        controller: config.controller,
         leaving: config.leaving,
         thresholds: *c.thresholds(),
     };

@@ -319,6 +319,29 @@ fn a_lost_log_is_named_and_left_out_of_the_analysis() {
 }
 
 #[test]
+fn summary_and_events_written_a_record_at_a_time_are_the_files_built_whole() {
+    // Lost logs (no counts, an upload's lost reason), a log that overflowed, and whole ones.
+    let sets: Vec<String> =
+        ["uplink.loss=0.1", "uplink.tries=2", "controller.log_capacity=10"].into_iter().map(String::from).collect();
+    let l = Loaded::preset("thesis-efficiency", &sets).unwrap();
+    let r = run(&l.config, 5, RunOptions::default()).unwrap();
+    assert!(!r.logs_lost().is_empty() && r.robots.iter().any(|x| x.log_dropped > 0));
+    let mut streamed = Vec::new();
+    output::write_summary_json(&r, &mut streamed).unwrap();
+    let whole = serde_json::to_string_pretty(&output::summary_json(&r)).unwrap() + "\n";
+    assert_eq!(String::from_utf8(streamed).unwrap(), whole);
+    let mut streamed = Vec::new();
+    output::write_events_csv(&r, &mut streamed).unwrap();
+    let mut rows = String::from("time_s,robot,event\n");
+    for e in r.events() {
+        let t = e.cycle as f64 / 10.0;
+        rows += &format!("{t:.1},{},{}\n", r.robots[e.robot].name, e.kind.name());
+    }
+    assert!(rows.lines().count() > 5);
+    assert_eq!(String::from_utf8(streamed).unwrap(), rows);
+}
+
+#[test]
 fn packets_never_exceed_eight_bytes() {
     let log: Vec<Event> = (0..50).map(|i| Event { cycle: u32::MAX - 50 + i, kind: EventKind::Retrieval }).collect();
     let s = Sender::new(&header(u32::MAX), &log, 1000, 10);

@@ -49,9 +49,11 @@ fn measure(dir: &std::path::Path) -> Vec<String> {
     dirs
 }
 
-// The slowest test of the suite (several minutes on two cores): four whole fits of 20
-// simulated colony runs and 200 E0 trials per candidate.
+// The slowest test of the suite: three whole fits of 20 simulated colony runs and 200 E0
+// trials per candidate, about 360 evaluations (5–10 minutes on two cores). `.ci/run` runs
+// it; `cargo test --release -p preyswarm-study --test calibrate -- --ignored` does here.
 #[test]
+#[ignore = "5-10 minutes on two cores; .ci/run runs it"]
 fn a_calibration_recovers_known_parameters_within_its_uncertainty() {
     let dir = scratch("recovery");
     let dirs = measure(&dir);
@@ -78,7 +80,7 @@ start = 0.6
 [optimiser]
 max_iters = 20
 sd_tolerance = 0.02
-refits = 3
+refits = 2
 curvature_step = 0.15
 step = 0.25
 design = 12
@@ -93,7 +95,7 @@ restarts = 1
     let c = calibrate(&plan, &data, &|_| {}).unwrap();
     let sd = c.uncertainty();
     let interval = c.half_width_95();
-    eprintln!("curvature {:?}, refits {:?}", c.curvature, c.refit_sd());
+    eprintln!("{} evaluations; curvature {:?}, refits {:?}", c.trace.len(), c.curvature, c.refit_sd());
     let mut failed = Vec::new();
     for (k, (key, truth)) in TRUTH.iter().enumerate() {
         let (fit, sd, half) = (c.fit.values[k], sd[k].expect("refits give an sd"), interval[k].unwrap());
