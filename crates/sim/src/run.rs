@@ -14,8 +14,8 @@ use preyswarm_robot::Controller;
 use preyswarm_robot::leaving::{LeavingRule, reached_p_min, replay};
 use preyswarm_robot::uplink::{Outcome, UploadHeader};
 use preyswarm_robot::{CYCLES_PER_S, Event, EventKind, Thresholds, seconds};
+use preyswarm_world::Traits;
 use preyswarm_world::rng::{Stream, stream};
-use preyswarm_world::{Traits, World};
 use serde::Serialize;
 
 /// What to record besides the event logs.
@@ -302,6 +302,12 @@ pub(crate) fn gather(
     let end = cycle as u32;
     let threads = sim.threads().clone();
     let (world, mut controllers, members, activity) = sim.into_parts();
+    // What the records need of the world is taken out of it, and the world (bodies, grids,
+    // prey) freed before the records are made.
+    let bodies: Vec<(f64, Traits)> =
+        (0..controllers.len()).map(|i| (world.robot(i).distance, *world.traits(i))).collect();
+    let prey = (world.prey_appeared(), world.prey_retrieved(), world.prey_vanished(), world.first_grasp_s());
+    drop(world);
     // The logs reach the base, a chunk of robots at a time from the last, on the run's
     // threads (each upload has its own channel stream): each chunk's controllers are freed
     // once its records are made, and their storage shrinks, so that a large colony's
@@ -312,7 +318,7 @@ pub(crate) fn gather(
         let chunk = &controllers[from..];
         let records = threads.map(chunk.len(), |k| {
             let i = from + k;
-            robot_record(&chunk[k], members[i], i, &world, config, seed)
+            robot_record(&chunk[k], members[i], i, bodies[i], config, seed)
         });
         chunks.push(records);
         controllers.truncate(from);
@@ -328,10 +334,10 @@ pub(crate) fn gather(
         timeseries: Vec::new(),
         duty_time_s: 0.0,
         robots,
-        prey_appeared: world.prey_appeared(),
-        prey_retrieved: world.prey_retrieved(),
-        prey_vanished: world.prey_vanished(),
-        first_grasp_s: world.first_grasp_s(),
+        prey_appeared: prey.0,
+        prey_retrieved: prey.1,
+        prey_vanished: prey.2,
+        first_grasp_s: prey.3,
         robot_cycles,
         activity,
         trajectory,
@@ -342,7 +348,15 @@ pub(crate) fn gather(
 
 /// Robot `i`'s record at the end of a run: its log uploaded (or taken directly, with the
 /// link switched off), what arrived counted. Its duty time is filled in later.
-fn robot_record(c: &Controller, member: u32, i: usize, world: &World, config: &Checked, seed: u64) -> RobotRecord {
+/// `body` is the distance its tracks drove, in metres, and its traits.
+fn robot_record(
+    c: &Controller,
+    member: u32,
+    i: usize,
+    body: (f64, Traits),
+    config: &Checked,
+    seed: u64,
+) -> RobotRecord {
     let (log, header, upload_summary) = if config.uplink.enabled {
         let header = c.upload_header(member);
         let mut channel = Channel::new(config.uplink, stream(seed, Stream::Uplink, i as u64));
@@ -378,9 +392,9 @@ fn robot_record(c: &Controller, member: u32, i: usize, world: &World, config: &C
         duty_time_s: None,
         upload: upload_summary,
         log_dropped: c.log_dropped(),
-        distance_m: world.robot(i).distance,
+        distance_m: body.0,
         final_state: c.state().name(),
-        traits: *world.traits(i),
+        traits: body.1,
         thresholds: *c.thresholds(),
         log,
         header,
