@@ -305,3 +305,20 @@ fn every_rule_s_p_l_replays_from_the_log_that_reached_the_base() {
         }
     }
 }
+
+#[test]
+fn each_robots_record_carries_its_own_traits_and_distance_driven() {
+    // 40 robots, so that a record given another robot's body would show.
+    let c = config(&["colony.robots=40", "run.duration=300.0"]);
+    let r = run(&c, 7, RunOptions { timeseries: false, ..RunOptions::default() }).unwrap();
+    let mut sim = Sim::new(&c, 7).unwrap();
+    for _ in 0..3000 {
+        sim.step();
+    }
+    let distances: Vec<f64> = (0..40).map(|i| sim.world.robot(i).distance).collect();
+    assert!(distances.iter().any(|&d| d != distances[0]), "the robots drove different distances");
+    for (i, rec) in r.robots.iter().enumerate() {
+        assert_eq!(rec.traits, c.traits.draw(c.colony.pool_seed, rec.pool_id), "{}", rec.name);
+        assert_eq!(rec.distance_m, distances[i], "{}", rec.name);
+    }
+}
