@@ -196,8 +196,7 @@ impl Base {
         let mut w = csv_writer(Vec::new());
         let _ = w.write_record(["time_s", "robot", "event"]);
         for (cycle, name, kind) in &rows {
-            let time = format!("{}.{}", cycle / CYCLES_PER_S, cycle % CYCLES_PER_S);
-            let _ = w.write_record([time.as_str(), name, kind]);
+            let _ = w.write_record([crate::output::event_time(*cycle).as_str(), name, kind]);
         }
         let summary = json!({
             "duration_s": duration_cycles as f64 / CYCLES_PER_S as f64,

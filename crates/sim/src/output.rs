@@ -30,12 +30,15 @@ pub fn write_events_csv(result: &RunResult, out: &mut dyn Write) -> std::io::Res
     let mut w = crate::timeseries::csv_writer(out);
     w.write_record(["time_s", "robot", "event"])?;
     for e in result.events() {
-        // Times are whole control cycles, tenths of a second: written exactly.
-        let (whole, tenth) = (e.cycle / CYCLES_PER_S, e.cycle % CYCLES_PER_S);
-        let time = format!("{whole}.{tenth}");
-        w.write_record([time.as_str(), &result.robots[e.robot].name, e.kind.name()])?;
+        w.write_record([event_time(e.cycle).as_str(), &result.robots[e.robot].name, e.kind.name()])?;
     }
     w.flush()
+}
+
+/// An event's `time_s` in `events.csv`: whole control cycles are tenths of a second, so the
+/// time is written exactly.
+pub(crate) fn event_time(cycle: u32) -> String {
+    format!("{}.{}", cycle / CYCLES_PER_S, cycle % CYCLES_PER_S)
 }
 
 /// `summary.json`: totals and per-robot results.

@@ -51,7 +51,7 @@ fn measure(dir: &std::path::Path) -> Vec<String> {
 
 // The slowest test of the suite: three whole fits of 20 simulated colony runs and 200 E0
 // trials per candidate, about 360 evaluations (5–10 minutes on two cores). `.ci/run` runs
-// it; `cargo test --release -p preyswarm-study --test calibrate -- --ignored` does here.
+// it; `cargo test --release --workspace --test calibrate -- --ignored` does here.
 #[test]
 #[ignore = "5-10 minutes on two cores; .ci/run runs it"]
 fn a_calibration_recovers_known_parameters_within_its_uncertainty() {
