@@ -14,11 +14,15 @@ fn main() {
     let commit = git(&["rev-parse", "HEAD"]);
     // Rebuild when the checked-out commit changes: HEAD moves on a checkout, the branch's
     // ref (loose, or packed) on a commit.
+    // Only files that exist: cargo takes a missing one as changed, and would run this script
+    // and rebuild everything above it on every build of a checkout without packed refs.
     if let Some(dir) = git(&["rev-parse", "--absolute-git-dir"]) {
-        println!("cargo:rerun-if-changed={dir}/HEAD");
-        println!("cargo:rerun-if-changed={dir}/packed-refs");
-        if let Some(r) = git(&["symbolic-ref", "-q", "HEAD"]) {
-            println!("cargo:rerun-if-changed={dir}/{r}");
+        let branch = git(&["symbolic-ref", "-q", "HEAD"]);
+        for file in ["HEAD", "packed-refs"].into_iter().chain(branch.as_deref()) {
+            let path = std::path::Path::new(&dir).join(file);
+            if path.exists() {
+                println!("cargo:rerun-if-changed={}", path.display());
+            }
         }
     }
     println!("cargo:rerun-if-changed=build.rs");
