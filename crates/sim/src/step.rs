@@ -205,22 +205,21 @@ impl Sim {
             Thresholds::calibrate(&samples, &config.controller.calibration)
                 .map_err(|cause| RunError::Calibration { robot: robot_name(members[i]), cause })
         })?;
-        let mut controllers = Vec::with_capacity(bodies.len());
-        for (i, thresholds) in thresholds.into_iter().enumerate() {
+        let controllers = threads.map(bodies.len(), |i| {
             let mut c = Controller::new(
                 config.controller,
-                thresholds,
+                thresholds[i],
                 config.leaving.build(),
                 stream_seed(seed, Stream::Controller, i as u64),
             );
             if config.colony.start == Start::Search {
                 c.start_searching();
             }
-            controllers.push(c);
-        }
+            c
+        });
+        drop(thresholds);
         let controllers_listen = controllers.iter().any(|c| c.rule().uses_cues());
-        let mut world = World::new(wp, bodies, schedule, seed);
-        world.set_threads(threads.clone());
+        let mut world = World::on_threads(wp, bodies, schedule, seed, threads.clone());
         let mut readings = vec![Readings::default(); bodies.len()];
         world.sense(&mut readings);
         let mut sim = Sim {

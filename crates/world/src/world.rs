@@ -168,6 +168,18 @@ impl World {
     /// A world with robots of the given traits at the given poses (position, heading), the
     /// prey of `schedule`, and noise streams from `seed`.
     pub fn new(p: WorldParams, robots: &[(Traits, Vec2, f64)], schedule: PreySchedule, seed: u64) -> World {
+        World::on_threads(p, robots, schedule, seed, Threads::default())
+    }
+
+    /// As [`World::new`], building the bodies and their first contacts on `threads`, on
+    /// which its steps will run too ([`World::set_threads`]): the same world on any number.
+    pub fn on_threads(
+        p: WorldParams,
+        robots: &[(Traits, Vec2, f64)],
+        schedule: PreySchedule,
+        seed: u64,
+        threads: Threads,
+    ) -> World {
         // A query returns everything within one cell of a point: the cell must cover the
         // farthest interaction (what the front sensor sees, queried around the sensor;
         // contacts and grasps, queried around the body) plus what bodies move in a step.
@@ -175,10 +187,9 @@ impl World {
         let reach = (p.front_sensor.range + r.max(pr)).max(2.0 * r + p.body.grip_depth + pr);
         let cell = reach + 2.0 * p.body.top_speed * 1.2 * DT + 0.01;
         let extent = p.arena.radius + 0.01;
-        let bodies = robots
-            .iter()
-            .enumerate()
-            .map(|(i, &(traits, _, heading))| Body {
+        let bodies = threads.map(robots.len(), |i| {
+            let (traits, _, heading) = robots[i];
+            Body {
                 heading,
                 traits,
                 noise: stream(seed, Stream::Noise, i as u64),
@@ -189,8 +200,8 @@ impl World {
                 back_bumper: false,
                 distance: 0.0,
                 shoved: None,
-            })
-            .collect();
+            }
+        });
         let front_model = FrontModel::new(&p.front_sensor);
         let mut w = World {
             p,
@@ -211,7 +222,7 @@ impl World {
             appeared: 0,
             retrieved: 0,
             first_grasp_s: None,
-            threads: Threads::default(),
+            threads,
             resort_every: if robots.len() >= RESORT_FROM { RESORT_EVERY } else { 0 },
             order: None,
         };
