@@ -26,7 +26,14 @@ pub struct Grid {
     fill: Vec<u32>,
     items: Vec<Item>,
     slot: Vec<u32>,
+    /// The cells holding items, in cell order, when the last rebuild was sparse; `None`
+    /// when it was dense (every cell's `starts` and `fill` set).
+    touched: Option<Vec<u32>>,
 }
+
+/// A rebuild is sparse, touching only the cells that hold items, when the grid has more
+/// than this many cells per item (as the prey's grid of a large colony has).
+const SPARSE_CELLS_PER_ITEM: usize = 16;
 
 const NO_SLOT: u32 = u32::MAX;
 
@@ -44,6 +51,8 @@ impl Grid {
             fill: vec![0; side * side],
             items: Vec::new(),
             slot: Vec::new(),
+            // Every cell is empty, as after a sparse rebuild of nothing.
+            touched: Some(Vec::new()),
         }
     }
 
@@ -75,7 +84,39 @@ impl Grid {
         live: impl Fn(usize) -> bool,
         key: impl Fn(usize) -> u32,
     ) {
-        self.starts.fill(0);
+        let sparse = n.saturating_mul(SPARSE_CELLS_PER_ITEM) < self.side * self.side;
+        self.rebuild_as(sparse, n, pos, live, key);
+    }
+
+    /// [`Grid::rebuild_keyed`], dense (setting every cell) or sparse (only those holding
+    /// items, where most are empty): the same grid either way. Each cell's run is
+    /// `starts[c]..fill[c]`; a dense rebuild's `starts` are also the running totals.
+    fn rebuild_as(
+        &mut self,
+        sparse: bool,
+        n: usize,
+        pos: impl Fn(usize) -> Vec2,
+        live: impl Fn(usize) -> bool,
+        key: impl Fn(usize) -> u32,
+    ) {
+        let cells = self.side * self.side;
+        // Empty the cells the last rebuild filled: all, or those it lists.
+        match self.touched.take() {
+            Some(mut t) if sparse => {
+                for &c in &t {
+                    (self.starts[c as usize], self.fill[c as usize]) = (0, 0);
+                }
+                t.clear();
+                self.touched = Some(t);
+            }
+            // Dense: `starts` is all written below.
+            _ if !sparse => self.fill.fill(0),
+            _ => {
+                self.starts.fill(0);
+                self.fill.fill(0);
+                self.touched = Some(Vec::new());
+            }
+        }
         self.slot.clear();
         self.slot.resize(n, NO_SLOT);
         // Keys rising with the index leave every cell's run in key order as it is filled.
@@ -83,20 +124,41 @@ impl Grid {
         for i in 1..n {
             keys_rise &= key(i) > key(i - 1);
         }
+        // Count each cell's items in `fill`, then make `starts` and `fill` its run's start.
         for i in 0..n {
             if live(i) {
                 let c = self.cell_of(pos(i));
                 self.slot[i] = c as u32;
-                self.starts[c + 1] += 1;
+                if let Some(t) = self.touched.as_mut()
+                    && self.fill[c] == 0
+                {
+                    t.push(c as u32);
+                }
+                self.fill[c] += 1;
             }
         }
-        for c in 0..self.side * self.side {
-            self.starts[c + 1] += self.starts[c];
+        let mut total = 0;
+        match self.touched.as_mut() {
+            Some(t) => {
+                t.sort_unstable();
+                for &c in t.iter() {
+                    let c = c as usize;
+                    self.starts[c] = total;
+                    total += self.fill[c];
+                    self.fill[c] = self.starts[c];
+                }
+            }
+            None => {
+                for c in 0..cells {
+                    self.starts[c] = total;
+                    total += self.fill[c];
+                }
+                self.starts[cells] = total;
+                self.fill.copy_from_slice(&self.starts[..cells]);
+            }
         }
-        let total = self.starts[self.side * self.side] as usize;
         self.items.clear();
-        self.items.resize(total, Item::default());
-        self.fill.copy_from_slice(&self.starts[..self.side * self.side]);
+        self.items.resize(total as usize, Item::default());
         for i in 0..n {
             let c = self.slot[i];
             if c != NO_SLOT {
@@ -111,8 +173,13 @@ impl Grid {
         }
         // Each cell's run is in index order: put it in key order (an insertion sort, as
         // runs are short), and say where its items went.
-        for c in 0..self.side * self.side {
-            let (a, b) = (self.starts[c] as usize, self.starts[c + 1] as usize);
+        let touched = self.touched.take();
+        let mut all = 0..cells as u32;
+        let mut listed = touched.iter().flatten().copied();
+        let runs: &mut dyn Iterator<Item = u32> = if touched.is_some() { &mut listed } else { &mut all };
+        for c in runs {
+            let c = c as usize;
+            let (a, b) = (self.starts[c] as usize, self.fill[c] as usize);
             if b - a < 2 {
                 continue;
             }
@@ -130,6 +197,7 @@ impl Grid {
                 self.slot[it.index as usize] = (a + s) as u32;
             }
         }
+        self.touched = touched;
     }
 
     /// Where item `i` stands in the grid's order (cell after cell, row by row, each cell's
@@ -181,10 +249,19 @@ impl Grid {
         let x1 = (cx + 1).min(self.side - 1);
         for y in cy.saturating_sub(1)..=(cy + 1).min(self.side - 1) {
             let row = y * self.side;
-            let a = self.starts[row + x0] as usize;
-            let b = self.starts[row + x1 + 1] as usize;
-            for it in &self.items[a..b] {
-                f(it.index as usize, it.pos);
+            if self.touched.is_none() {
+                // Dense: the row's cells' runs are one stretch of items.
+                let a = self.starts[row + x0] as usize;
+                let b = self.starts[row + x1 + 1] as usize;
+                for it in &self.items[a..b] {
+                    f(it.index as usize, it.pos);
+                }
+            } else {
+                for c in row + x0..=row + x1 {
+                    for it in &self.items[self.starts[c] as usize..self.fill[c] as usize] {
+                        f(it.index as usize, it.pos);
+                    }
+                }
             }
         }
     }
@@ -216,6 +293,56 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn sparse_and_dense_rebuilds_make_the_same_grid_whatever_came_before() {
+        // Points over a grid of 40×40 cells, a few to a cell where they crowd, some not
+        // indexed, keyed against their index so that runs are sorted.
+        let points = |n: usize, shift: usize| -> Vec<Vec2> {
+            (0..n)
+                .map(|i| {
+                    let k = i * 7 + shift;
+                    Vec2::new(((k * 37) % 101) as f64 * 0.019 - 0.95, ((k * 53) % 89) as f64 * 0.021 - 0.93)
+                })
+                .collect()
+        };
+        let key = |i: usize| (5000 - 3 * i) as u32;
+        let live = |i: usize| i % 5 != 3;
+        // Queries around every point, and at the corners and centre.
+        let seen = |g: &Grid, pts: &[Vec2]| {
+            let places: Vec<Option<usize>> = (0..pts.len()).map(|i| g.place(i)).collect();
+            let mut met = vec![];
+            let corners = [Vec2::new(-1.0, -1.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 0.0)];
+            for &q in pts.iter().chain(&corners) {
+                g.for_each_near(q, |i, p| met.push((i, p.x, p.y)));
+            }
+            (places, met)
+        };
+        // One grid goes through every kind of change; each state is compared with a new
+        // grid rebuilt once in the other way.
+        let mut g = Grid::new(1.0, 0.05);
+        for (round, (sparse, n)) in
+            [(true, 30), (true, 12), (false, 300), (true, 25), (false, 40), (false, 500), (true, 0), (true, 9)]
+                .into_iter()
+                .enumerate()
+        {
+            let pts = points(n, round);
+            g.rebuild_as(sparse, n, |i| pts[i], live, key);
+            let mut fresh = Grid::new(1.0, 0.05);
+            fresh.rebuild_as(!sparse, n, |i| pts[i], live, key);
+            let (places, met) = seen(&g, &pts);
+            assert_eq!((&places, &met), (&seen(&fresh, &pts).0, &seen(&fresh, &pts).1), "round {round}");
+            let indexed = (0..n).filter(|&i| live(i)).count();
+            assert_eq!(places.iter().filter(|p| p.is_some()).count(), indexed);
+            // Each indexed item is met at least by the query at its own position.
+            assert!(met.len() >= indexed, "round {round}: {} met", met.len());
+        }
+        // Few items in many cells take the sparse way, many the dense one.
+        g.rebuild(10, |i| Vec2::new(i as f64 * 0.1 - 0.5, 0.0), |_| true);
+        assert!(g.touched.is_some());
+        g.rebuild(1000, |i| Vec2::new((i % 40) as f64 * 0.05 - 0.99, (i / 40) as f64 * 0.05 - 0.99), |_| true);
+        assert!(g.touched.is_none());
     }
 
     #[test]
