@@ -29,6 +29,8 @@ pub struct Grid {
     /// The cells holding items, in cell order, when the last rebuild was sparse; `None`
     /// when it was dense (every cell's `starts` and `fill` set).
     touched: Option<Vec<u32>>,
+    /// The cells whose items the last rebuild met out of key order (kept for its storage).
+    unsorted: Vec<u32>,
 }
 
 /// A rebuild is sparse, touching only the cells that hold items, when the grid has more
@@ -53,6 +55,7 @@ impl Grid {
             slot: Vec::new(),
             // Every cell is empty, as after a sparse rebuild of nothing.
             touched: Some(Vec::new()),
+            unsorted: Vec::new(),
         }
     }
 
@@ -119,11 +122,6 @@ impl Grid {
         }
         self.slot.clear();
         self.slot.resize(n, NO_SLOT);
-        // Keys rising with the index leave every cell's run in key order as it is filled.
-        let mut keys_rise = true;
-        for i in 1..n {
-            keys_rise &= key(i) > key(i - 1);
-        }
         // Count each cell's items in `fill`, then make `starts` and `fill` its run's start.
         for i in 0..n {
             if live(i) {
@@ -149,40 +147,39 @@ impl Grid {
                 }
             }
             None => {
-                for c in 0..cells {
-                    self.starts[c] = total;
-                    total += self.fill[c];
+                for (start, fill) in self.starts.iter_mut().zip(self.fill.iter_mut()) {
+                    let count = *fill;
+                    (*start, *fill) = (total, total);
+                    total += count;
                 }
                 self.starts[cells] = total;
-                self.fill.copy_from_slice(&self.starts[..cells]);
             }
         }
         self.items.clear();
         self.items.resize(total as usize, Item::default());
+        // Each cell's run fills in index order; a cell where a key comes after a larger
+        // one is noted, to be put in key order after.
+        self.unsorted.clear();
         for i in 0..n {
             let c = self.slot[i];
             if c != NO_SLOT {
                 let s = self.fill[c as usize];
-                self.items[s as usize] = Item { pos: pos(i), index: i as u32, key: key(i) };
+                let k = key(i);
+                if s > self.starts[c as usize] && self.items[s as usize - 1].key > k {
+                    self.unsorted.push(c);
+                }
+                self.items[s as usize] = Item { pos: pos(i), index: i as u32, key: k };
                 self.fill[c as usize] = s + 1;
                 self.slot[i] = s;
             }
         }
-        if keys_rise {
-            return;
-        }
-        // Each cell's run is in index order: put it in key order (an insertion sort, as
-        // runs are short), and say where its items went.
-        let touched = self.touched.take();
-        let mut all = 0..cells as u32;
-        let mut listed = touched.iter().flatten().copied();
-        let runs: &mut dyn Iterator<Item = u32> = if touched.is_some() { &mut listed } else { &mut all };
-        for c in runs {
+        // Put those runs in key order (an insertion sort, as runs are short), and say
+        // where their items went.
+        self.unsorted.sort_unstable();
+        self.unsorted.dedup();
+        for &c in &self.unsorted {
             let c = c as usize;
             let (a, b) = (self.starts[c] as usize, self.fill[c] as usize);
-            if b - a < 2 {
-                continue;
-            }
             let run = &mut self.items[a..b];
             for s in 1..run.len() {
                 let it = run[s];
@@ -197,7 +194,6 @@ impl Grid {
                 self.slot[it.index as usize] = (a + s) as u32;
             }
         }
-        self.touched = touched;
     }
 
     /// Where item `i` stands in the grid's order (cell after cell, row by row, each cell's
