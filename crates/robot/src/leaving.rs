@@ -413,7 +413,7 @@ impl LeavingParams {
         match self.rule {
             RuleKind::Vdr => Rule::Vdr(Vdr::new(self)),
             RuleKind::Fdr => Rule::Fdr(Fdr::new(self)),
-            RuleKind::Constant => Rule::Constant(Constant { p: self.constant_p, params: *self }),
+            RuleKind::Constant => Rule::Constant(Constant::new(self)),
             RuleKind::HistoryTotals => Rule::HistoryTotals(HistoryTotals::new(self)),
             RuleKind::HistoryMeanTime => Rule::HistoryMeanTime(HistoryMeanTime::new(self)),
             RuleKind::TimeThreshold | RuleKind::TimeThresholdAdaptive => Rule::TimeThreshold(TimeThreshold::new(self)),
@@ -520,11 +520,72 @@ pub fn replay<R: LeavingRule>(mut rule: R, log: &[Event], t_l: u32) -> Vec<(u32,
 pub fn reached_p_min(replay: &[(u32, f64)], p_min: f64) -> Option<u32> {
     replay.iter().find(|x| x.1 <= p_min).map(|x| x.0)
 }
+/// The constants a rule keeps: which rule, the five every upload header carries (P_init,
+/// P_min, P_max, Δ and the constant rule's P_l), and the rule's own
+/// ([`RuleKind::own_keys`], in order). 88 bytes where all of [`LeavingParams`] is 168, in
+/// each of a large colony's controllers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Constants {
+    rule: RuleKind,
+    p_init: f64,
+    p_min: f64,
+    p_max: f64,
+    delta: f64,
+    constant_p: f64,
+    own: [f64; MAX_OWN],
+}
+
+// Where each rule finds its own constants in `Constants::own` (a test checks them against
+// `RuleKind::own_keys`).
+const REST_MIN: usize = 1;
+const REST_MAX: usize = 2;
+const REST_DOWN: usize = 3;
+const REST_UP: usize = 4;
+const THETA_MIN: usize = 1;
+const THETA_MAX: usize = 2;
+const THETA_DOWN: usize = 3;
+const THETA_UP: usize = 4;
+const GIVE_UP_AFTER: usize = 1;
+const FOOD: usize = 2;
+const COLLISION: usize = 3;
+const SOCIAL: usize = 4;
+
+impl Constants {
+    fn of(p: &LeavingParams) -> Constants {
+        let (own, _) = p.own();
+        Constants {
+            rule: p.rule,
+            p_init: p.p_init,
+            p_min: p.p_min,
+            p_max: p.p_max,
+            delta: p.delta,
+            constant_p: p.constant_p,
+            own,
+        }
+    }
+
+    /// The parameters as the rule reports them: its constants, and the defaults for the
+    /// constants of other rules, which no upload header carries.
+    fn params(&self) -> LeavingParams {
+        let k = self;
+        LeavingParams {
+            rule: k.rule,
+            p_init: k.p_init,
+            p_min: k.p_min,
+            p_max: k.p_max,
+            delta: k.delta,
+            constant_p: k.constant_p,
+            ..LeavingParams::default()
+        }
+        .with_own(&k.own[..k.rule.own_keys().len()])
+    }
+}
+
 /// The Variable Delta Rule of the thesis.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Vdr {
     p: f64,
-    params: LeavingParams,
+    k: Constants,
     successes: u32,
     failures: u32,
 }
@@ -532,7 +593,7 @@ pub struct Vdr {
 impl Vdr {
     /// Starts at P_init with no successes or failures.
     pub fn new(params: &LeavingParams) -> Vdr {
-        Vdr { p: params.p_init, params: *params, successes: 0, failures: 0 }
+        Vdr { p: params.p_init, k: Constants::of(params), successes: 0, failures: 0 }
     }
     /// The current run of consecutive successes.
     pub fn successes(&self) -> u32 {
@@ -551,15 +612,15 @@ impl LeavingRule for Vdr {
     fn on_success(&mut self, _: Trip) {
         self.successes += 1;
         self.failures = 0;
-        self.p = (self.p + self.successes as f64 * self.params.delta).min(self.params.p_max);
+        self.p = (self.p + self.successes as f64 * self.k.delta).min(self.k.p_max);
     }
     fn on_failure(&mut self, _: Trip) {
         self.failures += 1;
         self.successes = 0;
-        self.p = (self.p - self.failures as f64 * self.params.delta).max(self.params.p_min);
+        self.p = (self.p - self.failures as f64 * self.k.delta).max(self.k.p_min);
     }
     fn params(&self) -> LeavingParams {
-        self.params
+        self.k.params()
     }
 }
 
@@ -567,13 +628,13 @@ impl LeavingRule for Vdr {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Fdr {
     p: f64,
-    params: LeavingParams,
+    k: Constants,
 }
 
 impl Fdr {
     /// Starts at P_init.
     pub fn new(params: &LeavingParams) -> Fdr {
-        Fdr { p: params.p_init, params: *params }
+        Fdr { p: params.p_init, k: Constants::of(params) }
     }
 }
 
@@ -582,13 +643,13 @@ impl LeavingRule for Fdr {
         self.p
     }
     fn on_success(&mut self, _: Trip) {
-        self.p = (self.p + self.params.delta).min(self.params.p_max);
+        self.p = (self.p + self.k.delta).min(self.k.p_max);
     }
     fn on_failure(&mut self, _: Trip) {
-        self.p = (self.p - self.params.delta).max(self.params.p_min);
+        self.p = (self.p - self.k.delta).max(self.k.p_min);
     }
     fn params(&self) -> LeavingParams {
-        self.params
+        self.k.params()
     }
 }
 
@@ -598,7 +659,14 @@ pub struct Constant {
     /// The probability.
     pub p: f64,
     /// The constants it reports (`constant_p` is `p`; the others are carried unused).
-    pub params: LeavingParams,
+    k: Constants,
+}
+
+impl Constant {
+    /// P_l fixed at `constant_p`.
+    pub fn new(params: &LeavingParams) -> Constant {
+        Constant { p: params.constant_p, k: Constants::of(params) }
+    }
 }
 
 impl LeavingRule for Constant {
@@ -608,7 +676,7 @@ impl LeavingRule for Constant {
     fn on_success(&mut self, _: Trip) {}
     fn on_failure(&mut self, _: Trip) {}
     fn params(&self) -> LeavingParams {
-        LeavingParams { constant_p: self.p, ..self.params }
+        LeavingParams { constant_p: self.p, ..self.k.params() }
     }
 }
 
@@ -624,7 +692,7 @@ impl LeavingRule for Constant {
 /// re-adapts ever more slowly when the environment changes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HistoryTotals {
-    params: LeavingParams,
+    k: Constants,
     successes: u32,
     failures: u32,
 }
@@ -632,13 +700,13 @@ pub struct HistoryTotals {
 impl HistoryTotals {
     /// Starts at P_init with no history.
     pub fn new(params: &LeavingParams) -> HistoryTotals {
-        HistoryTotals { params: *params, successes: 0, failures: 0 }
+        HistoryTotals { k: Constants::of(params), successes: 0, failures: 0 }
     }
 }
 
 impl LeavingRule for HistoryTotals {
     fn probability(&self) -> f64 {
-        let p = &self.params;
+        let p = &self.k;
         let span = p.p_max - p.p_min;
         if span <= 0.0 {
             return p.p_min;
@@ -654,7 +722,7 @@ impl LeavingRule for HistoryTotals {
         self.failures += 1;
     }
     fn params(&self) -> LeavingParams {
-        self.params
+        self.k.params()
     }
 }
 
@@ -674,7 +742,7 @@ impl LeavingRule for HistoryTotals {
 /// the robot finds prey, not only whether it does; like it, it settles as its history grows.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HistoryMeanTime {
-    params: LeavingParams,
+    k: Constants,
     successes: u32,
     /// Total search time, in units of T_L.
     searched: f64,
@@ -691,7 +759,7 @@ impl HistoryMeanTime {
         let span = params.p_max - params.p_min;
         let q0 = if span > 0.0 { (params.p_init - params.p_min) / span } else { 0.5 };
         let q0 = q0.clamp(Q_EDGE, 1.0 - Q_EDGE);
-        HistoryMeanTime { params: *params, successes: 0, searched: 0.0, prior: -1.0 / libm::log(1.0 - q0) }
+        HistoryMeanTime { k: Constants::of(params), successes: 0, searched: 0.0, prior: -1.0 / libm::log(1.0 - q0) }
     }
 
     /// The robot's estimate of its mean time to find a prey, in units of T_L.
@@ -702,7 +770,7 @@ impl HistoryMeanTime {
 
 impl LeavingRule for HistoryMeanTime {
     fn probability(&self) -> f64 {
-        let p = &self.params;
+        let p = &self.k;
         let q = 1.0 - libm::exp(-1.0 / self.mean_time_to_find());
         p.p_min + (p.p_max - p.p_min).max(0.0) * q
     }
@@ -714,7 +782,7 @@ impl LeavingRule for HistoryMeanTime {
         self.searched += trip.search_fraction();
     }
     fn params(&self) -> LeavingParams {
-        self.params
+        self.k.params()
     }
 }
 
@@ -730,14 +798,14 @@ impl LeavingRule for HistoryMeanTime {
 /// Its P_l is the equivalent rate 1 / T_r.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TimeThreshold {
-    params: LeavingParams,
+    k: Constants,
     rest: f64,
 }
 
 impl TimeThreshold {
     /// Starts at T_r = `rest_threshold`.
     pub fn new(params: &LeavingParams) -> TimeThreshold {
-        TimeThreshold { params: *params, rest: params.rest_threshold }
+        TimeThreshold { k: Constants::of(params), rest: params.rest_threshold }
     }
 
     /// The rest-time threshold T_r now, in seconds.
@@ -746,7 +814,7 @@ impl TimeThreshold {
     }
 
     fn adaptive(&self) -> bool {
-        self.params.rule == RuleKind::TimeThresholdAdaptive
+        self.k.rule == RuleKind::TimeThresholdAdaptive
     }
 }
 
@@ -759,16 +827,16 @@ impl LeavingRule for TimeThreshold {
     }
     fn on_success(&mut self, _: Trip) {
         if self.adaptive() {
-            self.rest = (self.rest - self.params.rest_step_down).max(self.params.rest_threshold_min);
+            self.rest = (self.rest - self.k.own[REST_DOWN]).max(self.k.own[REST_MIN]);
         }
     }
     fn on_failure(&mut self, _: Trip) {
         if self.adaptive() {
-            self.rest = (self.rest + self.params.rest_step_up).min(self.params.rest_threshold_max);
+            self.rest = (self.rest + self.k.own[REST_UP]).min(self.k.own[REST_MAX]);
         }
     }
     fn params(&self) -> LeavingParams {
-        self.params
+        self.k.params()
     }
 }
 
@@ -785,7 +853,7 @@ impl LeavingRule for TimeThreshold {
 /// rate 1 / E(rest), with E(rest) the mean rest under draws a second apart.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ResponseThreshold {
-    params: LeavingParams,
+    k: Constants,
     theta: f64,
     equivalent: f64,
 }
@@ -793,7 +861,7 @@ pub struct ResponseThreshold {
 impl ResponseThreshold {
     /// Starts at θ = `theta_init`.
     pub fn new(params: &LeavingParams) -> ResponseThreshold {
-        let mut r = ResponseThreshold { params: *params, theta: params.theta_init, equivalent: 0.0 };
+        let mut r = ResponseThreshold { k: Constants::of(params), theta: params.theta_init, equivalent: 0.0 };
         r.set(params.theta_init);
         r
     }
@@ -836,13 +904,13 @@ impl LeavingRule for ResponseThreshold {
         draw() < ResponseThreshold::engage(rested as f64 / CYCLES_PER_S as f64, self.theta)
     }
     fn on_success(&mut self, _: Trip) {
-        self.set((self.theta - self.params.theta_step_down).max(self.params.theta_min));
+        self.set((self.theta - self.k.own[THETA_DOWN]).max(self.k.own[THETA_MIN]));
     }
     fn on_failure(&mut self, _: Trip) {
-        self.set((self.theta + self.params.theta_step_up).min(self.params.theta_max));
+        self.set((self.theta + self.k.own[THETA_UP]).min(self.k.own[THETA_MAX]));
     }
     fn params(&self) -> LeavingParams {
-        self.params
+        self.k.params()
     }
 }
 
@@ -861,7 +929,7 @@ impl LeavingRule for ResponseThreshold {
 /// its log.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Argos {
-    params: LeavingParams,
+    k: Constants,
     p: f64,
     give_up: f64,
     giving_up: bool,
@@ -870,7 +938,7 @@ pub struct Argos {
 impl Argos {
     /// Starts at P_init and G = `give_up_p`.
     pub fn new(params: &LeavingParams) -> Argos {
-        Argos { params: *params, p: params.p_init, give_up: params.give_up_p, giving_up: false }
+        Argos { k: Constants::of(params), p: params.p_init, give_up: params.give_up_p, giving_up: false }
     }
 
     /// G, the chance of giving up at each draw of a search, now.
@@ -880,7 +948,7 @@ impl Argos {
 
     /// Moves P_l by `dp` and G by `dg`, each within its bounds.
     fn step(&mut self, dp: f64, dg: f64) {
-        self.p = (self.p + dp).clamp(self.params.p_min, self.params.p_max);
+        self.p = (self.p + dp).clamp(self.k.p_min, self.k.p_max);
         self.give_up = (self.give_up + dg).clamp(0.0, 1.0);
     }
 }
@@ -893,7 +961,7 @@ impl LeavingRule for Argos {
         if !self.giving_up && searched > t_l {
             self.giving_up = true;
         }
-        let after = libm::round(self.params.give_up_after * CYCLES_PER_S as f64) as u32;
+        let after = libm::round(self.k.own[GIVE_UP_AFTER] * CYCLES_PER_S as f64) as u32;
         if !self.giving_up && searched > after && searched.is_multiple_of(CYCLES_PER_S) {
             self.giving_up = draw() < self.give_up;
         }
@@ -901,16 +969,16 @@ impl LeavingRule for Argos {
     }
     fn on_success(&mut self, _: Trip) {
         self.giving_up = false;
-        let d = self.params.food_delta;
+        let d = self.k.own[FOOD];
         self.step(d, -d);
     }
     fn on_failure(&mut self, _: Trip) {
         self.giving_up = false;
-        let d = self.params.food_delta;
+        let d = self.k.own[FOOD];
         self.step(-d, d);
     }
     fn on_cue(&mut self, cue: Cue) {
-        let (c, s) = (self.params.collision_delta, self.params.social_delta);
+        let (c, s) = (self.k.own[COLLISION], self.k.own[SOCIAL]);
         match cue {
             Cue::Collision => self.step(-c, c),
             Cue::HeardSuccess => self.step(s, -s),
@@ -921,7 +989,7 @@ impl LeavingRule for Argos {
         true
     }
     fn params(&self) -> LeavingParams {
-        self.params
+        self.k.params()
     }
 }
 
@@ -1277,6 +1345,55 @@ mod tests {
         // history-mean-time sees the trips' lengths: 1140 cycles (0.5 T_L), then T_L.
         let h = replay(params(RuleKind::HistoryMeanTime).build(), &log, 2280);
         assert!(close(h[2].1, 0.03774500059647185) && close(h[4].1, 0.028532764347242424), "{h:?}");
+    }
+
+    #[test]
+    fn a_rule_keeps_the_constants_it_reads_and_reports_what_a_header_carries() {
+        // Where the rules look for their own constants is where own_keys puts them.
+        let own = |k: RuleKind, i: usize| k.own_keys()[i];
+        use RuleKind::{Argos as A, ResponseThreshold as R, TimeThresholdAdaptive as T};
+        assert_eq!(
+            [own(T, REST_MIN), own(T, REST_MAX), own(T, REST_DOWN), own(T, REST_UP)],
+            ["rest_threshold_min", "rest_threshold_max", "rest_step_down", "rest_step_up"]
+        );
+        assert_eq!(
+            [own(R, THETA_MIN), own(R, THETA_MAX), own(R, THETA_DOWN), own(R, THETA_UP)],
+            ["theta_min", "theta_max", "theta_step_down", "theta_step_up"]
+        );
+        assert_eq!(
+            [own(A, GIVE_UP_AFTER), own(A, FOOD), own(A, COLLISION), own(A, SOCIAL)],
+            ["give_up_after", "food_delta", "collision_delta", "social_delta"]
+        );
+        // Every constant away from its default: a rule reports its rule, the five common
+        // constants and its own, and the defaults for the rest.
+        let mut all = LeavingParams::default();
+        for (i, key) in LeavingParams::PARAMS.iter().map(|q| q.key).filter(|&k| k != "rule").enumerate() {
+            let v = all.get(key).map(|v| v * 0.75 + 0.001 * i as f64);
+            match key {
+                "p_init" => all.p_init = 0.02,
+                "p_min" => all.p_min = 0.002,
+                "p_max" => all.p_max = 0.07,
+                "delta" => all.delta = 0.004,
+                "constant_p" => all.constant_p = 0.6,
+                _ => all.set(key, v.expect("a rule's own key")),
+            }
+        }
+        for k in RuleKind::ALL {
+            let given = LeavingParams { rule: k, ..all };
+            let (values, n) = given.own();
+            let expected = LeavingParams {
+                rule: k,
+                p_init: 0.02,
+                p_min: 0.002,
+                p_max: 0.07,
+                delta: 0.004,
+                constant_p: 0.6,
+                ..LeavingParams::default()
+            }
+            .with_own(&values[..n]);
+            assert_eq!(given.build().params(), expected, "{k:?}");
+            assert_ne!(expected, LeavingParams { rule: k, ..LeavingParams::default() });
+        }
     }
 
     #[test]
