@@ -11,7 +11,7 @@ use crate::config::{Checked, Start};
 use preyswarm_robot::leaving::LeavingRule;
 use preyswarm_robot::{CalibrationError, Controller, Readings, Thresholds};
 use preyswarm_world::rng::{Stream, StreamRng, stream, stream_seed};
-use preyswarm_world::world::{calibration_samples, nest_poses};
+use preyswarm_world::world::{calibration_samples, nest_poses_on};
 use preyswarm_world::{PreySchedule, Threads, Traits, World};
 use std::fmt;
 
@@ -164,7 +164,7 @@ impl Sim {
         let wp = config.world_params();
         let members = config.members();
         let n = members.len();
-        let poses = nest_poses(&wp, n, config.colony.start_inner, config.colony.start_outer)
+        let poses = nest_poses_on(&wp, n, config.colony.start_inner, config.colony.start_outer, &threads)
             .ok_or(RunError::NoRoom { robots: n })?;
         // Each pool robot's traits come from its own stream, so they are drawn on the run's
         // threads; the poses and traits go as the bodies are built from them.

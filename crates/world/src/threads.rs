@@ -116,8 +116,15 @@ impl Threads {
         T: Send,
         F: Fn(usize) -> T + Sync + Send,
     {
-        let all: Result<Vec<T>, std::convert::Infallible> = self.try_map(n, |i| Ok(f(i)));
-        all.unwrap_or_else(|e| match e {})
+        #[cfg(feature = "parallel")]
+        if let Some(pool) = self.pool.as_ref().filter(|_| n >= 2 * CHUNK) {
+            use rayon::prelude::*;
+            // Collected in place, each result written where it belongs: a pool's
+            // collection into a `Result` gathers chunks and copies them at the end, which
+            // would hold a million robots' controllers twice.
+            return pool.install(|| (0..n).into_par_iter().with_min_len(CHUNK).map(&f).collect());
+        }
+        (0..n).map(f).collect()
     }
 
     /// As [`Threads::map`] for calls that may fail: the results, or the error
@@ -172,6 +179,7 @@ mod tests {
             assert!(b.iter().enumerate().all(|(i, &y)| y == 3 * i as u64));
             t.for_each(&mut b, |i, y| *y -= i as u64);
             assert!(b.iter().enumerate().all(|(i, &y)| y == 2 * i as u64));
+            assert_eq!(t.map(5000, |i| 3 * i + 1), (0..5000).map(|i| 3 * i + 1).collect::<Vec<_>>());
             let squares: Result<Vec<usize>, usize> = t.try_map(5000, |i| Ok(i * i));
             assert_eq!(squares.unwrap(), (0..5000).map(|i| i * i).collect::<Vec<_>>());
             let failed: Result<Vec<usize>, usize> = t.try_map(5000, |i| if i % 1500 == 1499 { Err(i) } else { Ok(i) });

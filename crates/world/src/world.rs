@@ -965,21 +965,24 @@ pub fn calibration_samples(p: &WorldParams, traits: &Traits, seed: u64, index: u
 /// facing outward with its back to the light. If the robots would touch, the annulus grows
 /// outward until they do not. Returns `None` if they do not fit in the arena.
 pub fn nest_poses(p: &WorldParams, n: usize, inner: f64, outer: f64) -> Option<Vec<(Vec2, f64)>> {
+    nest_poses_on(p, n, inner, outer, &Threads::default())
+}
+
+/// [`nest_poses`], computed and checked on `threads`: the same poses on any number.
+pub fn nest_poses_on(p: &WorldParams, n: usize, inner: f64, outer: f64, threads: &Threads) -> Option<Vec<(Vec2, f64)>> {
     let r = p.body.radius;
     let limit = p.arena.radius - r - 0.01;
     let inner = inner.clamp(0.0, limit);
     let mut outer = outer.clamp(inner, limit);
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     loop {
-        let poses: Vec<(Vec2, f64)> = (0..n)
-            .map(|k| {
-                let f = (k as f64 + 0.5) / n as f64;
-                let rho = (inner * inner + f * (outer * outer - inner * inner)).sqrt();
-                let a = golden * k as f64;
-                (Vec2::from_angle(a) * rho, a)
-            })
-            .collect();
-        if spaced(&poses, 2.0 * r + 0.01, limit + r + 0.01) {
+        let poses: Vec<(Vec2, f64)> = threads.map(n, |k| {
+            let f = (k as f64 + 0.5) / n as f64;
+            let rho = (inner * inner + f * (outer * outer - inner * inner)).sqrt();
+            let a = golden * k as f64;
+            (Vec2::from_angle(a) * rho, a)
+        });
+        if spaced(&poses, 2.0 * r + 0.01, limit + r + 0.01, threads) {
             return Some(poses);
         }
         if outer >= limit {
@@ -990,12 +993,14 @@ pub fn nest_poses(p: &WorldParams, n: usize, inner: f64, outer: f64) -> Option<V
 }
 
 /// Whether no two poses are closer than `gap`, checked through a grid.
-fn spaced(poses: &[(Vec2, f64)], gap: f64, extent: f64) -> bool {
+fn spaced(poses: &[(Vec2, f64)], gap: f64, extent: f64, threads: &Threads) -> bool {
     let mut g = Grid::new(extent, gap);
     g.rebuild(poses.len(), |i| poses[i].0, |_| true);
-    poses.iter().enumerate().all(|(i, &(a, _))| {
+    let crowded = threads.map(poses.len(), |i| {
+        let a = poses[i].0;
         let mut ok = true;
         g.for_each_near(a, |j, b| ok &= j == i || (b - a).norm2() >= gap * gap);
-        ok
-    })
+        !ok
+    });
+    !crowded.contains(&true)
 }
