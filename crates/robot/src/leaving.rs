@@ -520,6 +520,7 @@ pub fn replay<R: LeavingRule>(mut rule: R, log: &[Event], t_l: u32) -> Vec<(u32,
 pub fn reached_p_min(replay: &[(u32, f64)], p_min: f64) -> Option<u32> {
     replay.iter().find(|x| x.1 <= p_min).map(|x| x.0)
 }
+
 /// The constants a rule keeps: which rule, the five every upload header carries (P_init,
 /// P_min, P_max, Δ and the constant rule's P_l), and the rule's own
 /// ([`RuleKind::own_keys`], in order). 88 bytes where all of [`LeavingParams`] is 168, in
