@@ -568,17 +568,16 @@ impl Constants {
     /// The parameters as the rule reports them: its constants, and the defaults for the
     /// constants of other rules, which no upload header carries.
     fn params(&self) -> LeavingParams {
-        let k = self;
         LeavingParams {
-            rule: k.rule,
-            p_init: k.p_init,
-            p_min: k.p_min,
-            p_max: k.p_max,
-            delta: k.delta,
-            constant_p: k.constant_p,
+            rule: self.rule,
+            p_init: self.p_init,
+            p_min: self.p_min,
+            p_max: self.p_max,
+            delta: self.delta,
+            constant_p: self.constant_p,
             ..LeavingParams::default()
         }
-        .with_own(&k.own[..k.rule.own_keys().len()])
+        .with_own(&self.own[..self.rule.own_keys().len()])
     }
 }
 

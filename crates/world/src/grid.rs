@@ -328,7 +328,8 @@ mod tests {
             let mut fresh = Grid::new(1.0, 0.05);
             fresh.rebuild_as(!sparse, n, |i| pts[i], live, key);
             let (places, met) = seen(&g, &pts);
-            assert_eq!((&places, &met), (&seen(&fresh, &pts).0, &seen(&fresh, &pts).1), "round {round}");
+            let (their_places, their_met) = seen(&fresh, &pts);
+            assert_eq!((&places, &met), (&their_places, &their_met), "round {round}");
             let indexed = (0..n).filter(|&i| live(i)).count();
             assert_eq!(places.iter().filter(|p| p.is_some()).count(), indexed);
             // Each indexed item is met at least by the query at its own position.

@@ -43,6 +43,12 @@ impl Threads {
         Ok(Threads::default())
     }
 
+    /// The pool a phase over `n` robots runs on: none for fewer than two chunks.
+    #[cfg(feature = "parallel")]
+    fn pool_for(&self, n: usize) -> Option<&rayon::ThreadPool> {
+        self.pool.as_deref().filter(|_| n >= 2 * CHUNK)
+    }
+
     /// How many threads run a phase.
     pub fn count(&self) -> usize {
         #[cfg(feature = "parallel")]
@@ -65,7 +71,7 @@ impl Threads {
     {
         debug_assert_eq!(a.len(), b.len());
         #[cfg(feature = "parallel")]
-        if let Some(pool) = self.pool.as_ref().filter(|_| a.len() >= 2 * CHUNK) {
+        if let Some(pool) = self.pool_for(a.len()) {
             use rayon::prelude::*;
             return pool.install(|| {
                 a.par_iter_mut()
@@ -101,7 +107,7 @@ impl Threads {
         F: Fn(usize, &mut A) + Sync + Send,
     {
         #[cfg(feature = "parallel")]
-        if let Some(pool) = self.pool.as_ref().filter(|_| a.len() >= 2 * CHUNK) {
+        if let Some(pool) = self.pool_for(a.len()) {
             use rayon::prelude::*;
             return pool.install(|| a.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, x)| f(i, x)));
         }
@@ -117,7 +123,7 @@ impl Threads {
         F: Fn(usize) -> T + Sync + Send,
     {
         #[cfg(feature = "parallel")]
-        if let Some(pool) = self.pool.as_ref().filter(|_| n >= 2 * CHUNK) {
+        if let Some(pool) = self.pool_for(n) {
             use rayon::prelude::*;
             // Collected in place, each result written where it belongs: a pool's
             // collection into a `Result` gathers chunks and copies them at the end, which
@@ -128,7 +134,8 @@ impl Threads {
     }
 
     /// As [`Threads::map`] for calls that may fail: the results, or the error
-    /// of the lowest `i` whose call fails (the same error on any number of threads).
+    /// of the lowest `i` whose call fails (the same error on any number of threads). On a
+    /// pool the results are gathered in chunks and copied once at the end: for small `T`.
     pub fn try_map<T, E, F>(&self, n: usize, f: F) -> Result<Vec<T>, E>
     where
         T: Send,
@@ -136,7 +143,7 @@ impl Threads {
         F: Fn(usize) -> Result<T, E> + Sync + Send,
     {
         #[cfg(feature = "parallel")]
-        if let Some(pool) = self.pool.as_ref().filter(|_| n >= 2 * CHUNK) {
+        if let Some(pool) = self.pool_for(n) {
             use rayon::prelude::*;
             let all: Result<Vec<T>, E> = pool.install(|| (0..n).into_par_iter().with_min_len(CHUNK).map(&f).collect());
             // Which failure a pool meets first depends on its threads: name the first.

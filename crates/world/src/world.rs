@@ -996,11 +996,11 @@ pub fn nest_poses_on(p: &WorldParams, n: usize, inner: f64, outer: f64, threads:
 fn spaced(poses: &[(Vec2, f64)], gap: f64, extent: f64, threads: &Threads) -> bool {
     let mut g = Grid::new(extent, gap);
     g.rebuild(poses.len(), |i| poses[i].0, |_| true);
-    let crowded = threads.map(poses.len(), |i| {
+    let apart = threads.map(poses.len(), |i| {
         let a = poses[i].0;
         let mut ok = true;
         g.for_each_near(a, |j, b| ok &= j == i || (b - a).norm2() >= gap * gap);
-        !ok
+        ok
     });
-    !crowded.contains(&true)
+    apart.iter().all(|&ok| ok)
 }
