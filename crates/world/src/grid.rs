@@ -20,6 +20,9 @@ struct Item {
 #[derive(Clone, Debug)]
 pub struct Grid {
     inv_cell: f64,
+    /// How far an item may be from where it stood at the last rebuild (see
+    /// [`Grid::set_pos`]).
+    drift: f64,
     half: f64,
     side: usize,
     starts: Vec<u32>,
@@ -40,13 +43,15 @@ const SPARSE_CELLS_PER_ITEM: usize = 16;
 const NO_SLOT: u32 = u32::MAX;
 
 impl Grid {
-    /// A grid covering [-extent, extent]² with cells of side at least `cell` metres. A
-    /// query returns every item within `cell` of the queried point (and some farther).
-    pub fn new(extent: f64, cell: f64) -> Grid {
-        let side = ((2.0 * extent / cell).floor() as usize).clamp(1, 2048);
+    /// A grid covering [-extent, extent]² whose queries find every item within `reach`
+    /// of the queried point (and some farther) while no item has moved more than `drift`
+    /// since the last rebuild: its cells' side is at least `reach + drift`.
+    pub fn new(extent: f64, reach: f64, drift: f64) -> Grid {
+        let side = ((2.0 * extent / (reach + drift)).floor() as usize).clamp(1, 2048);
         let cell = 2.0 * extent / side as f64;
         Grid {
             inv_cell: 1.0 / cell,
+            drift,
             half: extent,
             side,
             starts: vec![0; side * side + 1],
@@ -226,7 +231,7 @@ impl Grid {
     }
 
     /// Records that item `i` is now at `p`. It stays in its cell: callers move items by
-    /// less than the margin the cell size allows between rebuilds.
+    /// at most the grid's `drift` between rebuilds.
     #[inline]
     pub fn set_pos(&mut self, i: usize, p: Vec2) {
         if let Some(&s) = self.slot.get(i)
@@ -236,14 +241,45 @@ impl Grid {
         }
     }
 
-    /// Calls `f(index, position)` for every item in the 3×3 cells around `p`.
+    /// Calls `f(index, position)` for every item in the 3×3 cells around `p`: every item
+    /// within the grid's reach of `p`, and some farther.
     #[inline]
-    pub fn for_each_near(&self, p: Vec2, mut f: impl FnMut(usize, Vec2)) {
-        let cx = self.coord(p.x);
-        let cy = self.coord(p.y);
-        let x0 = cx.saturating_sub(1);
-        let x1 = (cx + 1).min(self.side - 1);
-        for y in cy.saturating_sub(1)..=(cy + 1).min(self.side - 1) {
+    pub fn for_each_near(&self, p: Vec2, f: impl FnMut(usize, Vec2)) {
+        let (cx, cy) = (self.coord(p.x), self.coord(p.y));
+        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.side - 1));
+        let (y0, y1) = (cy.saturating_sub(1), (cy + 1).min(self.side - 1));
+        self.visit([x0, x1], [y0, y1], f);
+    }
+
+    /// Calls `f(index, position)` for every item in the cells that can hold one within
+    /// `radius` of `p`: with `radius` at most the grid's reach, the items
+    /// [`Grid::for_each_near`] meets, in the same order, less some of those farther than
+    /// `radius`. A short-range query (a contact, a move) reads a few cells instead of nine.
+    #[inline]
+    pub fn for_each_within(&self, p: Vec2, radius: f64, f: impl FnMut(usize, Vec2)) {
+        let r = Vec2::new(radius, radius);
+        self.for_each_in(p - r, p + r, f);
+    }
+
+    /// Calls `f(index, position)` for every item in the cells that can hold one inside the
+    /// box `lo..=hi` (corner to corner), row after row, each row's cells in order: every
+    /// item inside the box, and some outside. Its items come in the order
+    /// [`Grid::for_each_near`] gives them.
+    #[inline]
+    pub fn for_each_in(&self, lo: Vec2, hi: Vec2, f: impl FnMut(usize, Vec2)) {
+        // An item inside the box now was within `drift` of it at the rebuild that chose
+        // its cell.
+        let d = self.drift;
+        let (x0, x1) = (self.coord(lo.x - d), self.coord(hi.x + d));
+        let (y0, y1) = (self.coord(lo.y - d), self.coord(hi.y + d));
+        self.visit([x0, x1], [y0, y1], f);
+    }
+
+    /// Calls `f(index, position)` for every item in the cells of columns `x[0]..=x[1]`
+    /// and rows `y[0]..=y[1]`, row after row, each row's cells in order.
+    #[inline]
+    fn visit(&self, [x0, x1]: [usize; 2], [y0, y1]: [usize; 2], mut f: impl FnMut(usize, Vec2)) {
+        for y in y0..=y1 {
             let row = y * self.side;
             if self.touched.is_none() {
                 // Dense: the row's cells' runs are one stretch of items.
@@ -271,7 +307,7 @@ mod tests {
     fn a_query_finds_every_item_within_one_cell_at_its_current_position() {
         let mut pts: Vec<Vec2> =
             (0..400).map(|i| Vec2::new((i % 20) as f64 * 0.11 - 1.1, (i / 20) as f64 * 0.11 - 1.1)).collect();
-        let mut g = Grid::new(1.2, 0.3);
+        let mut g = Grid::new(1.2, 0.28, 0.02);
         g.rebuild(pts.len(), |i| pts[i], |i| i % 7 != 0);
         pts[5].x += 0.01;
         g.set_pos(5, pts[5]);
@@ -289,6 +325,51 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_short_query_meets_every_item_in_its_radius_in_the_order_of_the_full_query() {
+        // A reproducible scatter of points (a linear congruential sequence in [0, 1)).
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut unit = move || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (reach, drift) = (0.3, 0.05);
+        let (mut total_near, mut total_within) = (0, 0);
+        for (sparse, n) in [(true, 300), (false, 900)] {
+            let mut pts: Vec<Vec2> = (0..n).map(|_| Vec2::new(2.4 * unit() - 1.2, 2.4 * unit() - 1.2)).collect();
+            let mut g = Grid::new(1.25, reach, drift);
+            g.rebuild_as(sparse, n, |i| pts[i], |i| i % 9 != 4, |i| i as u32);
+            // Every item moves by up to the drift after the rebuild.
+            for (i, p) in pts.iter_mut().enumerate() {
+                let (d, a) = (drift * unit(), std::f64::consts::TAU * unit());
+                *p = *p + Vec2::from_angle(a) * d;
+                g.set_pos(i, *p);
+            }
+            for _ in 0..400 {
+                let q = Vec2::new(2.5 * unit() - 1.25, 2.5 * unit() - 1.25);
+                let radius = reach * unit();
+                let (mut near, mut within) = (vec![], vec![]);
+                g.for_each_near(q, |i, p| near.push((i, p)));
+                g.for_each_within(q, radius, |i, p| within.push((i, p)));
+                // What the short query meets, it meets in the full query's order.
+                let mut rest = near.iter();
+                assert!(within.iter().all(|w| rest.any(|x| x == w)), "{q:?} {radius}: {within:?} not in {near:?}");
+                for (i, p) in pts.iter().enumerate() {
+                    if i % 9 != 4 && (*p - q).norm() <= radius {
+                        assert!(within.contains(&(i, *p)), "{q:?} {radius}: item {i} at {p:?} missed");
+                    }
+                }
+                if radius <= reach / 3.0 {
+                    total_near += near.len();
+                    total_within += within.len();
+                }
+            }
+        }
+        // It reads fewer cells: queries up to a third of the reach long meet fewer than
+        // half the items.
+        assert!(2 * total_within < total_near, "{total_within} of {total_near}");
     }
 
     #[test]
@@ -317,7 +398,7 @@ mod tests {
         };
         // One grid goes through every kind of change; each state is compared with a new
         // grid rebuilt once in the other way.
-        let mut g = Grid::new(1.0, 0.05);
+        let mut g = Grid::new(1.0, 0.04, 0.01);
         for (round, (sparse, n)) in
             [(true, 30), (true, 12), (false, 300), (true, 25), (false, 40), (false, 500), (true, 0), (true, 9)]
                 .into_iter()
@@ -325,7 +406,7 @@ mod tests {
         {
             let pts = points(n, round);
             g.rebuild_as(sparse, n, |i| pts[i], live, key);
-            let mut fresh = Grid::new(1.0, 0.05);
+            let mut fresh = Grid::new(1.0, 0.04, 0.01);
             fresh.rebuild_as(!sparse, n, |i| pts[i], live, key);
             let (places, met) = seen(&g, &pts);
             let (their_places, their_met) = seen(&fresh, &pts);
@@ -349,7 +430,7 @@ mod tests {
             .map(|i| Vec2::new(((i * 37) % 101) as f64 * 0.02 - 1.0, ((i * 53) % 97) as f64 * 0.02 - 1.0))
             .collect();
         let key = |i: usize| (1000 - i) as u32;
-        let mut g = Grid::new(1.1, 0.25);
+        let mut g = Grid::new(1.1, 0.25, 0.0);
         g.rebuild_keyed(pts.len(), |i| pts[i], |_| true, key);
         let mut crowded = 0;
         for q in [Vec2::new(0.0, 0.0), Vec2::new(-0.7, 0.4), Vec2::new(0.5, -0.9)] {

@@ -74,15 +74,14 @@ impl Threads {
         if let Some(pool) = self.pool_for(a.len()) {
             use rayon::prelude::*;
             return pool.install(|| {
-                a.par_iter_mut()
-                    .zip(b.par_iter_mut())
+                a.par_chunks_mut(CHUNK)
+                    .zip(b.par_chunks_mut(CHUNK))
                     .enumerate()
-                    .with_min_len(CHUNK)
-                    .map(|(i, (x, y))| f(i, x, y))
+                    .map(|(k, (a, b))| sum_in_order(k * CHUNK, a, b, &f))
                     .reduce(S::default, |s, t| s + t)
             });
         }
-        a.iter_mut().zip(b.iter_mut()).enumerate().fold(S::default(), |s, (i, (x, y))| s + f(i, x, y))
+        sum_in_order(0, a, b, &f)
     }
 
     /// Calls `f(i, &mut a[i], &mut b[i])` for every `i`, on any thread in any order (see
@@ -166,6 +165,47 @@ impl std::ops::Add for Nothing {
     fn add(self, _: Nothing) -> Nothing {
         Nothing
     }
+}
+
+/// How many items ahead a phase asks for while it works on one.
+const AHEAD: usize = 4;
+
+/// The sum of `f(first + i, &mut a[i], &mut b[i])` over `i`, in order, asking for the
+/// items a few ahead while it works on one (they are large, and the processor's own
+/// prefetching does not keep up with a step's other reads).
+fn sum_in_order<A, B, S, F>(first: usize, a: &mut [A], b: &mut [B], f: &F) -> S
+where
+    S: Default + std::ops::Add<Output = S>,
+    F: Fn(usize, &mut A, &mut B) -> S,
+{
+    let mut sum = S::default();
+    for i in 0..a.len() {
+        if let (Some(x), Some(y)) = (a.get(i + AHEAD), b.get(i + AHEAD)) {
+            prefetch(x);
+            prefetch(y);
+        }
+        sum = sum + f(first + i, &mut a[i], &mut b[i]);
+    }
+    sum
+}
+
+/// Asks the processor to fetch `x` into its cache (a hint only: it changes no value).
+#[inline]
+pub(crate) fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let at = x as *const T as *const i8;
+        // SAFETY: a prefetch is a hint: it never faults, whatever the address, and
+        // neither reads into nor writes any value the program sees.
+        unsafe {
+            for k in 0..std::mem::size_of::<T>().div_ceil(64) {
+                _mm_prefetch(at.wrapping_add(64 * k), _MM_HINT_T0);
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
 }
 
 #[cfg(test)]

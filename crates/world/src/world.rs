@@ -180,12 +180,13 @@ impl World {
         seed: u64,
         threads: Threads,
     ) -> World {
-        // A query returns everything within one cell of a point: the cell must cover the
-        // farthest interaction (what the front sensor sees, queried around the sensor;
-        // contacts and grasps, queried around the body) plus what bodies move in a step.
+        // A query must find everything within the farthest interaction of a point (what
+        // the front sensor sees, queried around the sensor; contacts and grasps, queried
+        // around the body) while bodies move up to a step's drift from where the step's
+        // rebuild binned them (with a centimetre to spare for rounding).
         let (r, pr) = (p.body.radius, p.prey.radius);
         let reach = (p.front_sensor.range + r.max(pr)).max(2.0 * r + p.body.grip_depth + pr);
-        let cell = reach + 2.0 * p.body.top_speed * 1.2 * DT + 0.01;
+        let drift = 2.0 * p.body.top_speed * 1.2 * DT + 0.01;
         let extent = p.arena.radius + 0.01;
         let bodies = threads.map(robots.len(), |i| {
             let (traits, _, heading) = robots[i];
@@ -215,8 +216,8 @@ impl World {
             pending: Vec::with_capacity(16),
             seed,
             vanished: 0,
-            robot_grid: Grid::new(extent, cell),
-            prey_grid: Grid::new(extent, cell),
+            robot_grid: Grid::new(extent, reach, drift),
+            prey_grid: Grid::new(extent, reach, drift),
             rng: stream(seed, Stream::World, 0),
             front_model,
             appeared: 0,
@@ -273,6 +274,23 @@ impl World {
     /// Number of robots.
     pub fn robot_count(&self) -> usize {
         self.robots.len()
+    }
+
+    /// How crowded the colony is now: the mean number of other robots within the front
+    /// sensor's reach (its range plus a body's radius) of a robot's centre. A step's
+    /// sensing and contacts meet about this many neighbours per robot, so it is the part of
+    /// a step's cost that grows with the robots' density.
+    pub fn crowding(&self) -> f64 {
+        if self.pos.is_empty() {
+            return 0.0;
+        }
+        let reach = self.p.front_sensor.range + self.p.body.radius;
+        let mut near = 0u64;
+        for (i, &p) in self.pos.iter().enumerate() {
+            self.robot_grid
+                .for_each_within(p, reach, |j, o| near += u64::from(j != i && (o - p).norm2() <= reach * reach));
+        }
+        near as f64 / self.pos.len() as f64
     }
 
     /// The observable state of robot `i`.
@@ -407,23 +425,9 @@ impl World {
     /// (a hint only: it changes no value).
     #[inline]
     fn prefetch(&self, slot: usize) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            let body = (&self.robots[slot]) as *const Body as *const i8;
-            let lines = std::mem::size_of::<Body>().div_ceil(64);
-            // SAFETY: a prefetch is a hint: it never faults, whatever the address, and
-            // neither reads into nor writes any value the program sees.
-            unsafe {
-                for k in 0..lines {
-                    _mm_prefetch(body.wrapping_add(64 * k), _MM_HINT_T0);
-                }
-                _mm_prefetch((&self.pos[slot]) as *const Vec2 as *const i8, _MM_HINT_T0);
-                _mm_prefetch((&self.dir[slot]) as *const Vec2 as *const i8, _MM_HINT_T0);
-            }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        let _ = slot;
+        crate::threads::prefetch(&self.robots[slot]);
+        crate::threads::prefetch(&self.pos[slot]);
+        crate::threads::prefetch(&self.dir[slot]);
     }
 
     /// Stores the bodies in the robot grid's order, cell after cell and by index within a
@@ -508,13 +512,14 @@ impl World {
         while k < self.pending.len() {
             let (pos, index) = self.pending[k];
             let mut blocked = false;
-            self.robot_grid.for_each_near(pos, |_, o| blocked |= (o - pos).norm2() < (r + pr + CONTACT).powi(2));
-            self.prey_grid.for_each_near(pos, |k, o| {
-                blocked |= self.prey[k].alive && (o - pos).norm2() < (2.0 * pr + CONTACT).powi(2)
+            let (robot_gap, prey_gap) = (r + pr + CONTACT, 2.0 * pr + CONTACT);
+            self.robot_grid.for_each_within(pos, robot_gap, |_, o| blocked |= (o - pos).norm2() < robot_gap.powi(2));
+            self.prey_grid.for_each_within(pos, prey_gap, |k, o| {
+                blocked |= self.prey[k].alive && (o - pos).norm2() < prey_gap.powi(2)
             });
             // Prey put down in this same call are not in the grid yet.
             let fresh = &self.prey[placed_from..];
-            blocked |= fresh.iter().any(|q| (q.pos - pos).norm2() < (2.0 * pr + CONTACT).powi(2));
+            blocked |= fresh.iter().any(|q| (q.pos - pos).norm2() < prey_gap.powi(2));
             if blocked {
                 k += 1;
             } else {
@@ -653,12 +658,12 @@ impl World {
         }
         let mut hit = false;
         let r = self.p.body.radius;
-        self.robot_grid.for_each_near(c, |j, o| hit |= j != me && (o - c).norm2() < (r + rad) * (r + rad));
+        self.robot_grid.for_each_within(c, r + rad, |j, o| hit |= j != me && (o - c).norm2() < (r + rad) * (r + rad));
         if hit {
             return true;
         }
         let pr = self.p.prey.radius;
-        self.prey_grid.for_each_near(c, |k, o| {
+        self.prey_grid.for_each_within(c, pr + rad, |k, o| {
             hit |= k != own && (o - c).norm2() < (pr + rad) * (pr + rad) && self.prey[k].alive
         });
         hit
@@ -671,13 +676,13 @@ impl World {
         let len = d.norm();
         // Only bodies within reach of the whole move can stop it.
         let near = |o: Vec2, reach: f64| (o - c).norm2() <= (reach + len) * (reach + len);
-        self.robot_grid.for_each_near(c, |j, o| {
+        self.robot_grid.for_each_within(c, r + rad + len, |j, o| {
             if j != me && t > 0.0 && near(o, r + rad) {
                 t = t.min(sweep_circle(c, d, o, r + rad));
             }
         });
         let pr = self.p.prey.radius;
-        self.prey_grid.for_each_near(c, |k, o| {
+        self.prey_grid.for_each_within(c, pr + rad + len, |k, o| {
             if k != own && t > 0.0 && near(o, pr + rad) && self.prey[k].alive && !self.prey[k].held_by(me) {
                 t = t.min(sweep_circle(c, d, o, pr + rad));
             }
@@ -863,13 +868,13 @@ impl Env<'_> {
         if let Some(n) = shoved {
             touch(n);
         }
-        self.robot_grid.for_each_near(p, |j, o| {
+        self.robot_grid.for_each_within(p, robot_touch.sqrt(), |j, o| {
             let o = o - p;
             if j != i && o.norm2() <= robot_touch {
                 touch(o);
             }
         });
-        self.prey_grid.for_each_near(p, |k, o| {
+        self.prey_grid.for_each_within(p, prey_touch.sqrt(), |k, o| {
             let o = o - p;
             if o.norm2() <= prey_touch && self.prey[k].alive && !self.prey[k].held_by(i) {
                 touch(o);
@@ -897,7 +902,16 @@ impl Env<'_> {
             let dist = d2.sqrt();
             uncovered *= 1.0 - model.coverage((dist - rad).max(0.0), along / dist, dark);
         };
-        self.robot_grid.for_each_near(s, |j, o| {
+        // The sensor sees robots only ahead of it, in the half disc of radius `reach`
+        // ahead of `s`. Along an axis the heading points along (h.x ≥ 0 for x), the half
+        // disc reaches `reach` forward and `reach·|h.y|` back (the ends of its diameter).
+        let extent = |along: f64, across: f64| {
+            let (short, long) = (reach * across.abs(), reach);
+            if along >= 0.0 { (short, long) } else { (long, short) }
+        };
+        let ((back_x, ahead_x), (back_y, ahead_y)) = (extent(h.x, h.y), extent(h.y, h.x));
+        let (lo, hi) = (Vec2::new(s.x - back_x, s.y - back_y), Vec2::new(s.x + ahead_x, s.y + ahead_y));
+        self.robot_grid.for_each_in(lo, hi, |j, o| {
             if j != i {
                 see(o, r, fs.robot_darkness);
             }
@@ -994,12 +1008,12 @@ pub fn nest_poses_on(p: &WorldParams, n: usize, inner: f64, outer: f64, threads:
 
 /// Whether no two poses are closer than `gap`, checked through a grid.
 fn spaced(poses: &[(Vec2, f64)], gap: f64, extent: f64, threads: &Threads) -> bool {
-    let mut g = Grid::new(extent, gap);
+    let mut g = Grid::new(extent, gap, 1e-6);
     g.rebuild(poses.len(), |i| poses[i].0, |_| true);
     let apart = threads.map(poses.len(), |i| {
         let a = poses[i].0;
         let mut ok = true;
-        g.for_each_near(a, |j, b| ok &= j == i || (b - a).norm2() >= gap * gap);
+        g.for_each_within(a, gap, |j, b| ok &= j == i || (b - a).norm2() >= gap * gap);
         ok
     });
     apart.iter().all(|&ok| ok)

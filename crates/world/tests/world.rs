@@ -71,6 +71,19 @@ fn world_with(robots: &[(Vec2, f64)], prey: &[Vec2]) -> World {
 }
 
 #[test]
+fn crowding_counts_the_other_robots_within_the_front_sensors_reach() {
+    let p = WorldParams::default();
+    let reach = p.front_sensor.range + p.body.radius;
+    // Three in a row 0.2 m apart (the ends 0.4 m apart, within reach), one just within
+    // reach of the third, one far off: 2, 2, 3, 1 and 0 others within reach.
+    let x = [-0.6, -0.4, -0.2, -0.2 + reach - 0.005, 0.9];
+    let w = world_with(&x.map(|x| (Vec2::new(x, 0.1), 0.0)), &[]);
+    assert!(reach > 0.4 && reach < 0.6, "{reach}");
+    assert!((w.crowding() - 8.0 / 5.0).abs() < 1e-12, "{}", w.crowding());
+    assert_eq!(world_with(&[], &[]).crowding(), 0.0);
+}
+
+#[test]
 fn robots_never_leave_the_arena_nor_interpenetrate_under_random_commands() {
     let p = WorldParams::default();
     let n = 40;
