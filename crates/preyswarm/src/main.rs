@@ -126,7 +126,7 @@ enum Command {
     /// Print the fully resolved configuration of a preset or file as TOML, each key with a
     /// comment giving its meaning, unit, allowed values and provenance.
     Config(ConfigArgs),
-    /// Measure simulation throughput in robot-seconds per wall-second (one thread).
+    /// Measure simulation throughput in robot-seconds per wall-second, and memory per robot.
     Bench(BenchArgs),
     /// `bench`'s probe of one run's memory and set-up and end times (JSON on stdout).
     #[command(hide = true)]
@@ -771,8 +771,9 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
         "B/robot",
         "set-up s",
         "end s",
+        "crowding",
     ];
-    let widths = [28, 7, 7, 4, 10, 10, 10, 10, 6, 7, 8, 6];
+    let widths = [28, 7, 7, 4, 10, 10, 10, 10, 6, 7, 8, 6, 8];
     let cells: Vec<String> = header
         .iter()
         .zip(widths)
@@ -798,7 +799,7 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
             let bytes = f.bytes_per_robot.map_or("-".to_string(), |b| format!("{b:.0}"));
             let ns = m.ns_per_robot_second();
             out!(
-                "{:<28} {:>7} {:>7} {:>4} {:>10.0} {:>10.0} {:>10.0} {:>10.0} {:>6.2} {:>7} {:>8.2} {:>6.2}",
+                "{:<28} {:>7} {:>7} {:>4} {:>10.0} {:>10.0} {:>10.0} {:>10.0} {:>6.2} {:>7} {:>8.2} {:>6.2} {:>8.2}",
                 m.label,
                 m.robots,
                 threads,
@@ -810,7 +811,8 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
                 ns / floor.ns_per_robot_second(),
                 bytes,
                 f.setup_s,
-                f.teardown_s
+                f.teardown_s,
+                f.crowding
             );
             if robots > 0 && threads == a.threads[0] {
                 per.push(ns);
@@ -830,7 +832,9 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
         "robot-s/s: the whole process; per core: over its threads. minimal: the benchmark's own floor step \
          (integration, grid rebuild, 3x3 contacts, front cone) on one thread and as many robots; ratio: \
          preyswarm's cost over it; B/robot: peak resident memory of one run over its robots, set-up s and \
-         end s: its set-up and its end (uploads, results, freeing), each measured in a process of its own"
+         end s: its set-up and its end (uploads, results, freeing), each measured in a process of its own; \
+         crowding: in that run, the mean number of other robots within the front sensor's reach of a robot \
+         (what a step's sensing and contacts meet)"
     );
     Ok(())
 }

@@ -105,10 +105,11 @@ pub fn measure(label: &str, config: &Checked, threads: usize, min_wall_s: f64) -
 /// these robots must do each 100 ms step, with none of preyswarm's sensing, control or
 /// prey. Robots are points of `radius` in a disc, in structure-of-arrays `f64`; each step
 /// integrates their motion (straight at top speed, a small random turn), rebuilds a
-/// uniform grid (a counting sort by cell), resolves contacts in the 3×3 cells around each
-/// robot (pushing overlapping pairs apart), and queries the front cone (the nearest robot
-/// within the front sensor's range and half-angle). Its cost per robot-step is the limit a
-/// real step is compared with, measured in the same run.
+/// uniform grid (a counting sort by cell, which also stores the robots cell after cell, so
+/// that neighbours are near in memory at any size), resolves contacts in the 3×3 cells
+/// around each robot (pushing overlapping pairs apart), and queries the front cone (the
+/// nearest robot within the front sensor's range and half-angle). Its cost per robot-step
+/// is the limit a real step is compared with, measured in the same run.
 #[derive(Clone, Debug)]
 pub struct MinimalSwarm {
     x: Vec<f64>,
@@ -116,11 +117,13 @@ pub struct MinimalSwarm {
     heading: Vec<f64>,
     next_x: Vec<f64>,
     next_y: Vec<f64>,
+    next_heading: Vec<f64>,
     seen: Vec<f32>,
     cell_of: Vec<u32>,
     start: Vec<u32>,
     fill: Vec<u32>,
-    order: Vec<u32>,
+    /// Each robot's cell as the sort stores it (then swapped into `cell_of`).
+    sorted_cell: Vec<u32>,
     side: usize,
     cell: f64,
     arena: f64,
@@ -151,6 +154,7 @@ impl MinimalSwarm {
         MinimalSwarm {
             next_x: x.clone(),
             next_y: y.clone(),
+            next_heading: heading.clone(),
             x,
             y,
             heading,
@@ -158,7 +162,7 @@ impl MinimalSwarm {
             cell_of: vec![0; robots],
             start: vec![0; side * side + 1],
             fill: vec![0; side * side + 1],
-            order: vec![0; robots],
+            sorted_cell: vec![0; robots],
             side,
             cell,
             arena,
@@ -191,7 +195,8 @@ impl MinimalSwarm {
             self.x[i] = x;
             self.y[i] = y;
         }
-        // Grid rebuild: a counting sort of the robots by cell.
+        // Grid rebuild: a counting sort of the robots by cell, which also stores them in
+        // that order, so that a cell's robots are contiguous and neighbours near in memory.
         self.start.iter_mut().for_each(|s| *s = 0);
         for i in 0..n {
             let k = self.cell_index(self.x[i], self.y[i]);
@@ -204,9 +209,17 @@ impl MinimalSwarm {
         self.fill.copy_from_slice(&self.start);
         for i in 0..n {
             let k = self.cell_of[i] as usize;
-            self.order[self.fill[k] as usize] = i as u32;
+            let at = self.fill[k] as usize;
             self.fill[k] += 1;
+            self.next_x[at] = self.x[i];
+            self.next_y[at] = self.y[i];
+            self.next_heading[at] = self.heading[i];
+            self.sorted_cell[at] = k as u32;
         }
+        std::mem::swap(&mut self.x, &mut self.next_x);
+        std::mem::swap(&mut self.y, &mut self.next_y);
+        std::mem::swap(&mut self.heading, &mut self.next_heading);
+        std::mem::swap(&mut self.cell_of, &mut self.sorted_cell);
         // Contacts and the front cone, from the 3×3 cells around each robot.
         let (min_d2, range2, cos_half) = ((2.0 * self.radius).powi(2), CONE.0 * CONE.0, CONE.1.to_radians().cos());
         for i in 0..n {
@@ -217,8 +230,7 @@ impl MinimalSwarm {
             for gy in cy.saturating_sub(1)..=(cy + 1).min(self.side - 1) {
                 for gx in cx.saturating_sub(1)..=(cx + 1).min(self.side - 1) {
                     let k = gy * self.side + gx;
-                    for &j in &self.order[self.start[k] as usize..self.start[k + 1] as usize] {
-                        let j = j as usize;
+                    for j in self.start[k] as usize..self.start[k + 1] as usize {
                         if j == i {
                             continue;
                         }
@@ -311,6 +323,10 @@ pub struct Footprint {
     /// The run's end: every log uploaded, the result gathered, and all of it freed, in
     /// seconds.
     pub teardown_s: f64,
+    /// How crowded the colony was: [`preyswarm_world::World::crowding`] (the mean number
+    /// of other robots within the front sensor's reach of a robot) averaged over the run's
+    /// whole seconds. A step's sensing and contacts cost more per robot the larger it is.
+    pub crowding: f64,
 }
 
 /// Runs `config` with seed 1 for its duration on `threads` threads, as a run without time
@@ -323,9 +339,15 @@ pub fn footprint(config: &Checked, threads: usize) -> Result<Footprint, crate::R
     let mut sim = crate::Sim::on_threads(config, 1, threads)?;
     let setup_s = t0.elapsed().as_secs_f64();
     let cycles = (config.run.duration * preyswarm_robot::CYCLES_PER_S as f64).round() as u64;
-    for _ in 0..cycles {
+    let (mut crowding, mut seconds) = (0.0, 0u32);
+    for cycle in 1..=cycles {
         sim.step();
+        if cycle % preyswarm_robot::CYCLES_PER_S as u64 == 0 {
+            crowding += sim.world.crowding();
+            seconds += 1;
+        }
     }
+    let crowding = if seconds > 0 { crowding / seconds as f64 } else { sim.world.crowding() };
     let t1 = Instant::now();
     let result = crate::run::gather(sim, config, 1, cycles, crate::config::Stop::Duration, None);
     std::hint::black_box(result.prey_retrieved);
@@ -333,7 +355,7 @@ pub fn footprint(config: &Checked, threads: usize) -> Result<Footprint, crate::R
     drop(result);
     let teardown_s = t1.elapsed().as_secs_f64();
     let bytes_per_robot = before.zip(peak).map(|(b, p)| p.saturating_sub(b) as f64 / config.colony.robots as f64);
-    Ok(Footprint { bytes_per_robot, setup_s, teardown_s })
+    Ok(Footprint { bytes_per_robot, setup_s, teardown_s, crowding })
 }
 
 #[cfg(test)]
@@ -359,10 +381,14 @@ mod tests {
         let mut s = two((-0.8, 0.0, 0.0), (0.8, 0.0, std::f64::consts::PI));
         s.step();
         assert_eq!(s.seeing(), 0);
-        // The same seed, the same swarm.
+        // The same seed, the same swarm, stored cell after cell.
         let run = || {
             let mut s = MinimalSwarm::new(500, 5.0, 0.09, 3);
             (0..50).for_each(|_| s.step());
+            assert!(s.cell_of.windows(2).all(|w| w[0] <= w[1]), "stored in cell order");
+            let mut cells = s.cell_of.clone();
+            cells.dedup();
+            assert!(cells.len() > 50, "over many cells: {}", cells.len());
             s.positions().collect::<Vec<_>>()
         };
         assert_eq!(run(), run());
