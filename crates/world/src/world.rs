@@ -902,15 +902,8 @@ impl Env<'_> {
             let dist = d2.sqrt();
             uncovered *= 1.0 - model.coverage((dist - rad).max(0.0), along / dist, dark);
         };
-        // The sensor sees robots only ahead of it, in the half disc of radius `reach`
-        // ahead of `s`. Along an axis the heading points along (h.x ≥ 0 for x), the half
-        // disc reaches `reach` forward and `reach·|h.y|` back (the ends of its diameter).
-        let extent = |along: f64, across: f64| {
-            let (short, long) = (reach * across.abs(), reach);
-            if along >= 0.0 { (short, long) } else { (long, short) }
-        };
-        let ((back_x, ahead_x), (back_y, ahead_y)) = (extent(h.x, h.y), extent(h.y, h.x));
-        let (lo, hi) = (Vec2::new(s.x - back_x, s.y - back_y), Vec2::new(s.x + ahead_x, s.y + ahead_y));
+        // The sensor sees robots only ahead of it, in the half disc of radius `reach`.
+        let (lo, hi) = half_disc_box(s, h, reach);
         self.robot_grid.for_each_in(lo, hi, |j, o| {
             if j != i {
                 see(o, r, fs.robot_darkness);
@@ -943,6 +936,20 @@ impl Env<'_> {
         let back = to_reading(raw_back, t.back_gain, 0.0, t.back_noise, zb);
         Readings { front, back, front_bumper: b.front_bumper }
     }
+}
+
+/// The box (its lowest and highest corners) around the half disc of radius `reach` ahead
+/// of `s` along the unit vector `h`: all a front sensor at `s` looking along `h` can see.
+fn half_disc_box(s: Vec2, h: Vec2, reach: f64) -> (Vec2, Vec2) {
+    // Along an axis the heading points along (h.x ≥ 0 for x), the half disc reaches `reach`
+    // forward and `reach·|h.y|` back (the ends of its diameter); the other way round when
+    // the heading points against the axis.
+    let extent = |along: f64, across: f64| {
+        let (short, long) = (reach * across.abs(), reach);
+        if along >= 0.0 { (short, long) } else { (long, short) }
+    };
+    let ((back_x, ahead_x), (back_y, ahead_y)) = (extent(h.x, h.y), extent(h.y, h.x));
+    (Vec2::new(s.x - back_x, s.y - back_y), Vec2::new(s.x + ahead_x, s.y + ahead_y))
 }
 
 /// Calibration readings of a robot with `traits`, sampled in the three poses of
@@ -1017,4 +1024,37 @@ fn spaced(poses: &[(Vec2, f64)], gap: f64, extent: f64, threads: &Threads) -> bo
         ok
     });
     apart.iter().all(|&ok| ok)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_box_of_the_half_disc_ahead_holds_it_and_no_more() {
+        let (s, reach) = (Vec2::new(0.3, -0.2), 0.44);
+        for k in 0..720 {
+            let h = Vec2::from_angle(k as f64 * std::f64::consts::TAU / 720.0 + 0.001);
+            let (lo, hi) = half_disc_box(s, h, reach);
+            // The half disc's outline: its arc and its diameter.
+            let (mut min, mut max) =
+                (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(-f64::INFINITY, -f64::INFINITY));
+            let side = Vec2::new(-h.y, h.x);
+            let arc = (0..=400).map(|j| {
+                let a = (j as f64 / 400.0 - 0.5) * std::f64::consts::PI;
+                h * (reach * a.cos()) + side * (reach * a.sin())
+            });
+            let diameter = (0..=40).map(|j| side * (reach * (j as f64 / 20.0 - 1.0)));
+            for v in arc.chain(diameter) {
+                let q = s + v;
+                assert!(q.x >= lo.x - 1e-12 && q.x <= hi.x + 1e-12, "heading {k}: {q:?} outside {lo:?}..{hi:?}");
+                assert!(q.y >= lo.y - 1e-12 && q.y <= hi.y + 1e-12, "heading {k}: {q:?} outside {lo:?}..{hi:?}");
+                (min.x, min.y, max.x, max.y) = (min.x.min(q.x), min.y.min(q.y), max.x.max(q.x), max.y.max(q.y));
+            }
+            // Each side of the box is touched by the outline (to the arc's sampling).
+            for (a, b) in [(min.x, lo.x), (min.y, lo.y), (max.x, hi.x), (max.y, hi.y)] {
+                assert!((a - b).abs() < 1e-4, "heading {k}: the box {lo:?}..{hi:?} is loose");
+            }
+        }
+    }
 }
