@@ -285,10 +285,10 @@ impl World {
             return 0.0;
         }
         let reach = self.p.front_sensor.range + self.p.body.radius;
+        let reach2 = reach * reach;
         let mut near = 0u64;
         for (i, &p) in self.pos.iter().enumerate() {
-            self.robot_grid
-                .for_each_within(p, reach, |j, o| near += u64::from(j != i && (o - p).norm2() <= reach * reach));
+            self.robot_grid.for_each_within(p, reach, |j, o| near += u64::from(j != i && (o - p).norm2() <= reach2));
         }
         near as f64 / self.pos.len() as f64
     }
@@ -847,8 +847,8 @@ impl Env<'_> {
     /// does not hold within touching distance, or by the prey it `shoved` in the step.
     fn bumpers(&self, i: usize, shoved: Option<Vec2>) -> (bool, bool) {
         let (r, pr, big) = (self.p.body.radius, self.p.prey.radius, self.p.arena.radius);
-        let robot_touch = (2.0 * r + CONTACT) * (2.0 * r + CONTACT);
-        let prey_touch = (r + pr + CONTACT) * (r + pr + CONTACT);
+        let (robot_reach, prey_reach) = (2.0 * r + CONTACT, r + pr + CONTACT);
+        let (robot_touch, prey_touch) = (robot_reach * robot_reach, prey_reach * prey_reach);
         let wall = (big - r - CONTACT).max(0.0);
         let (p, h) = (self.pos[i], self.dir[i]);
         let (mut front, mut back) = (false, false);
@@ -868,13 +868,13 @@ impl Env<'_> {
         if let Some(n) = shoved {
             touch(n);
         }
-        self.robot_grid.for_each_within(p, robot_touch.sqrt(), |j, o| {
+        self.robot_grid.for_each_within(p, robot_reach, |j, o| {
             let o = o - p;
             if j != i && o.norm2() <= robot_touch {
                 touch(o);
             }
         });
-        self.prey_grid.for_each_within(p, prey_touch.sqrt(), |k, o| {
+        self.prey_grid.for_each_within(p, prey_reach, |k, o| {
             let o = o - p;
             if o.norm2() <= prey_touch && self.prey[k].alive && !self.prey[k].held_by(i) {
                 touch(o);
