@@ -290,7 +290,6 @@ impl Sim {
         if self.listening {
             deliver(&self.broadcast, &self.world, &mut self.controllers, &mut self.broadcast_rng);
         }
-        self.world.step(&self.commands);
-        self.world.sense(&mut self.readings);
+        self.world.step_and_sense(&self.commands, &mut self.readings);
     }
 }

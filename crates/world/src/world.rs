@@ -38,14 +38,13 @@ struct Body {
     heading: f64,
     traits: Traits,
     noise: StreamRng,
-    command: Command,
     gripper: f64,
     held: Option<usize>,
     front_bumper: bool,
     back_bumper: bool,
     distance: f64,
-    /// The direction of a prey this body shoved in the last step: pushing presses a bumper
-    /// although the prey has slid out of touch.
+    /// The direction of a prey this body shoved in the step, until its bumpers are found
+    /// after the moves: pushing presses a bumper although the prey has slid out of touch.
     shoved: Option<Vec2>,
 }
 
@@ -194,7 +193,6 @@ impl World {
                 heading,
                 traits,
                 noise: stream(seed, Stream::Noise, i as u64),
-                command: Command::STOP,
                 gripper: 0.0,
                 held: None,
                 front_bumper: false,
@@ -355,6 +353,20 @@ impl World {
 
     /// Advances the world by one step under the given motor commands, one per robot.
     pub fn step(&mut self, commands: &[Command]) {
+        self.advance(commands);
+        self.update_contacts();
+    }
+
+    /// [`World::step`] then [`World::sense`], with the same results, in one pass over the
+    /// bodies after the moves: each robot's bumpers are found and its sensors read while its
+    /// body and neighbourhood are in the cache (docs/model.md §7.19).
+    pub fn step_and_sense(&mut self, commands: &[Command], out: &mut [Readings]) {
+        self.advance(commands);
+        self.sense_with(out, true);
+    }
+
+    /// The step's prey arrivals, grid rebuild and moves: all of it but the new contacts.
+    fn advance(&mut self, commands: &[Command]) {
         debug_assert_eq!(commands.len(), self.robots.len());
         self.steps += 1;
         // Prey arrive on whole seconds.
@@ -373,46 +385,51 @@ impl World {
         if self.resort_every > 0 && (self.steps - 1).is_multiple_of(self.resort_every) {
             self.resort();
         }
-        match &self.order {
-            None => {
-                for (b, c) in self.robots.iter_mut().zip(commands) {
-                    b.command = *c;
-                }
-                for i in 0..self.robots.len() {
-                    self.actuate_gripper(i);
-                    self.move_robot(i);
-                }
+        // A robot told to stop with its gripper off does nothing in the step (its bumpers are
+        // found after the moves), so its body is not read at all.
+        let idle = |c: &Command| c.left == 0.0 && c.right == 0.0 && c.gripper == GripperMotor::Off;
+        for (id, c) in commands.iter().enumerate() {
+            // The robots move in index order; once re-sorted, their bodies lie scattered in
+            // memory: ask for the bodies a few moves ahead while this one moves.
+            if let Some(o) = &self.order
+                && let Some(ahead) = commands.get(id + 8)
+                && !idle(ahead)
+            {
+                self.prefetch(o.slot_of[id + 8] as usize);
             }
-            Some(_) => {
-                // In index order, each through its slot (a move reads no other robot's
-                // command, so each is given just before it moves).
-                for (id, c) in commands.iter().enumerate() {
-                    let i = self.slot(id);
-                    // The robots move in index order, their bodies scattered in memory:
-                    // ask for the bodies a few moves ahead while this one moves.
-                    if let Some(&ahead) = self.order.as_ref().and_then(|o| o.slot_of.get(id + 8)) {
-                        self.prefetch(ahead as usize);
-                    }
-                    self.robots[i].command = *c;
-                    self.actuate_gripper(i);
-                    self.move_robot(i);
-                }
+            if idle(c) {
+                continue;
             }
+            let i = self.slot(id);
+            self.actuate_gripper(i, c.gripper);
+            self.move_robot(i, *c);
         }
         self.remove_retrieved();
-        self.update_contacts();
     }
 
     /// The readings every robot's sensors give now, one per robot.
     pub fn sense(&mut self, out: &mut [Readings]) {
+        self.sense_with(out, false);
+    }
+
+    /// The readings, each robot's contacts found first if `contacts`.
+    fn sense_with(&mut self, out: &mut [Readings], contacts: bool) {
         debug_assert_eq!(out.len(), self.robots.len());
         let mut order = self.order.take();
         {
             let (env, robots, threads) = self.split();
+            // A robot's bumpers and readings read no other robot's bumpers: each robot's
+            // can be found in turn.
+            let one = |i: usize, b: &mut Body| {
+                if contacts {
+                    (b.front_bumper, b.back_bumper) = env.bumpers(i, b.shoved.take());
+                }
+                env.sense_one(i, b)
+            };
             match &mut order {
-                None => threads.for_each2(robots, out, |i, b, out| *out = env.sense_one(i, b)),
+                None => threads.for_each2(robots, out, |i, b, out| *out = one(i, b)),
                 Some(o) => {
-                    threads.for_each2(robots, &mut o.sensed, |i, b, out| *out = env.sense_one(i, b));
+                    threads.for_each2(robots, &mut o.sensed, |i, b, out| *out = one(i, b));
                     let (sensed, slot_of) = (&o.sensed, &o.slot_of);
                     threads.for_each(out, |id, out| *out = sensed[slot_of[id] as usize]);
                 }
@@ -549,10 +566,10 @@ impl World {
         self.prey_grid.rebuild(prey.len(), |i| prey[i].pos, |i| prey[i].alive);
     }
 
-    fn actuate_gripper(&mut self, i: usize) {
+    fn actuate_gripper(&mut self, i: usize, motor: GripperMotor) {
         let rate = DT / self.p.body.gripper_time;
         let before = self.robots[i].gripper;
-        match self.robots[i].command.gripper {
+        match motor {
             GripperMotor::Off => {}
             GripperMotor::Close => {
                 let g = (before + rate).min(1.0);
@@ -690,12 +707,10 @@ impl World {
         t
     }
 
-    fn move_robot(&mut self, i: usize) {
+    fn move_robot(&mut self, i: usize, cmd: Command) {
         let bp = self.p.body;
-        let cmd = self.robots[i].command;
         let held = self.robots[i].held;
         let moving = cmd.left != 0.0 || cmd.right != 0.0;
-        self.robots[i].shoved = None;
         if !moving {
             return;
         }
@@ -838,7 +853,7 @@ impl World {
 
     fn update_contacts(&mut self) {
         let (env, robots, threads) = self.split();
-        threads.for_each(robots, |i, b| (b.front_bumper, b.back_bumper) = env.bumpers(i, b.shoved));
+        threads.for_each(robots, |i, b| (b.front_bumper, b.back_bumper) = env.bumpers(i, b.shoved.take()));
     }
 }
 

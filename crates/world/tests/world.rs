@@ -443,6 +443,27 @@ fn a_body_running_into_a_free_prey_shoves_it_only_when_prey_can_be_shoved() {
     // Half the shove, less motion.
     let (half, _, _) = run(0.5);
     assert!((half - prey).norm() < d.norm());
+    // A shove presses the bumper in its own step only: a robot that stops while the prey
+    // it pushed has slid out of touch feels nothing.
+    let mut q = p.clone();
+    q.prey.shove = 1.0;
+    let mut w = world_with_params(q, &[(Vec2::new(0.0, 0.7), 0.0)], &[prey]);
+    let mut out = [Readings::default()];
+    let mut shoved = false;
+    for _ in 0..60 {
+        let before = w.prey().next().unwrap().pos;
+        w.step_and_sense(&[Command::FORWARD], &mut out);
+        let now = w.prey().next().unwrap().pos;
+        let apart = (now - w.robot(0).pos).norm() - p.body.radius - p.prey.radius;
+        if now != before && apart > 0.002 {
+            shoved = true;
+            assert!(w.robot(0).front_bumper && out[0].front_bumper, "pressed while it pushes");
+            w.step_and_sense(&[Command::STOP], &mut out);
+            assert!(!w.robot(0).front_bumper && !out[0].front_bumper, "the push is over");
+            break;
+        }
+    }
+    assert!(shoved, "the prey never slid out of touch");
 }
 
 #[test]
@@ -511,4 +532,53 @@ fn free_prey_vanish_after_exponential_lifetimes_drawn_from_the_seed() {
         never.step(&[Command::STOP]);
     }
     assert_eq!((never.prey_vanished(), never.prey_in_arena()), (0, 250));
+}
+
+#[test]
+fn a_fused_step_and_sense_gives_what_a_step_then_a_sense_give() {
+    let mut p = WorldParams::default();
+    p.prey.shove = 0.5;
+    let n = 40;
+    let poses = preyswarm_world::world::nest_poses(&p, n, 0.2, 1.0).unwrap();
+    let bodies: Vec<_> = poses.iter().enumerate().map(|(i, &(q, h))| (p_traits(i), q, h)).collect();
+    let prey: Vec<Vec2> = (0..16).map(|k| Vec2::from_angle(k as f64 * 0.39) * (0.45 + 0.03 * (k % 5) as f64)).collect();
+    let schedule = || PreySchedule { arrivals: prey.iter().map(|&pos| PreyArrival { second: 0, pos }).collect() };
+    let (mut a, mut b) = (World::new(p.clone(), &bodies, schedule(), 3), World::new(p.clone(), &bodies, schedule(), 3));
+    // Re-sorted storage every few steps, in one world only: the moves skip idle robots
+    // through their slots.
+    b.set_resort_every(7);
+    let mut rng = stream(4, Stream::World, 5);
+    let mut cmds = vec![Command::STOP; n];
+    let (mut ra, mut rb) = (vec![Readings::default(); n], vec![Readings::default(); n]);
+    let (mut moved, mut idle, mut pressed) = (0, 0, 0);
+    for step in 0..4000 {
+        if step % 9 == 0 {
+            for c in cmds.iter_mut() {
+                *c = match rng.random_range(0..7) {
+                    0 | 1 => Command::FORWARD,
+                    2 => Command::BACKWARD,
+                    3 => Command::TURN_LEFT,
+                    4 => Command::gripper(GripperMotor::Close),
+                    5 => Command::gripper(GripperMotor::Open),
+                    _ => Command::STOP,
+                };
+            }
+        }
+        idle += cmds.iter().filter(|&&c| c == Command::STOP).count();
+        let before: Vec<Vec2> = a.prey().map(|q| q.pos).collect();
+        a.step(&cmds);
+        a.sense(&mut ra);
+        b.step_and_sense(&cmds, &mut rb);
+        assert_eq!(ra, rb, "readings at step {step}");
+        for i in 0..n {
+            assert_eq!(a.robot(i), b.robot(i), "robot {i} at step {step}");
+            pressed += usize::from(a.robot(i).front_bumper || a.robot(i).back_bumper);
+        }
+        let after: Vec<Vec2> = a.prey().map(|q| q.pos).collect();
+        assert_eq!(after, b.prey().map(|q| q.pos).collect::<Vec<_>>(), "prey at step {step}");
+        moved += before.iter().zip(&after).filter(|(x, y)| x != y).count();
+    }
+    // The situations the fused pass must get right did arise: prey pushed or dragged about,
+    // robots standing idle, bumpers pressed.
+    assert!(moved > 500 && idle > 10_000 && pressed > 10_000, "{moved} prey moved, {idle} idle, {pressed} pressed");
 }
