@@ -10,7 +10,7 @@ use crate::calibration::CalibrationParams;
 use crate::leaving::{Cue, LeavingRule, Rule, Trip};
 use crate::log::{DefaultLog, Event, EventKind, EventLog, LogBuffer};
 use crate::uplink::UploadHeader;
-use crate::{CYCLE_S, Command, GripperMotor, Predicates, Readings, Thresholds, cycles};
+use crate::{CYCLE_S, Command, GripperMotor, Predicates, Readings, Shared, Thresholds, cycles, shared};
 #[cfg(feature = "std")]
 use crate::{LIGHT_MAX, MAX_DURATION_S};
 #[cfg(feature = "std")]
@@ -264,7 +264,8 @@ impl ControllerParams {
 
 /// What the control program reads of [`ControllerParams`] as it runs, derived once: the
 /// durations in control cycles and the few other values. The parameters themselves are
-/// not kept (a large colony holds a million controllers).
+/// not kept, and the robots of one [`Program`] share these ([`Shared`]): a large colony
+/// holds a million controllers.
 #[derive(Clone, Copy, Debug)]
 struct Timing {
     t_l: u32,
@@ -349,7 +350,7 @@ enum Nest {
 /// One MindS-bot's control program.
 #[derive(Clone, Debug)]
 pub struct Controller<R: LeavingRule = Rule, L: LogBuffer = DefaultLog> {
-    timing: Timing,
+    timing: Shared<Timing>,
     thresholds: Thresholds,
     rule: R,
     rng: Xoshiro256PlusPlus,
@@ -374,10 +375,40 @@ pub struct Controller<R: LeavingRule = Rule, L: LogBuffer = DefaultLog> {
     log: EventLog<L>,
 }
 
+/// What every robot of a colony starts from: its controller parameters worked out once
+/// into control cycles, its leaving rule as it starts, and its log's capacity. The
+/// controllers made from one program share its read-only values ([`Shared`]), so a large
+/// colony holds them once, not once per robot.
+#[derive(Clone, Debug)]
+pub struct Program<R: LeavingRule = Rule> {
+    timing: Shared<Timing>,
+    rule: R,
+    log_capacity: u32,
+}
+
+impl<R: LeavingRule + Clone> Program<R> {
+    /// The program of robots with `params` and `rule` (each robot starts from a clone of it).
+    pub fn new(params: &ControllerParams, rule: R) -> Program<R> {
+        Program { timing: shared(Timing::new(params)), rule, log_capacity: params.log_capacity }
+    }
+
+    /// A robot of this program, as [`Controller::new`] makes it.
+    pub fn robot(&self, thresholds: Thresholds, seed: u64) -> Controller<R> {
+        self.robot_with_buffer(thresholds, seed)
+    }
+
+    /// A robot of this program logging into a buffer of type `L`, as
+    /// [`Controller::with_buffer`] makes it.
+    pub fn robot_with_buffer<L: LogBuffer>(&self, thresholds: Thresholds, seed: u64) -> Controller<R, L> {
+        Controller::of(self.timing.clone(), self.rule.clone(), self.log_capacity, thresholds, seed)
+    }
+}
+
 impl<R: LeavingRule> Controller<R> {
     /// A robot resting in the nest with an open gripper, its own random stream seeded
     /// by `seed`, at time 0 of the experiment, logging into the default buffer
-    /// ([`crate::log::DefaultLog`]) of `params.log_capacity` records.
+    /// ([`crate::log::DefaultLog`]) of `params.log_capacity` records. The robots of a
+    /// colony are better made from one [`Program`], which they share.
     pub fn new(params: ControllerParams, thresholds: Thresholds, rule: R, seed: u64) -> Controller<R> {
         Controller::with_buffer(params, thresholds, rule, seed)
     }
@@ -388,8 +419,12 @@ impl<R: LeavingRule, L: LogBuffer> Controller<R, L> {
     /// [`crate::log::ArrayLog`], which keeps at most its own size whatever
     /// `params.log_capacity` says.
     pub fn with_buffer(params: ControllerParams, thresholds: Thresholds, rule: R, seed: u64) -> Controller<R, L> {
+        Controller::of(shared(Timing::new(&params)), rule, params.log_capacity, thresholds, seed)
+    }
+
+    fn of(timing: Shared<Timing>, rule: R, log_capacity: u32, thresholds: Thresholds, seed: u64) -> Controller<R, L> {
         let mut c = Controller {
-            timing: Timing::new(&params),
+            timing,
             thresholds,
             rule,
             rng: Xoshiro256PlusPlus::seed_from_u64(seed),
@@ -411,7 +446,7 @@ impl<R: LeavingRule, L: LogBuffer> Controller<R, L> {
             behaviour: Behaviour::ExitFromNest,
             broadcast: None,
             heard: (0, 0),
-            log: EventLog::new(params.log_capacity),
+            log: EventLog::new(log_capacity),
         };
         c.enter(State::Rest);
         c
@@ -970,5 +1005,21 @@ impl<R: LeavingRule, L: LogBuffer> Controller<R, L> {
                 Command::gripper(GripperMotor::Open)
             }
         }
+    }
+}
+
+#[cfg(all(test, feature = "std"))]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_robots_of_a_program_hold_its_values_once() {
+        let t = Thresholds { b_t: 60, p_t: 500, n_t: 700, front_sd: 2.0, back_sd: 2.0 };
+        let program = Program::new(&ControllerParams::default(), crate::LeavingParams::default().build());
+        let (a, b): (Controller, Controller) = (program.robot(t, 1), program.robot(t, 2));
+        assert!(Shared::ptr_eq(&a.timing, &b.timing));
+        // What a controller keeps of its own, with its durations and its rule's constants
+        // shared: a large colony holds a million.
+        assert!(std::mem::size_of::<Controller>() <= 256, "{} bytes", std::mem::size_of::<Controller>());
     }
 }

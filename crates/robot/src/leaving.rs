@@ -18,6 +18,7 @@ use crate::MAX_DURATION_S;
 #[cfg(feature = "std")]
 use crate::log::Event;
 use crate::log::EventKind;
+use crate::{Shared, shared};
 #[cfg(feature = "std")]
 use preyswarm_params::{Check, Param, Params, Provenance, RangeError};
 use serde::{Deserialize, Serialize};
@@ -523,8 +524,9 @@ pub fn reached_p_min(replay: &[(u32, f64)], p_min: f64) -> Option<u32> {
 
 /// The constants a rule keeps: which rule, the five every upload header carries (P_init,
 /// P_min, P_max, Δ and the constant rule's P_l), and the rule's own
-/// ([`RuleKind::own_keys`], in order). 88 bytes where all of [`LeavingParams`] is 168, in
-/// each of a large colony's controllers.
+/// ([`RuleKind::own_keys`], in order): 88 bytes where all of [`LeavingParams`] is 168.
+/// A rule holds them [`Shared`], so the clones of one rule (a colony's controllers made
+/// from one [`crate::Program`]) hold them once.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Constants {
     rule: RuleKind,
@@ -585,7 +587,7 @@ impl Constants {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Vdr {
     p: f64,
-    k: Constants,
+    k: Shared<Constants>,
     successes: u32,
     failures: u32,
 }
@@ -593,7 +595,7 @@ pub struct Vdr {
 impl Vdr {
     /// Starts at P_init with no successes or failures.
     pub fn new(params: &LeavingParams) -> Vdr {
-        Vdr { p: params.p_init, k: Constants::of(params), successes: 0, failures: 0 }
+        Vdr { p: params.p_init, k: shared(Constants::of(params)), successes: 0, failures: 0 }
     }
     /// The current run of consecutive successes.
     pub fn successes(&self) -> u32 {
@@ -628,13 +630,13 @@ impl LeavingRule for Vdr {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Fdr {
     p: f64,
-    k: Constants,
+    k: Shared<Constants>,
 }
 
 impl Fdr {
     /// Starts at P_init.
     pub fn new(params: &LeavingParams) -> Fdr {
-        Fdr { p: params.p_init, k: Constants::of(params) }
+        Fdr { p: params.p_init, k: shared(Constants::of(params)) }
     }
 }
 
@@ -659,13 +661,13 @@ pub struct Constant {
     /// The probability.
     pub p: f64,
     /// The constants it reports (`constant_p` is `p`; the others are carried unused).
-    k: Constants,
+    k: Shared<Constants>,
 }
 
 impl Constant {
     /// P_l fixed at `constant_p`.
     pub fn new(params: &LeavingParams) -> Constant {
-        Constant { p: params.constant_p, k: Constants::of(params) }
+        Constant { p: params.constant_p, k: shared(Constants::of(params)) }
     }
 }
 
@@ -692,7 +694,7 @@ impl LeavingRule for Constant {
 /// re-adapts ever more slowly when the environment changes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HistoryTotals {
-    k: Constants,
+    k: Shared<Constants>,
     successes: u32,
     failures: u32,
 }
@@ -700,7 +702,7 @@ pub struct HistoryTotals {
 impl HistoryTotals {
     /// Starts at P_init with no history.
     pub fn new(params: &LeavingParams) -> HistoryTotals {
-        HistoryTotals { k: Constants::of(params), successes: 0, failures: 0 }
+        HistoryTotals { k: shared(Constants::of(params)), successes: 0, failures: 0 }
     }
 }
 
@@ -742,7 +744,7 @@ impl LeavingRule for HistoryTotals {
 /// the robot finds prey, not only whether it does; like it, it settles as its history grows.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HistoryMeanTime {
-    k: Constants,
+    k: Shared<Constants>,
     successes: u32,
     /// Total search time, in units of T_L.
     searched: f64,
@@ -759,7 +761,12 @@ impl HistoryMeanTime {
         let span = params.p_max - params.p_min;
         let q0 = if span > 0.0 { (params.p_init - params.p_min) / span } else { 0.5 };
         let q0 = q0.clamp(Q_EDGE, 1.0 - Q_EDGE);
-        HistoryMeanTime { k: Constants::of(params), successes: 0, searched: 0.0, prior: -1.0 / libm::log(1.0 - q0) }
+        HistoryMeanTime {
+            k: shared(Constants::of(params)),
+            successes: 0,
+            searched: 0.0,
+            prior: -1.0 / libm::log(1.0 - q0),
+        }
     }
 
     /// The robot's estimate of its mean time to find a prey, in units of T_L.
@@ -798,14 +805,14 @@ impl LeavingRule for HistoryMeanTime {
 /// Its P_l is the equivalent rate 1 / T_r.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TimeThreshold {
-    k: Constants,
+    k: Shared<Constants>,
     rest: f64,
 }
 
 impl TimeThreshold {
     /// Starts at T_r = `rest_threshold`.
     pub fn new(params: &LeavingParams) -> TimeThreshold {
-        TimeThreshold { k: Constants::of(params), rest: params.rest_threshold }
+        TimeThreshold { k: shared(Constants::of(params)), rest: params.rest_threshold }
     }
 
     /// The rest-time threshold T_r now, in seconds.
@@ -853,7 +860,7 @@ impl LeavingRule for TimeThreshold {
 /// rate 1 / E(rest), with E(rest) the mean rest under draws a second apart.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ResponseThreshold {
-    k: Constants,
+    k: Shared<Constants>,
     theta: f64,
     equivalent: f64,
 }
@@ -861,7 +868,7 @@ pub struct ResponseThreshold {
 impl ResponseThreshold {
     /// Starts at θ = `theta_init`.
     pub fn new(params: &LeavingParams) -> ResponseThreshold {
-        let mut r = ResponseThreshold { k: Constants::of(params), theta: params.theta_init, equivalent: 0.0 };
+        let mut r = ResponseThreshold { k: shared(Constants::of(params)), theta: params.theta_init, equivalent: 0.0 };
         r.set(params.theta_init);
         r
     }
@@ -929,7 +936,7 @@ impl LeavingRule for ResponseThreshold {
 /// its log.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Argos {
-    k: Constants,
+    k: Shared<Constants>,
     p: f64,
     give_up: f64,
     giving_up: bool,
@@ -938,7 +945,7 @@ pub struct Argos {
 impl Argos {
     /// Starts at P_init and G = `give_up_p`.
     pub fn new(params: &LeavingParams) -> Argos {
-        Argos { k: Constants::of(params), p: params.p_init, give_up: params.give_up_p, giving_up: false }
+        Argos { k: shared(Constants::of(params)), p: params.p_init, give_up: params.give_up_p, giving_up: false }
     }
 
     /// G, the chance of giving up at each draw of a search, now.

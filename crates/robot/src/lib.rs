@@ -44,7 +44,7 @@ pub mod trace;
 pub mod uplink;
 
 pub use calibration::{CalibrationError, CalibrationSamples, Thresholds};
-pub use controller::{Behaviour, Controller, ControllerParams, State};
+pub use controller::{Behaviour, Controller, ControllerParams, Program, State};
 pub use io::{BUMPER_READING, Command, GripperMotor, LIGHT_MAX, Readings};
 pub use leaving::{LeavingParams, LeavingRule, Rule, RuleKind};
 pub use log::{Event, EventKind, EventLog};
@@ -59,6 +59,32 @@ pub const CYCLE_S: f64 = 1.0 / CYCLES_PER_S as f64;
 /// The longest run, in seconds, any configuration allows: the robot's clock counts 100 ms
 /// cycles in 32 bits, and this keeps every time of a run well inside that range.
 pub const MAX_DURATION_S: f64 = 100_000_000.0;
+
+/// Read-only values every robot of a colony holds alike (the durations a controller runs
+/// by, a leaving rule's constants). With `std` they are one copy behind a reference count,
+/// so that each of a large colony's controllers holds a pointer instead of its own copy;
+/// without it (a microcontroller runs one robot) each holds the values themselves. Either
+/// way they are read through the same field names.
+#[cfg(feature = "std")]
+pub type Shared<T> = std::sync::Arc<T>;
+/// Read-only values every robot of a colony holds alike (the durations a controller runs
+/// by, a leaving rule's constants). With `std` they are one copy behind a reference count,
+/// so that each of a large colony's controllers holds a pointer instead of its own copy;
+/// without it (a microcontroller runs one robot) each holds the values themselves. Either
+/// way they are read through the same field names.
+#[cfg(not(feature = "std"))]
+pub type Shared<T> = T;
+
+/// `value` made [`Shared`]: clones of the result share it.
+#[cfg(feature = "std")]
+pub fn shared<T>(value: T) -> Shared<T> {
+    std::sync::Arc::new(value)
+}
+/// `value` made [`Shared`]: clones of the result share it.
+#[cfg(not(feature = "std"))]
+pub fn shared<T>(value: T) -> Shared<T> {
+    value
+}
 
 /// A number of control cycles in seconds: the one conversion from the robot's clock.
 pub fn seconds(cycles: u64) -> f64 {

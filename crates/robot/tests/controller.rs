@@ -2,7 +2,7 @@
 //! readings exactly as a robot's sensors would deliver them.
 
 use preyswarm_robot::controller::Behaviour;
-use preyswarm_robot::leaving::{LeavingParams, RuleKind};
+use preyswarm_robot::leaving::{LeavingParams, LeavingRule, RuleKind};
 use preyswarm_robot::{
     BUMPER_READING, Command, Controller, ControllerParams, EventKind, GripperMotor, Readings, State, Thresholds,
 };
@@ -445,4 +445,26 @@ fn a_full_log_keeps_a_true_prefix_ends_with_overflow_and_changes_no_command() {
     assert_eq!(heap.log_dropped() as usize, all.len() - 5);
     assert_eq!(array.log_dropped(), heap.log_dropped());
     assert_eq!(whole.log_dropped(), 0);
+}
+
+#[test]
+fn robots_made_from_one_program_run_as_robots_made_alone() {
+    // Every parameter a program works out away from its default, a small log that fills.
+    let params =
+        ControllerParams { t_l: 12.0, walk_turn_min: 0.3, exit_period: 2.0, log_capacity: 5, ..Default::default() };
+    let leaving = LeavingParams { rule: RuleKind::Fdr, p_init: 0.4, delta: 0.05, ..LeavingParams::default() };
+    let program = preyswarm_robot::Program::new(&params, leaving.build());
+    // Readings that send a robot out, bump it, show it prey and bring it home.
+    let readings = [OPEN, PREY_TOUCHING, PREY_HELD, Readings { front: 800, back: 900, front_bumper: false }];
+    for seed in [1, 2, 3] {
+        let mut alone = Controller::new(params, T, leaving.build(), seed);
+        let mut made = program.robot(T, seed);
+        for k in 0..20_000usize {
+            let r = readings[(k / 37 + k / 101) % readings.len()];
+            assert_eq!(alone.step(&r), made.step(&r), "seed {seed}, cycle {k}");
+        }
+        assert_eq!(alone.log(), made.log());
+        assert_eq!(alone.rule().probability(), made.rule().probability());
+        assert!(alone.log().len() == 5, "the log filled: {:?}", alone.log());
+    }
 }

@@ -9,7 +9,7 @@
 use crate::broadcast::{BroadcastParams, deliver};
 use crate::config::{Checked, Start};
 use preyswarm_robot::leaving::LeavingRule;
-use preyswarm_robot::{CalibrationError, Controller, Readings, Thresholds};
+use preyswarm_robot::{CalibrationError, Controller, Program, Readings, Thresholds};
 use preyswarm_world::rng::{Stream, StreamRng, stream, stream_seed};
 use preyswarm_world::world::{calibration_samples, nest_poses_on};
 use preyswarm_world::{PreySchedule, Threads, Traits, World};
@@ -205,13 +205,10 @@ impl Sim {
             Thresholds::calibrate(&samples, &config.controller.calibration)
                 .map_err(|cause| RunError::Calibration { robot: robot_name(members[i]), cause })
         })?;
+        // Every robot runs one program: its durations and its rule's constants are held once.
+        let program = Program::new(&config.controller, config.leaving.build());
         let controllers = threads.map(bodies.len(), |i| {
-            let mut c = Controller::new(
-                config.controller,
-                thresholds[i],
-                config.leaving.build(),
-                stream_seed(seed, Stream::Controller, i as u64),
-            );
+            let mut c = program.robot(thresholds[i], stream_seed(seed, Stream::Controller, i as u64));
             if config.colony.start == Start::Search {
                 c.start_searching();
             }
