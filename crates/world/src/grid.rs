@@ -7,7 +7,7 @@
 
 use crate::Vec2;
 
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct Item {
     pos: Vec2,
     index: u32,
@@ -17,7 +17,7 @@ struct Item {
 }
 
 /// Items (robots or prey) binned into square cells covering a square around the origin.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Grid {
     inv_cell: f64,
     /// How far an item may be from where it stood at the last rebuild (see
@@ -34,6 +34,10 @@ pub struct Grid {
     touched: Option<Vec<u32>>,
     /// The cells whose items the last rebuild met out of key order (kept for its storage).
     unsorted: Vec<u32>,
+    /// Whether `set_pos` notes an item leaving its cell (in `moved_out`).
+    track: bool,
+    /// Whether an item has been moved out of the cell the last rebuild put it in.
+    moved_out: bool,
 }
 
 /// A rebuild is sparse, touching only the cells that hold items, when the grid has more
@@ -61,7 +65,17 @@ impl Grid {
             // Every cell is empty, as after a sparse rebuild of nothing.
             touched: Some(Vec::new()),
             unsorted: Vec::new(),
+            track: false,
+            moved_out: false,
         }
+    }
+
+    /// The grid, noting from now on whether [`Grid::set_pos`] moves an item out of its
+    /// cell ([`Grid::moved_out`]): for items that seldom move, whose grid need not be
+    /// rebuilt until one does.
+    pub fn tracking_moves(mut self) -> Grid {
+        self.track = true;
+        self
     }
 
     #[inline]
@@ -108,6 +122,7 @@ impl Grid {
         key: impl Fn(usize) -> u32,
     ) {
         let cells = self.side * self.side;
+        self.moved_out = false;
         // Empty the cells the last rebuild filled: all, or those it lists.
         match self.touched.take() {
             Some(mut t) if sparse => {
@@ -237,8 +252,21 @@ impl Grid {
         if let Some(&s) = self.slot.get(i)
             && s != NO_SLOT
         {
+            if self.track {
+                // Until an item leaves its cell, where it was is in the cell it was put in.
+                let was = self.items[s as usize].pos;
+                self.moved_out |= self.cell_of(was) != self.cell_of(p);
+            }
             self.items[s as usize].pos = p;
         }
+    }
+
+    /// Whether an item has been moved ([`Grid::set_pos`]) out of the cell the last rebuild
+    /// put it in, in a grid [`Grid::tracking_moves`] (in any other, always false). Until
+    /// one has, a rebuild of the same items, live and keyed as before, would give the same
+    /// grid, and every query the same items in the same order.
+    pub fn moved_out(&self) -> bool {
+        self.moved_out
     }
 
     /// Calls `f(index, position)` for every item in the 3×3 cells around `p`: every item

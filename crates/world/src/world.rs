@@ -112,6 +112,10 @@ pub struct World {
     /// The seed of the prey's lifetimes.
     seed: u64,
     vanished: u32,
+    /// Whether a prey came or went (vanished) since the prey grid was last rebuilt.
+    prey_changed: bool,
+    /// Whether a prey was taken away (retrieved or vanished) and is still to be removed.
+    prey_died: bool,
     robot_grid: Grid,
     prey_grid: Grid,
     rng: StreamRng,
@@ -214,8 +218,10 @@ impl World {
             pending: Vec::with_capacity(16),
             seed,
             vanished: 0,
+            prey_changed: true,
+            prey_died: false,
             robot_grid: Grid::new(extent, reach, drift),
-            prey_grid: Grid::new(extent, reach, drift),
+            prey_grid: Grid::new(extent, reach, drift).tracking_moves(),
             rng: stream(seed, Stream::World, 0),
             front_model,
             appeared: 0,
@@ -516,6 +522,7 @@ impl World {
             if q.alive && q.n_holders == 0 && q.expires_s <= now {
                 q.alive = false;
                 self.vanished += 1;
+                (self.prey_changed, self.prey_died) = (true, true);
             }
         }
     }
@@ -551,6 +558,7 @@ impl World {
                     alive: true,
                 });
                 self.appeared += 1;
+                self.prey_changed = true;
             }
         }
     }
@@ -562,8 +570,19 @@ impl World {
             // A cell's robots in index order, as queries would meet them unsorted.
             Some(o) => self.robot_grid.rebuild_keyed(pos.len(), |i| pos[i], |_| true, |i| o.index_of[i]),
         }
+        // Prey seldom move: their grid is rebuilt only when one came, went or left its cell.
+        if self.prey_changed || self.prey_grid.moved_out() {
+            self.rebuild_prey_grid();
+        } else {
+            #[cfg(test)]
+            tests::kept_grid_is_rebuilt_grid(&self.prey_grid, &self.prey);
+        }
+    }
+
+    fn rebuild_prey_grid(&mut self) {
         let prey = &self.prey;
         self.prey_grid.rebuild(prey.len(), |i| prey[i].pos, |i| prey[i].alive);
+        self.prey_changed = false;
     }
 
     fn actuate_gripper(&mut self, i: usize, motor: GripperMotor) {
@@ -641,13 +660,15 @@ impl World {
         if q.n_holders == 0 && q.pos.norm() <= self.p.arena.nest_radius {
             q.alive = false;
             self.retrieved += 1;
+            self.prey_died = true;
         }
     }
 
     fn remove_retrieved(&mut self) {
-        if self.prey.iter().all(|q| q.alive) {
+        if !self.prey_died {
             return;
         }
+        self.prey_died = false;
         let mut k = 0;
         while k < self.prey.len() {
             if self.prey[k].alive {
@@ -662,8 +683,7 @@ impl World {
                 }
             }
         }
-        let prey = &self.prey;
-        self.prey_grid.rebuild(prey.len(), |i| prey[i].pos, |i| prey[i].alive);
+        self.rebuild_prey_grid();
     }
 
     /// Whether a circle of radius `rad` at `c` would overlap the wall, a robot other than
@@ -1044,6 +1064,54 @@ fn spaced(poses: &[(Vec2, f64)], gap: f64, extent: f64, threads: &Threads) -> bo
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::cell::Cell;
+
+    thread_local! {
+        /// Steps that kept the prey grid without a rebuild, on this thread.
+        static KEPT: Cell<usize> = const { Cell::new(0) };
+    }
+
+    /// Fails unless `kept` is the grid a rebuild of `prey` would make.
+    pub(super) fn kept_grid_is_rebuilt_grid(kept: &Grid, prey: &[Prey]) {
+        let mut rebuilt = kept.clone();
+        rebuilt.rebuild(prey.len(), |i| prey[i].pos, |i| prey[i].alive);
+        assert!(*kept == rebuilt, "the prey grid kept is not the one a rebuild makes");
+        KEPT.set(KEPT.get() + 1);
+    }
+
+    #[test]
+    fn the_prey_grid_is_kept_only_while_a_rebuild_would_make_it_again() {
+        // Prey arriving, vanishing, carried off, shoved and retrieved among 30 robots.
+        let mut p = WorldParams::default();
+        (p.prey.lifetime, p.prey.shove, p.prey.rate, p.prey.initial) = (40.0, 0.8, 0.2, 10);
+        let poses = nest_poses(&p, 30, 0.2, 0.9).expect("room");
+        let bodies: Vec<_> = poses.iter().map(|&(q, h)| (Traits::NOMINAL, q, h)).collect();
+        let mut w = World::new(p.clone(), &bodies, PreySchedule::generate(&p.prey, 400, 2), 2);
+        let mut rng = stream(3, Stream::World, 9);
+        let mut cmds = vec![Command::STOP; 30];
+        for step in 0..4000 {
+            if step % 11 == 0 {
+                for c in &mut cmds {
+                    *c = [
+                        Command::FORWARD,
+                        Command::TURN_LEFT,
+                        Command::gripper(GripperMotor::Close),
+                        Command::BACKWARD,
+                    ][rng.random_range(0..4)];
+                }
+            }
+            w.step(&cmds);
+        }
+        // Each step that kept the grid checked it (above); most steps kept it, and prey did
+        // all a prey does.
+        assert!(KEPT.get() > 2000, "{} steps kept the grid", KEPT.get());
+        assert!(
+            w.prey_vanished() > 5 && w.prey_appeared() > 50,
+            "{} vanished of {}",
+            w.prey_vanished(),
+            w.prey_appeared()
+        );
+    }
 
     #[test]
     fn the_box_of_the_half_disc_ahead_holds_it_and_no_more() {

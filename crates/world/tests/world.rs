@@ -238,6 +238,13 @@ fn a_prey_released_in_the_nest_is_retrieved_and_removed() {
     }
     assert_eq!(w.prey_retrieved(), 1);
     assert_eq!(w.prey_in_arena(), 0);
+    // Gone from the robot's sight too: it reads what it would read alone where it stands.
+    let (me, mut out) = (w.robot(0), [Readings::default()]);
+    w.step_and_sense(&[Command::STOP], &mut out);
+    let mut alone = world_with(&[(me.pos, me.heading)], &[]);
+    let mut alone_out = [Readings::default()];
+    alone.sense(&mut alone_out);
+    assert_eq!(out[0].front, alone_out[0].front);
 }
 
 #[test]
