@@ -67,11 +67,7 @@ pub const MAX_DURATION_S: f64 = 100_000_000.0;
 /// way they are read through the same field names.
 #[cfg(feature = "std")]
 pub type Shared<T> = std::sync::Arc<T>;
-/// Read-only values every robot of a colony holds alike (the durations a controller runs
-/// by, a leaving rule's constants). With `std` they are one copy behind a reference count,
-/// so that each of a large colony's controllers holds a pointer instead of its own copy;
-/// without it (a microcontroller runs one robot) each holds the values themselves. Either
-/// way they are read through the same field names.
+/// [`Shared`] without `std`: the value itself, as a microcontroller runs one robot.
 #[cfg(not(feature = "std"))]
 pub type Shared<T> = T;
 

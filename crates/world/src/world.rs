@@ -112,8 +112,8 @@ pub struct World {
     /// The seed of the prey's lifetimes.
     seed: u64,
     vanished: u32,
-    /// Whether a prey came or went (vanished) since the prey grid was last rebuilt.
-    prey_changed: bool,
+    /// Whether a prey came since the prey grid was last rebuilt.
+    prey_arrived: bool,
     /// Whether a prey was taken away (retrieved or vanished) and is still to be removed.
     prey_died: bool,
     robot_grid: Grid,
@@ -218,7 +218,7 @@ impl World {
             pending: Vec::with_capacity(16),
             seed,
             vanished: 0,
-            prey_changed: true,
+            prey_arrived: true,
             prey_died: false,
             robot_grid: Grid::new(extent, reach, drift),
             prey_grid: Grid::new(extent, reach, drift).tracking_moves(),
@@ -391,9 +391,9 @@ impl World {
         if self.resort_every > 0 && (self.steps - 1).is_multiple_of(self.resort_every) {
             self.resort();
         }
-        // A robot told to stop with its gripper off does nothing in the step (its bumpers are
-        // found after the moves), so its body is not read at all.
-        let idle = |c: &Command| c.left == 0.0 && c.right == 0.0 && c.gripper == GripperMotor::Off;
+        // A robot told to stop (tracks and gripper off) does nothing in the step (its bumpers
+        // are found after the moves), so its body is not read at all.
+        let idle = |c: &Command| *c == Command::STOP;
         for (id, c) in commands.iter().enumerate() {
             // The robots move in index order; once re-sorted, their bodies lie scattered in
             // memory: ask for the bodies a few moves ahead while this one moves.
@@ -522,7 +522,7 @@ impl World {
             if q.alive && q.n_holders == 0 && q.expires_s <= now {
                 q.alive = false;
                 self.vanished += 1;
-                (self.prey_changed, self.prey_died) = (true, true);
+                self.prey_died = true;
             }
         }
     }
@@ -558,7 +558,7 @@ impl World {
                     alive: true,
                 });
                 self.appeared += 1;
-                self.prey_changed = true;
+                self.prey_arrived = true;
             }
         }
     }
@@ -570,8 +570,9 @@ impl World {
             // A cell's robots in index order, as queries would meet them unsorted.
             Some(o) => self.robot_grid.rebuild_keyed(pos.len(), |i| pos[i], |_| true, |i| o.index_of[i]),
         }
-        // Prey seldom move: their grid is rebuilt only when one came, went or left its cell.
-        if self.prey_changed || self.prey_grid.moved_out() {
+        // Prey seldom move: their grid is rebuilt only when one came, went (vanished, not yet
+        // removed) or left its cell.
+        if self.prey_arrived || self.prey_died || self.prey_grid.moved_out() {
             self.rebuild_prey_grid();
         } else {
             #[cfg(test)]
@@ -582,7 +583,7 @@ impl World {
     fn rebuild_prey_grid(&mut self) {
         let prey = &self.prey;
         self.prey_grid.rebuild(prey.len(), |i| prey[i].pos, |i| prey[i].alive);
-        self.prey_changed = false;
+        self.prey_arrived = false;
     }
 
     fn actuate_gripper(&mut self, i: usize, motor: GripperMotor) {
