@@ -39,13 +39,33 @@ struct Body {
     traits: Traits,
     noise: StreamRng,
     gripper: f64,
-    held: Option<usize>,
+    distance: f64,
+    /// The prey the gripper holds ([`NOT_HOLDING`] if none): see [`Body::held`].
+    holding: u32,
     front_bumper: bool,
     back_bumper: bool,
-    distance: f64,
-    /// The direction of a prey this body shoved in the step, until its bumpers are found
-    /// after the moves: pushing presses a bumper although the prey has slid out of touch.
-    shoved: Option<Vec2>,
+    /// Whether the prey this body shoved in the step lay ahead (within 90° of its heading)
+    /// or behind, until its bumpers are found after the moves: pushing presses a bumper
+    /// although the prey has slid out of touch. The heading does not change in between.
+    shoved: Option<bool>,
+}
+
+/// [`Body::holding`] when the gripper holds no prey: a prey's index fits in 32 bits, and so
+/// a body fits in fewer cache lines than with an `Option<usize>`.
+const NOT_HOLDING: u32 = u32::MAX;
+
+impl Body {
+    /// The index of the prey the gripper holds.
+    #[inline]
+    fn held(&self) -> Option<usize> {
+        (self.holding != NOT_HOLDING).then_some(self.holding as usize)
+    }
+
+    /// Notes that the gripper holds prey `k`, or none.
+    #[inline]
+    fn set_held(&mut self, k: Option<usize>) {
+        self.holding = k.map_or(NOT_HOLDING, |k| u32::try_from(k).expect("fewer than 2^32 - 1 prey"));
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -198,10 +218,10 @@ impl World {
                 traits,
                 noise: stream(seed, Stream::Noise, i as u64),
                 gripper: 0.0,
-                held: None,
+                distance: 0.0,
+                holding: NOT_HOLDING,
                 front_bumper: false,
                 back_bumper: false,
-                distance: 0.0,
                 shoved: None,
             }
         });
@@ -304,7 +324,7 @@ impl World {
         RobotView {
             pos: self.pos[i],
             heading: b.heading,
-            holding: b.held.is_some(),
+            holding: b.held().is_some(),
             gripper: b.gripper,
             front_bumper: b.front_bumper,
             back_bumper: b.back_bumper,
@@ -601,7 +621,7 @@ impl World {
             GripperMotor::Open => {
                 let g = (before - rate).max(0.0);
                 self.robots[i].gripper = g;
-                if g < RELEASE_AT && self.robots[i].held.is_some() {
+                if g < RELEASE_AT && self.robots[i].held().is_some() {
                     self.release(i);
                 }
             }
@@ -611,7 +631,7 @@ impl World {
     /// The gripper has just closed: it takes the nearest prey inside its jaws, if any
     /// (a prey can be held by two grippers at once, which is a contest).
     fn try_grasp(&mut self, i: usize) {
-        if self.robots[i].held.is_some() {
+        if self.robots[i].held().is_some() {
             return;
         }
         let (p, u) = (self.pos[i], self.dir[i]);
@@ -637,7 +657,7 @@ impl World {
             q.holders[slot] = i;
             q.offsets[slot] = rel;
             q.n_holders += 1;
-            self.robots[i].held = Some(k);
+            self.robots[i].set_held(Some(k));
             if self.first_grasp_s.is_none() {
                 self.first_grasp_s = Some(self.time_s());
             }
@@ -650,7 +670,8 @@ impl World {
 
     /// Robot `i` lets go of its prey where it is; a prey left inside the nest is retrieved.
     fn release(&mut self, i: usize) {
-        let Some(k) = self.robots[i].held.take() else { return };
+        let Some(k) = self.robots[i].held() else { return };
+        self.robots[i].set_held(None);
         let q = &mut self.prey[k];
         let n = q.n_holders as usize;
         if let Some(slot) = q.holders[..n].iter().position(|&h| h == i) {
@@ -680,7 +701,7 @@ impl World {
             if k < self.prey.len() {
                 let q = self.prey[k];
                 for &h in &q.holders[..q.n_holders as usize] {
-                    self.robots[h].held = Some(k);
+                    self.robots[h].set_held(Some(k));
                 }
             }
         }
@@ -730,7 +751,7 @@ impl World {
 
     fn move_robot(&mut self, i: usize, cmd: Command) {
         let bp = self.p.body;
-        let held = self.robots[i].held;
+        let held = self.robots[i].held();
         let moving = cmd.left != 0.0 || cmd.right != 0.0;
         if !moving {
             return;
@@ -861,7 +882,7 @@ impl World {
             self.prey[k].pos = q;
             self.prey_grid.set_pos(k, q);
         }
-        self.robots[i].shoved = Some(n);
+        self.robots[i].shoved = Some(self.dir[i].dot(n) >= 0.0);
     }
 
     fn update_held(&mut self, i: usize, k: usize) {
@@ -881,13 +902,14 @@ impl World {
 impl Env<'_> {
     /// Robot `i`'s front and back bumpers: pressed by the wall, a nest-mate or a prey it
     /// does not hold within touching distance, or by the prey it `shoved` in the step.
-    fn bumpers(&self, i: usize, shoved: Option<Vec2>) -> (bool, bool) {
+    fn bumpers(&self, i: usize, shoved: Option<bool>) -> (bool, bool) {
         let (r, pr, big) = (self.p.body.radius, self.p.prey.radius, self.p.arena.radius);
         let (robot_reach, prey_reach) = (2.0 * r + CONTACT, r + pr + CONTACT);
         let (robot_touch, prey_touch) = (robot_reach * robot_reach, prey_reach * prey_reach);
         let wall = (big - r - CONTACT).max(0.0);
         let (p, h) = (self.pos[i], self.dir[i]);
-        let (mut front, mut back) = (false, false);
+        // A prey shoved in the step presses the bumper on its side.
+        let (mut front, mut back) = (shoved == Some(true), shoved == Some(false));
         // The front whisker and the back lever between them cover the whole body: a
         // contact within 90° of the heading presses the whisker, any other the lever
         // (`dir` need not be normalised).
@@ -900,9 +922,6 @@ impl Env<'_> {
         };
         if p.norm2() >= wall * wall {
             touch(p);
-        }
-        if let Some(n) = shoved {
-            touch(n);
         }
         self.robot_grid.for_each_within(p, robot_reach, |j, o| {
             let o = o - p;
