@@ -639,6 +639,11 @@ struct BenchArgs {
     /// Thread counts to measure each configuration on (one run's step over them).
     #[arg(long, num_args = 1.., value_delimiter = ',', value_parser = threads, default_values_t = vec![1usize])]
     threads: Vec<usize>,
+    /// Start the scaled colonies spread over the whole arena instead of over the nest: the
+    /// same area per robot, far less crowding. It tells what a colony's crowding costs from
+    /// how the simulator's own cost grows with the number of robots.
+    #[arg(long)]
+    spread: bool,
 }
 
 /// `bench`'s probe, run in a fresh process of its own so that its memory is the run's.
@@ -653,6 +658,9 @@ struct FootprintArgs {
     /// Threads of the run's step.
     #[arg(long, value_parser = threads)]
     threads: usize,
+    /// The robots start spread over the whole arena (`bench --spread`).
+    #[arg(long)]
+    spread: bool,
 }
 
 fn run_cmd(a: &RunArgs) -> Result<()> {
@@ -725,23 +733,29 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
     Ok(())
 }
 
-/// The configuration `bench` measures for `robots` (0: the thesis-efficiency preset).
-fn bench_config(robots: u32, seconds: f64) -> Result<Checked> {
+/// The configuration `bench` measures for `robots` (0: the thesis-efficiency preset), its
+/// robots starting spread over the arena if `spread` (not the preset's).
+fn bench_config(robots: u32, seconds: f64, spread: bool) -> Result<Checked> {
     let preset = Loaded::preset("thesis-efficiency", &[])?;
     if robots == 0 {
         return Ok(preset.config);
     }
     let mut c = bench::at_thesis_density(&preset.config, robots);
+    if spread {
+        c = bench::spread_over_arena(c);
+    }
     c.run.duration = seconds;
-    Ok(Checked::new(c, &format!("bench --robots {robots} --seconds {seconds}"))?)
+    let spread = if spread { " --spread" } else { "" };
+    Ok(Checked::new(c, &format!("bench --robots {robots} --seconds {seconds}{spread}"))?)
 }
 
 /// A run's [`bench::Footprint`], measured by this program in a process of its own.
-fn footprint_of(robots: u32, seconds: f64, threads: usize) -> Result<bench::Footprint> {
+fn footprint_of(robots: u32, seconds: f64, threads: usize, spread: bool) -> Result<bench::Footprint> {
     let exe = std::env::current_exe()?;
     let out = std::process::Command::new(exe)
         .args(["bench-footprint", "--robots", &robots.to_string(), "--seconds", &seconds.to_string()])
         .args(["--threads", &threads.to_string()])
+        .args(spread.then_some("--spread"))
         .stderr(std::process::Stdio::inherit())
         .output()?;
     if !out.status.success() {
@@ -751,7 +765,7 @@ fn footprint_of(robots: u32, seconds: f64, threads: usize) -> Result<bench::Foot
 }
 
 fn footprint_cmd(a: &FootprintArgs) -> Result<()> {
-    let c = bench_config(a.robots, a.seconds)?;
+    let c = bench_config(a.robots, a.seconds, a.spread)?;
     let f = bench::footprint(&c, a.threads)?;
     out!("{}", serde_json::to_string(&f)?);
     Ok(())
@@ -786,16 +800,17 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
     // noisy machine.
     let mut per = Vec::new();
     for robots in std::iter::once(0).chain(a.robots.iter().copied()) {
-        let c = bench_config(robots, a.seconds)?;
-        let label = if robots == 0 {
-            "thesis-efficiency (2400 s)".to_string()
-        } else {
-            format!("density-matched ({} s)", a.seconds)
+        let spread = a.spread && robots > 0;
+        let c = bench_config(robots, a.seconds, spread)?;
+        let label = match (robots, spread) {
+            (0, _) => "thesis-efficiency (2400 s)".to_string(),
+            (_, false) => format!("density-matched ({} s)", a.seconds),
+            (_, true) => format!("spread over arena ({} s)", a.seconds),
         };
         for &threads in &a.threads {
             let m = bench::measure(&label, &c, threads, a.min_wall)?;
             let floor = bench::measure_minimal("minimal", &c, a.min_wall);
-            let f = footprint_of(robots, a.seconds, threads)?;
+            let f = footprint_of(robots, a.seconds, threads, spread)?;
             let bytes = f.bytes_per_robot.map_or("-".to_string(), |b| format!("{b:.0}"));
             let ns = m.ns_per_robot_second();
             out!(

@@ -254,6 +254,20 @@ fn bench_takes_robot_counts_either_way_and_refuses_nonsense_without_a_panic() {
         assert!(rows[0].split_whitespace().nth(3) == Some("8") && rows[1].split_whitespace().nth(3) == Some("16"));
         assert!(s.contains("cost per robot-second"), "{s}");
     }
+    // Spread over the arena, the same robots are less crowded: in the measured run and in
+    // the footprint's own process (whose run gives the crowding column).
+    let crowding = |spread: bool| {
+        let args = ["bench", "--min-wall", "0.001", "--seconds", "1", "--robots", "300"];
+        let o = preyswarm(&[&args[..], if spread { &["--spread"][..] } else { &[][..] }].concat());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s = String::from_utf8_lossy(&o.stdout).to_string();
+        let label = if spread { "spread over arena" } else { "density-matched" };
+        let row = s.lines().find(|l| l.starts_with(label)).unwrap_or_else(|| panic!("{s}")).to_string();
+        assert!(s.lines().any(|l| l.starts_with("thesis-efficiency")), "the preset's row stays: {s}");
+        row.split_whitespace().last().unwrap().parse::<f64>().unwrap()
+    };
+    let (nest, spread) = (crowding(false), crowding(true));
+    assert!(spread < 0.5 * nest, "{spread} against {nest}");
 }
 
 #[test]

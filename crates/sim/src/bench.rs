@@ -52,6 +52,17 @@ pub fn at_thesis_density(base: &Config, robots: u32) -> Config {
     crate::config::from_table(table, "thesis density").expect("the density's overrides name keys of a configuration")
 }
 
+/// `config` with its robots starting spread over the whole arena instead of over the nest:
+/// at the thesis's density ([`at_thesis_density`]), the same area per robot with far less
+/// crowding. What `bench --spread` measures, to tell what a colony's crowding costs from
+/// how the simulator's own cost grows with the number of robots.
+pub fn spread_over_arena(mut config: Config) -> Config {
+    config.colony.start_inner = 0.0;
+    // As far out as a start may be: a body's radius and a centimetre from the wall.
+    config.colony.start_outer = config.arena.radius - config.body.radius - 0.01;
+    config
+}
+
 /// One benchmark measurement.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Measurement {
@@ -416,6 +427,30 @@ mod tests {
         let sets = thesis_density_sets(&base, 10_001);
         let loaded = crate::Loaded::preset("thesis-efficiency", &sets).unwrap();
         assert_eq!(*loaded.config, at_thesis_density(&base, 10_001));
+    }
+
+    #[test]
+    fn a_spread_colony_starts_over_the_whole_arena_and_is_less_crowded() {
+        let base = crate::Loaded::preset("thesis-efficiency", &[]).unwrap().config.into_inner();
+        for n in [100u32, 20_000] {
+            let nest = at_thesis_density(&base, n);
+            let spread = spread_over_arena(nest.clone());
+            // Only where they start differs.
+            let mut same = spread.clone();
+            same.colony.start_outer = nest.colony.start_outer;
+            assert_eq!(same, nest);
+            let start = |c: &Config| {
+                let sim = crate::Sim::new(&Checked::new(c.clone(), "test").unwrap(), 1).unwrap();
+                let far = (0..n as usize).map(|i| sim.world.robot(i).pos.norm()).fold(0.0, f64::max);
+                (far, sim.world.crowding())
+            };
+            let ((far_nest, crowd_nest), (far_spread, crowd_spread)) = (start(&nest), start(&spread));
+            assert!(far_nest <= nest.arena.nest_radius, "{n}: {far_nest}");
+            // Out to the wall: within the body's radius, the centimetre kept, and a spacing.
+            let wall = nest.arena.radius - nest.body.radius - 0.01;
+            assert!(far_spread <= wall && far_spread > wall - 0.2, "{n}: {far_spread} against {wall}");
+            assert!(crowd_spread < 0.5 * crowd_nest, "{n}: {crowd_spread} against {crowd_nest}");
+        }
     }
 
     #[test]
