@@ -1134,6 +1134,22 @@ mod tests {
     }
 
     #[test]
+    fn a_body_holds_its_prey_in_32_bits_and_fits_in_120_bytes() {
+        // What docs/model.md §7.19 says a body takes (with its prey as an `Option<usize>`
+        // and its shove as an `Option<Vec2>`, it took 160).
+        assert!(std::mem::size_of::<Body>() <= 120, "{} bytes", std::mem::size_of::<Body>());
+        let robot = [(Traits::NOMINAL, Vec2::new(0.0, 0.0), 0.0)];
+        let mut b = World::new(WorldParams::default(), &robot, PreySchedule::default(), 1).robots[0].clone();
+        assert_eq!(b.held(), None);
+        for k in [0, 7, u32::MAX as usize - 1] {
+            b.set_held(Some(k));
+            assert_eq!(b.held(), Some(k));
+        }
+        b.set_held(None);
+        assert_eq!(b.held(), None);
+    }
+
+    #[test]
     fn the_box_of_the_half_disc_ahead_holds_it_and_no_more() {
         let (s, reach) = (Vec2::new(0.3, -0.2), 0.44);
         for k in 0..720 {
