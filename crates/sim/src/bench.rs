@@ -58,8 +58,7 @@ pub fn at_thesis_density(base: &Config, robots: u32) -> Config {
 /// how the simulator's own cost grows with the number of robots.
 pub fn spread_over_arena(mut config: Config) -> Config {
     config.colony.start_inner = 0.0;
-    // As far out as a start may be: a body's radius and a centimetre from the wall.
-    config.colony.start_outer = config.arena.radius - config.body.radius - 0.01;
+    config.colony.start_outer = preyswarm_world::world::start_limit(config.arena.radius, config.body.radius);
     config
 }
 
@@ -446,8 +445,8 @@ mod tests {
             };
             let ((far_nest, crowd_nest), (far_spread, crowd_spread)) = (start(&nest), start(&spread));
             assert!(far_nest <= nest.arena.nest_radius, "{n}: {far_nest}");
-            // Out to the wall: within the body's radius, the centimetre kept, and a spacing.
-            let wall = nest.arena.radius - nest.body.radius - 0.01;
+            // Out to the wall: as far as a start may be, less a spacing.
+            let wall = preyswarm_world::world::start_limit(nest.arena.radius, nest.body.radius);
             assert!(far_spread <= wall && far_spread > wall - 0.2, "{n}: {far_spread} against {wall}");
             assert!(crowd_spread < 0.5 * crowd_nest, "{n}: {crowd_spread} against {crowd_nest}");
         }

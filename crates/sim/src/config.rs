@@ -603,7 +603,7 @@ impl Config {
         }
         // Robots start at least 1 cm from the wall (world::nest_poses); the annulus may only
         // grow, as documented, when they do not fit in it.
-        let start_limit = a.radius - b.radius - 0.01;
+        let start_limit = preyswarm_world::world::start_limit(a.radius, b.radius);
         for (key, v) in
             [("colony.start_inner", self.colony.start_inner), ("colony.start_outer", self.colony.start_outer)]
         {

@@ -180,6 +180,14 @@ struct Env<'a> {
     front_model: FrontModel,
 }
 
+/// Whether a contact in direction `dir` from a body heading along `h` presses its front
+/// whisker (within 90° of the heading) rather than its back lever; `dir` need not be
+/// normalised.
+#[inline]
+fn presses_front(h: Vec2, dir: Vec2) -> bool {
+    h.dot(dir) >= 0.0
+}
+
 /// Whether a prey at `rel` (in the robot's frame: x forward, y left) lies between the
 /// gripper's jaws.
 fn in_jaws(p: &WorldParams, rel: Vec2) -> bool {
@@ -882,7 +890,7 @@ impl World {
             self.prey[k].pos = q;
             self.prey_grid.set_pos(k, q);
         }
-        self.robots[i].shoved = Some(self.dir[i].dot(n) >= 0.0);
+        self.robots[i].shoved = Some(presses_front(self.dir[i], n));
     }
 
     fn update_held(&mut self, i: usize, k: usize) {
@@ -910,11 +918,9 @@ impl Env<'_> {
         let (p, h) = (self.pos[i], self.dir[i]);
         // A prey shoved in the step presses the bumper on its side.
         let (mut front, mut back) = (shoved == Some(true), shoved == Some(false));
-        // The front whisker and the back lever between them cover the whole body: a
-        // contact within 90° of the heading presses the whisker, any other the lever
-        // (`dir` need not be normalised).
+        // The front whisker and the back lever between them cover the whole body.
         let mut touch = |dir: Vec2| {
-            if h.dot(dir) >= 0.0 {
+            if presses_front(h, dir) {
                 front = true;
             } else {
                 back = true;
@@ -1044,10 +1050,16 @@ pub fn nest_poses(p: &WorldParams, n: usize, inner: f64, outer: f64) -> Option<V
     nest_poses_on(p, n, inner, outer, &Threads::default())
 }
 
+/// The farthest from the arena's centre a robot of `body_radius` may start in an arena of
+/// `arena_radius` (metres): a centimetre from the wall.
+pub fn start_limit(arena_radius: f64, body_radius: f64) -> f64 {
+    arena_radius - body_radius - 0.01
+}
+
 /// [`nest_poses`], computed and checked on `threads`: the same poses on any number.
 pub fn nest_poses_on(p: &WorldParams, n: usize, inner: f64, outer: f64, threads: &Threads) -> Option<Vec<(Vec2, f64)>> {
     let r = p.body.radius;
-    let limit = p.arena.radius - r - 0.01;
+    let limit = start_limit(p.arena.radius, r);
     let inner = inner.clamp(0.0, limit);
     let mut outer = outer.clamp(inner, limit);
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
