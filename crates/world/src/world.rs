@@ -144,6 +144,9 @@ pub struct World {
     retrieved: u32,
     first_grasp_s: Option<f64>,
     threads: Threads,
+    /// The most a track command can drive or turn a body, as a multiple of its top speed
+    /// and turning rate (see [`step_bounds`]).
+    speed_cap: f64,
     /// Steps between re-sorts of the bodies into space order (0: never).
     resort_every: u64,
     /// Where the bodies are stored, once they have been re-sorted (until then each robot's
@@ -188,6 +191,26 @@ fn presses_front(h: Vec2, dir: Vec2) -> bool {
     h.dot(dir) >= 0.0
 }
 
+/// How far the fastest body (speed trait `fastest`) may go in one step, and so how far an
+/// item may be from where a grid's rebuild binned it (docs/model.md §7.5): the cap on a
+/// body's speed and turning rate, as a multiple of `top_speed` and `turn_rate`, and the
+/// grids' drift in metres.
+///
+/// The cap is 2.4, or the fastest trait times 1 + 8 `motion_noise` if that is more: a
+/// track's noise would have to exceed 16 standard deviations for the cap to bind. The drift
+/// is a capped step, plus how far a held prey can swing about its holder in a step (at
+/// least a centimetre, to spare for rounding).
+fn step_bounds(p: &WorldParams, fastest: f64) -> (f64, f64) {
+    let b = &p.body;
+    let half = (fastest * (1.0 + 8.0 * b.motion_noise) / 2.0).max(1.2);
+    // A held prey lies between the jaws; it swings about the holder by at most its distance
+    // times the turn (and never farther than across the circle).
+    let jaws = Vec2::new(b.radius + p.prey.radius + b.grip_depth, b.grip_half_width).norm();
+    let turn = 2.0 * half * b.turn_rate.to_radians() * b.drag_turn_factor * DT;
+    let swing = jaws * turn.min(2.0);
+    (2.0 * half, 2.0 * b.top_speed * half * DT + swing.max(0.01))
+}
+
 /// Whether a prey at `rel` (in the robot's frame: x forward, y left) lies between the
 /// gripper's jaws.
 fn in_jaws(p: &WorldParams, rel: Vec2) -> bool {
@@ -217,7 +240,8 @@ impl World {
         // rebuild binned them (with a centimetre to spare for rounding).
         let (r, pr) = (p.body.radius, p.prey.radius);
         let reach = (p.front_sensor.range + r.max(pr)).max(2.0 * r + p.body.grip_depth + pr);
-        let drift = 2.0 * p.body.top_speed * 1.2 * DT + 0.01;
+        let fastest = robots.iter().map(|b| b.0.speed).fold(0.0, f64::max);
+        let (speed_cap, drift) = step_bounds(&p, fastest);
         let extent = p.arena.radius + 0.01;
         let bodies = threads.map(robots.len(), |i| {
             let (traits, _, heading) = robots[i];
@@ -256,6 +280,7 @@ impl World {
             retrieved: 0,
             first_grasp_s: None,
             threads,
+            speed_cap,
             resort_every: if robots.len() >= RESORT_FROM { RESORT_EVERY } else { 0 },
             order: None,
         };
@@ -787,6 +812,10 @@ impl World {
         let v = 0.5 * (cmd.left + cmd.right) as f64 * bp.top_speed * speed * (1.0 + bp.motion_noise * z1);
         let mut w =
             0.5 * (cmd.right - cmd.left) as f64 * bp.turn_rate.to_radians() * speed * (1.0 + bp.motion_noise * z2);
+        // Bounded so that no body outruns the grids' drift (see `step_bounds`).
+        let (v_cap, w_cap) = (self.speed_cap * bp.top_speed, self.speed_cap * bp.turn_rate.to_radians());
+        let v = v.clamp(-v_cap, v_cap);
+        w = w.clamp(-w_cap, w_cap);
         if held.is_some() {
             w *= bp.drag_turn_factor;
         }
@@ -1143,6 +1172,26 @@ mod tests {
             w.prey_vanished(),
             w.prey_appeared()
         );
+    }
+
+    #[test]
+    fn a_step_is_capped_where_the_grids_drift_covers_it() {
+        let p = WorldParams::default();
+        let top = p.body.top_speed;
+        // The default colony (speed traits up to 1.15) keeps the grids it always had: the
+        // same cells, and so every query's items in the same order.
+        assert_eq!(step_bounds(&p, 1.15), (2.4, 2.0 * top * 1.2 * DT + 0.01));
+        // A fast colony's cap is 16 noise deviations above its fastest trait, and the
+        // drift covers a capped step and the swing of a held prey.
+        let (cap, drift) = step_bounds(&p, 7.5);
+        assert!((cap - 7.5 * (1.0 + 8.0 * p.body.motion_noise)).abs() < 1e-12, "{cap}");
+        assert!(drift >= cap * top * DT + 0.01, "{drift}");
+        // A robot told to drive at forty times its top speed goes at the cap.
+        let robot = [(Traits::NOMINAL, Vec2::new(0.0, 0.0), 0.0)];
+        let mut w = World::new(p, &robot, PreySchedule::default(), 1);
+        w.step(&[Command { left: 40.0, right: 40.0, gripper: GripperMotor::Off }]);
+        let moved = w.robot(0).pos.norm();
+        assert!((moved - (2.4 * top * DT - SKIN)).abs() < 1e-12, "{moved}");
     }
 
     #[test]

@@ -589,3 +589,71 @@ fn a_fused_step_and_sense_gives_what_a_step_then_a_sense_give() {
     // robots standing idle, bumpers pressed.
     assert!(moved > 500 && idle > 10_000 && pressed > 10_000, "{moved} prey moved, {idle} idle, {pressed} pressed");
 }
+
+#[test]
+fn fast_robots_never_interpenetrate_either() {
+    let p = WorldParams::default();
+    let n = 60;
+    let poses = preyswarm_world::world::nest_poses(&p, n, 0.1, 1.1).unwrap();
+    let fast = Traits { speed: 7.5, ..Traits::NOMINAL };
+    let bodies: Vec<_> = poses.iter().map(|&(q, h)| (fast, q, h)).collect();
+    let r = p.body.radius;
+    let mut w = World::new(p, &bodies, PreySchedule { arrivals: vec![] }, 1);
+    let mut rng = stream(9, Stream::World, 78);
+    let mut cmds = vec![Command::STOP; n];
+    for step in 0..5000 {
+        if step % 5 == 0 {
+            for c in cmds.iter_mut() {
+                *c = match rng.random_range(0..4) {
+                    0 | 1 => Command::FORWARD,
+                    2 => Command::TURN_LEFT,
+                    _ => Command::TURN_RIGHT,
+                };
+            }
+        }
+        w.step(&cmds);
+        let bodies: Vec<Vec2> = (0..n).map(|i| w.robot(i).pos).collect();
+        for (i, a) in bodies.iter().enumerate() {
+            for b in &bodies[i + 1..] {
+                assert!((*a - *b).norm() >= 2.0 * r - 1e-9, "robots overlap at step {step}: {}", (*a - *b).norm());
+            }
+        }
+    }
+}
+
+#[test]
+fn a_prey_swung_round_fast_by_its_holder_is_never_run_into() {
+    // Held prey whirl round half a turn a step (turning rate and dragging at their
+    // largest), past where their grid binned them; the other robots drive among them.
+    let mut p = WorldParams::default();
+    (p.body.turn_rate, p.body.drag_turn_factor, p.body.gripper_time) = (1800.0, 1.0, 0.1);
+    let n = 40;
+    let poses = preyswarm_world::world::nest_poses(&p, n, 0.1, 1.0).unwrap();
+    let ahead = p.body.radius + p.prey.radius + 0.01;
+    let prey: Vec<Vec2> = poses.iter().step_by(2).map(|&(q, h)| q + Vec2::from_angle(h) * ahead).collect();
+    let (r, pr) = (p.body.radius, p.prey.radius);
+    let mut w = world_with_params(p, &poses, &prey);
+    let mut rng = stream(9, Stream::World, 79);
+    let close = Command::gripper(GripperMotor::Close);
+    let mut cmds: Vec<Command> = (0..n).map(|i| if i % 2 == 0 { close } else { Command::STOP }).collect();
+    w.step(&cmds);
+    let spinners = (0..n).filter(|&i| w.robot(i).holding).count();
+    assert!(spinners >= 15, "{spinners} robots hold a prey");
+    for step in 0..3000 {
+        if step % 5 == 0 {
+            for (i, c) in cmds.iter_mut().enumerate() {
+                let turn = if rng.random::<bool>() { Command::TURN_LEFT } else { Command::TURN_RIGHT };
+                // A holder spins; the others mostly drive.
+                let spin = w.robot(i).holding || rng.random_range(0..3) == 0;
+                *c = if spin { turn } else { Command::FORWARD };
+            }
+        }
+        w.step(&cmds);
+        for i in (0..n).filter(|&i| !w.robot(i).holding) {
+            let a = w.robot(i).pos;
+            for q in w.prey() {
+                assert!((a - q.pos).norm() >= r + pr - 1e-9, "robot {i} runs into a prey at step {step}");
+            }
+        }
+    }
+}
