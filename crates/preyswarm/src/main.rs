@@ -502,7 +502,7 @@ struct BaseArgs {
     #[arg(long, default_value_t = 10, value_parser = |s: &str| bounded(s, 1000))]
     tries: u32,
     /// Stop waiting when nothing has arrived for this many seconds, and write what did
-    /// (fewer uploads than --robots, said so).
+    /// (fewer uploads than --robots, said so). Ctrl-C stops it the same way.
     #[arg(long, default_value_t = 900.0, value_parser = |s: &str| seconds(s, 86_400.0))]
     give_up: f64,
     #[command(flatten)]
@@ -1171,8 +1171,34 @@ fn report_closed(base: &preyswarm_sim::base::Base, reported: &mut usize, quiet: 
     }
 }
 
-/// `preyswarm base`: the base station on a serial port, until `--robots` uploads are over
-/// or nothing has arrived for `--give-up` seconds.
+/// Whether Ctrl-C (SIGINT) or SIGTERM has come since [`stop_on_signals`] was called.
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// From now on, Ctrl-C and SIGTERM no longer kill the process: they set the flag returned,
+/// for a loop to notice and stop cleanly. A blocking read they interrupt returns at once.
+fn stop_on_signals() -> &'static std::sync::atomic::AtomicBool {
+    #[cfg(unix)]
+    {
+        extern "C" fn note(_: libc::c_int) {
+            INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
+        }
+        // SAFETY: `sigaction` is given a zeroed struct with an empty mask and a handler
+        // that only stores to an atomic, which is async-signal-safe.
+        unsafe {
+            let mut on: libc::sigaction = std::mem::zeroed();
+            on.sa_sigaction = note as extern "C" fn(libc::c_int) as libc::sighandler_t;
+            libc::sigemptyset(&mut on.sa_mask);
+            for sig in [libc::SIGINT, libc::SIGTERM] {
+                libc::sigaction(sig, &on, std::ptr::null_mut());
+            }
+        }
+    }
+    &INTERRUPTED
+}
+
+/// `preyswarm base`: the base station on a serial port, until `--robots` uploads are over,
+/// nothing has arrived for `--give-up` seconds, or Ctrl-C stops it: it then writes what it
+/// received.
 fn base_cmd(a: &BaseArgs) -> Result<()> {
     use std::io::{IsTerminal, Read, Write};
     let mut port = serialport::new(&a.port, a.baud)
@@ -1186,7 +1212,22 @@ fn base_cmd(a: &BaseArgs) -> Result<()> {
     if !a.quiet {
         out!("listening on {} at {} baud for {} uploads", a.port, a.baud, a.robots);
     }
+    // Stopped early (nothing arriving any more, or Ctrl-C), the base writes what it has
+    // received: robots may have cleared the logs it acknowledged.
+    let interrupted = stop_on_signals();
+    let stop_early = |base: &mut preyswarm_sim::base::Base, why: &str| -> Result<()> {
+        if base.uploads().is_empty() {
+            bail!("{why} on {}: no run directory written", a.port);
+        }
+        base.finish();
+        eprintln!("warning: {why}: writing the {} uploads received, of the {} expected", base.closed(), a.robots);
+        Ok(())
+    };
     while base.closed() < a.robots as usize {
+        if interrupted.load(std::sync::atomic::Ordering::SeqCst) {
+            stop_early(&mut base, "interrupted")?;
+            break;
+        }
         let n = match port.read(&mut buf) {
             Ok(n) => n,
             Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted) => 0,
@@ -1196,16 +1237,7 @@ fn base_cmd(a: &BaseArgs) -> Result<()> {
         if n > 0 {
             last_byte = now;
         } else if now.saturating_sub(last_byte) as f64 > a.give_up * 1000.0 {
-            if base.uploads().is_empty() {
-                bail!("nothing arrived on {} for {} s: no run directory written", a.port, a.give_up);
-            }
-            base.finish();
-            eprintln!(
-                "warning: nothing arrived for {} s: writing the {} uploads received, of the {} expected",
-                a.give_up,
-                base.closed(),
-                a.robots
-            );
+            stop_early(&mut base, &format!("nothing arrived for {} s", a.give_up))?;
             break;
         }
         reply.clear();

@@ -309,3 +309,35 @@ fn a_base_waiting_for_robots_that_never_come_writes_what_arrived() {
     assert_eq!(s["robots"][0]["name"], "Mind7");
     assert_eq!(s["robots"][0]["upload"]["whole"], true);
 }
+
+#[test]
+fn a_base_stopped_by_ctrl_c_writes_what_arrived() {
+    let params = UplinkParams { loss: 0.0, corruption: 0.0, ack_corruption: 0.0, ..UplinkParams::default() };
+    let (mut master, path, _slave) = pty();
+    let out = tmp("interrupted");
+    let child = Command::new(env!("CARGO_BIN_EXE_preyswarm"))
+        .args(["base", "--port", &path, "--robots", "4", "--ack-timeout", "0.05", "-q", "--out"])
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let (h, l) = (header(9, 6), log(6, 9));
+    let mut channel = Channel::new(params, stream(1, Stream::Uplink, 9));
+    let mut link = LineLink::new(&mut master, &mut channel, None);
+    assert_eq!(upload(&mut link, &mut Sender::new(&h, &l, 1000, 10)), SenderState::Delivered);
+    // Three robots still to come, and 900 s before it would give up: Ctrl-C.
+    // SAFETY: a signal to the child this test spawned.
+    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) }, 0);
+    let start = Instant::now();
+    let o = child.wait_with_output().unwrap();
+    assert!(start.elapsed() < Duration::from_secs(10), "the base went on after Ctrl-C");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("interrupted: writing the 1 uploads received, of the 4 expected")
+    );
+    let s = summary(&out);
+    assert_eq!(s["robots"][0]["name"], "Mind9");
+    assert_eq!(s["robots"][0]["upload"]["whole"], true);
+    assert_eq!(std::fs::read_to_string(out.join("events.csv")).unwrap().matches("Mind9").count(), 6);
+}
