@@ -644,6 +644,10 @@ struct BenchArgs {
     /// how the simulator's own cost grows with the number of robots.
     #[arg(long)]
     spread: bool,
+    /// Also print, for each row, the time its run's steps spent in each part (control,
+    /// grids, moves, sensing, the rest), in ns per robot-second, as ARGoS's profiler does.
+    #[arg(long)]
+    phases: bool,
 }
 
 /// `bench`'s probe, run in a fresh process of its own so that its memory is the run's.
@@ -771,6 +775,26 @@ fn footprint_cmd(a: &FootprintArgs) -> Result<()> {
     Ok(())
 }
 
+/// `bench --phases`: for each row, the wall time its steps spend in each part, per
+/// robot-second, measured in runs of their own after the row's.
+fn print_phases(rows: &[(String, u32, usize, bench::PhaseProfile)]) {
+    out!(
+        "{:<28} {:>7} {:>7} {:>10} {:>10} {:>10} {:>10} {:>10}",
+        "phases, ns/robot-s",
+        "robots",
+        "threads",
+        "control",
+        "grids",
+        "moves",
+        "sensing",
+        "rest"
+    );
+    for (label, robots, threads, p) in rows {
+        let [c, g, m, s, rest] = p.ns_per_robot_second();
+        out!("{label:<28} {robots:>7} {threads:>7} {c:>10.0} {g:>10.0} {m:>10.0} {s:>10.0} {rest:>10.0}");
+    }
+}
+
 fn bench_cmd(a: &BenchArgs) -> Result<()> {
     let header = [
         "configuration",
@@ -798,7 +822,7 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
     // Each configuration on each thread count, then the minimal step on as many robots in
     // the same arena, so that the ratio to the limit is measured in the same stretch of a
     // noisy machine.
-    let mut per = Vec::new();
+    let (mut per, mut phases) = (Vec::new(), Vec::new());
     for robots in std::iter::once(0).chain(a.robots.iter().copied()) {
         let spread = a.spread && robots > 0;
         let c = bench_config(robots, a.seconds, spread)?;
@@ -832,6 +856,9 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
             if robots > 0 && threads == a.threads[0] {
                 per.push(ns);
             }
+            if a.phases {
+                phases.push((m.label.clone(), m.robots, threads, bench::measure_phases(&c, threads, a.min_wall)?));
+            }
         }
     }
     if per.len() > 1 {
@@ -842,6 +869,9 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
             a.threads[0],
             hi / lo
         );
+    }
+    if a.phases {
+        print_phases(&phases);
     }
     out!(
         "robot-s/s: the whole process; per core: over its threads. minimal: the benchmark's own floor step \

@@ -268,6 +268,25 @@ fn bench_takes_robot_counts_either_way_and_refuses_nonsense_without_a_panic() {
     };
     let (nest, spread) = (crowding(false), crowding(true));
     assert!(spread < 0.5 * nest, "{spread} against {nest}");
+    // With --phases, a row of the steps' parts for each configuration, each part taking time
+    // (the rest, what the parts leave, at least none); without, no such table.
+    let args = ["bench", "--min-wall", "0.001", "--seconds", "2", "--robots", "50,300"];
+    for with in [false, true] {
+        let o = preyswarm(&[&args[..], if with { &["--phases"][..] } else { &[][..] }].concat());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s = String::from_utf8_lossy(&o.stdout).to_string();
+        let Some(at) = s.lines().position(|l| l.starts_with("phases, ns/robot-s")) else {
+            assert!(!with, "{s}");
+            continue;
+        };
+        assert!(with, "{s}");
+        let rows: Vec<&str> = s.lines().skip(at + 1).take(3).collect();
+        for (row, label) in rows.iter().zip(["thesis-efficiency", "density-matched", "density-matched"]) {
+            assert!(row.starts_with(label), "{s}");
+            let v: Vec<f64> = row.split_whitespace().rev().take(5).map(|x| x.parse().unwrap()).collect();
+            assert!(v[1..].iter().all(|&x| x > 0.0) && v[0] >= 0.0, "{row}");
+        }
+    }
 }
 
 #[test]

@@ -111,6 +111,54 @@ pub fn measure(label: &str, config: &Checked, threads: usize, min_wall_s: f64) -
     }
 }
 
+/// Where a configuration's steps spend their wall time ([`measure_phases`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseProfile {
+    /// The time in each part of the steps, in seconds.
+    pub phases: crate::step::StepPhases,
+    /// The steps' whole time, in seconds.
+    pub steps_s: f64,
+    /// Robot-seconds simulated.
+    pub robot_seconds: f64,
+}
+
+impl PhaseProfile {
+    /// Nanoseconds per robot-second in the control cycles, the grids, the moves, sensing,
+    /// and the rest of the steps (the run's own bookkeeping: activity, time).
+    pub fn ns_per_robot_second(&self) -> [f64; 5] {
+        let p = &self.phases;
+        let parts = [p.control_s, p.world.grids_s, p.world.moves_s, p.world.sensing_s];
+        let rest = self.steps_s - parts.iter().sum::<f64>();
+        let [c, g, m, s] = parts;
+        [c, g, m, s, rest].map(|t| 1e9 * t / self.robot_seconds)
+    }
+}
+
+/// Runs `config` on `threads` threads with seeds 1, 2, … until at least `min_wall_s` wall
+/// seconds have passed, as [`measure`] does, timing each part of every step
+/// ([`crate::Sim::count_phase_times`]) and the steps as a whole (not the set-up or the end).
+pub fn measure_phases(config: &Checked, threads: usize, min_wall_s: f64) -> Result<PhaseProfile, crate::RunError> {
+    let start = Instant::now();
+    let threads = preyswarm_world::Threads::new(threads).map_err(crate::RunError::Threads)?;
+    let cycles = (config.run.duration * preyswarm_robot::CYCLES_PER_S as f64).round() as u64;
+    let mut total = PhaseProfile::default();
+    for seed in 1.. {
+        let mut sim = crate::Sim::on_threads(config, seed, threads.clone())?;
+        sim.count_phase_times();
+        let t = Instant::now();
+        for _ in 0..cycles {
+            sim.step();
+        }
+        total.steps_s += t.elapsed().as_secs_f64();
+        total.phases += sim.phase_times().expect("counted since the set-up");
+        total.robot_seconds += config.colony.robots as f64 * cycles as f64 / preyswarm_robot::CYCLES_PER_S as f64;
+        if start.elapsed().as_secs_f64() >= min_wall_s {
+            break;
+        }
+    }
+    Ok(total)
+}
+
 /// The floor a swarm step can reach, written for the benchmark: the least any simulator of
 /// these robots must do each 100 ms step, with none of preyswarm's sensing, control or
 /// prey. Robots are points of `radius` in a disc, in structure-of-arrays `f64`; each step
@@ -426,6 +474,38 @@ mod tests {
         let sets = thesis_density_sets(&base, 10_001);
         let loaded = crate::Loaded::preset("thesis-efficiency", &sets).unwrap();
         assert_eq!(*loaded.config, at_thesis_density(&base, 10_001));
+    }
+
+    #[test]
+    fn timing_the_parts_of_a_step_changes_nothing_and_accounts_for_the_steps() {
+        // Enough robots to store their bodies in space order, on two threads.
+        let base = crate::Loaded::preset("thesis-efficiency", &[]).unwrap().config.into_inner();
+        let mut c = at_thesis_density(&base, 5000);
+        c.run.duration = 2.0;
+        let c = Checked::new(c, "test").unwrap();
+        let threads = preyswarm_world::Threads::new(2).unwrap();
+        let (mut timed, mut plain) =
+            (crate::Sim::on_threads(&c, 3, threads.clone()).unwrap(), crate::Sim::on_threads(&c, 3, threads).unwrap());
+        timed.count_phase_times();
+        for _ in 0..60 {
+            timed.step();
+            plain.step();
+            assert_eq!(timed.readings(), plain.readings());
+            assert_eq!(timed.commands(), plain.commands());
+        }
+        assert!((0..5000).all(|i| timed.world.robot(i) == plain.world.robot(i)));
+        assert_eq!(plain.phase_times(), None);
+        let p = timed.phase_times().unwrap();
+        assert!([p.control_s, p.world.grids_s, p.world.moves_s, p.world.sensing_s].iter().all(|&t| t > 0.0), "{p:?}");
+        // Over whole runs: every part took time, and together no more than the steps.
+        let mut small = base.clone();
+        small.run.duration = 30.0;
+        let small = Checked::new(small, "test").unwrap();
+        let prof = measure_phases(&small, 1, 0.05).unwrap();
+        let ns = prof.ns_per_robot_second();
+        assert!(ns[..4].iter().all(|&x| x > 0.0) && ns[4] >= 0.0, "{ns:?}");
+        let runs = prof.robot_seconds / (4.0 * 30.0);
+        assert!(runs >= 1.0 && runs.fract() == 0.0, "{runs}");
     }
 
     #[test]

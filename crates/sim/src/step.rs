@@ -100,6 +100,26 @@ pub struct Sim {
     listening: bool,
     broadcast_rng: StreamRng,
     threads: Threads,
+    /// The controllers' time so far, in seconds, once counted ([`Sim::count_phase_times`]).
+    control_s: Option<f64>,
+}
+
+/// Wall time a run's steps have spent in each of their parts since
+/// [`Sim::count_phase_times`]: the control cycles, and the world's parts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepPhases {
+    /// Every robot's control cycle, and the cues delivered between them, in seconds.
+    pub control_s: f64,
+    /// The world's parts of the steps.
+    #[serde(flatten)]
+    pub world: preyswarm_world::PhaseTimes,
+}
+
+impl std::ops::AddAssign for StepPhases {
+    fn add_assign(&mut self, o: StepPhases) {
+        self.control_s += o.control_s;
+        self.world += o.world;
+    }
 }
 
 /// One robot's board in the simulator: the readings the world sensed for it, the command
@@ -230,6 +250,7 @@ impl Sim {
             listening: controllers_listen,
             broadcast_rng: stream(seed, Stream::Broadcast, 0),
             threads: Threads::default(),
+            control_s: None,
         };
         sim.set_threads(threads);
         Ok(sim)
@@ -263,9 +284,23 @@ impl Sim {
         self.threads = threads;
     }
 
+    /// From now on, adds up the wall time each part of a step takes ([`StepPhases`]); no
+    /// value changes.
+    pub fn count_phase_times(&mut self) {
+        self.world.count_phase_times();
+        self.control_s.get_or_insert(0.0);
+    }
+
+    /// The time each part of the steps has taken since [`Sim::count_phase_times`], if
+    /// called.
+    pub fn phase_times(&self) -> Option<StepPhases> {
+        Some(StepPhases { control_s: self.control_s?, world: self.world.phase_times()? })
+    }
+
     /// One control cycle of every robot, then one world step and a new sense.
     pub fn step(&mut self) {
         use preyswarm_robot::{Behaviour, State};
+        let clock = self.control_s.is_some().then(std::time::Instant::now);
         let readings = &self.readings;
         self.activity = self.activity
             + self.threads.sum2(&mut self.controllers, &mut self.commands, |i, c, m| {
@@ -286,6 +321,9 @@ impl Sim {
             });
         if self.listening {
             deliver(&self.broadcast, &self.world, &mut self.controllers, &mut self.broadcast_rng);
+        }
+        if let (Some(t0), Some(c)) = (clock, self.control_s.as_mut()) {
+            *c += t0.elapsed().as_secs_f64();
         }
         self.world.step_and_sense(&self.commands, &mut self.readings);
     }

@@ -33,7 +33,7 @@ pub use params::WorldParams;
 pub use prey::{PreyArrival, PreySchedule};
 pub use threads::Threads;
 pub use traits::{Dist, TraitDists, Traits};
-pub use world::{RobotView, World};
+pub use world::{PhaseTimes, RobotView, World};
 
 /// Length of one simulation step, in seconds: one control cycle.
 pub const DT: f64 = preyswarm_robot::CYCLE_S;

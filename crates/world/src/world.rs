@@ -25,6 +25,7 @@ use crate::{DT, Vec2};
 use preyswarm_robot::{BUMPER_READING, Command, GripperMotor, Readings};
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
+use std::time::Instant;
 
 /// Tolerance within which two bodies count as touching, in metres.
 const CONTACT: f64 = 1e-3;
@@ -152,6 +153,30 @@ pub struct World {
     /// Where the bodies are stored, once they have been re-sorted (until then each robot's
     /// slot is its index).
     order: Option<Order>,
+    /// The time spent in each part of the steps, once counted.
+    phase_times: Option<PhaseTimes>,
+}
+
+/// Wall time a world's steps have spent in each of their parts since it began to count them
+/// ([`World::count_phase_times`]): what `preyswarm bench --phases` reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PhaseTimes {
+    /// Prey arrivals and placements, the grids' rebuilds and the bodies' re-sorts, in
+    /// seconds.
+    pub grids_s: f64,
+    /// The grippers and the moves, and the removal of retrieved prey, in seconds.
+    pub moves_s: f64,
+    /// Contacts and bumpers, the sensors, and the readings put back in the robots' order,
+    /// in seconds.
+    pub sensing_s: f64,
+}
+
+impl std::ops::AddAssign for PhaseTimes {
+    fn add_assign(&mut self, o: PhaseTimes) {
+        self.grids_s += o.grids_s;
+        self.moves_s += o.moves_s;
+        self.sensing_s += o.sensing_s;
+    }
 }
 
 /// Robots stored apart from index order: the robot in each slot, the slot of each robot,
@@ -283,6 +308,7 @@ impl World {
             speed_cap,
             resort_every: if robots.len() >= RESORT_FROM { RESORT_EVERY } else { 0 },
             order: None,
+            phase_times: None,
         };
         w.rebuild_grids();
         w.arrive(0);
@@ -302,6 +328,31 @@ impl World {
     /// every [`RESORT_EVERY`] steps from [`RESORT_FROM`] robots. No output depends on it.
     pub fn set_resort_every(&mut self, steps: u64) {
         self.resort_every = steps;
+    }
+
+    /// From now on, adds up the wall time each part of a step takes ([`PhaseTimes`]): a
+    /// clock read or two per part and step, and no value changes.
+    pub fn count_phase_times(&mut self) {
+        self.phase_times.get_or_insert_with(PhaseTimes::default);
+    }
+
+    /// The time each part of the steps has taken since [`World::count_phase_times`], if
+    /// called.
+    pub fn phase_times(&self) -> Option<PhaseTimes> {
+        self.phase_times
+    }
+
+    /// Adds the time since `since` (if counting) to the part `part` picks, and returns now.
+    fn lap(&mut self, since: Option<Instant>, part: fn(&mut PhaseTimes) -> &mut f64) -> Option<Instant> {
+        let (Some(t0), Some(times)) = (since, self.phase_times.as_mut()) else { return None };
+        let now = Instant::now();
+        *part(times) += now.duration_since(t0).as_secs_f64();
+        Some(now)
+    }
+
+    /// A clock reading to count from, if counting.
+    fn clock(&self) -> Option<Instant> {
+        self.phase_times.is_some().then(Instant::now)
     }
 
     /// Where robot `i`'s body is stored.
@@ -413,7 +464,9 @@ impl World {
     /// Advances the world by one step under the given motor commands, one per robot.
     pub fn step(&mut self, commands: &[Command]) {
         self.advance(commands);
+        let clock = self.clock();
         self.update_contacts();
+        self.lap(clock, |t| &mut t.sensing_s);
     }
 
     /// [`World::step`] then [`World::sense`], with the same results, in one pass over the
@@ -427,6 +480,7 @@ impl World {
     /// The step's prey arrivals, grid rebuild and moves: all of it but the new contacts.
     fn advance(&mut self, commands: &[Command]) {
         debug_assert_eq!(commands.len(), self.robots.len());
+        let clock = self.clock();
         self.steps += 1;
         // Prey arrive on whole seconds.
         let per_s = preyswarm_robot::CYCLES_PER_S as u64;
@@ -444,6 +498,7 @@ impl World {
         if self.resort_every > 0 && (self.steps - 1).is_multiple_of(self.resort_every) {
             self.resort();
         }
+        let clock = self.lap(clock, |t| &mut t.grids_s);
         // A robot told to stop (tracks and gripper off) does nothing in the step (its bumpers
         // are found after the moves), so its body is not read at all.
         let idle = |c: &Command| *c == Command::STOP;
@@ -464,6 +519,7 @@ impl World {
             self.move_robot(i, *c);
         }
         self.remove_retrieved();
+        self.lap(clock, |t| &mut t.moves_s);
     }
 
     /// The readings every robot's sensors give now, one per robot.
@@ -474,6 +530,7 @@ impl World {
     /// The readings, each robot's contacts found first if `contacts`.
     fn sense_with(&mut self, out: &mut [Readings], contacts: bool) {
         debug_assert_eq!(out.len(), self.robots.len());
+        let clock = self.clock();
         let mut order = self.order.take();
         {
             let (env, robots, threads) = self.split();
@@ -495,6 +552,7 @@ impl World {
             }
         }
         self.order = order;
+        self.lap(clock, |t| &mut t.sensing_s);
     }
 
     /// Asks the processor to fetch the body, position and heading in `slot` into its cache
