@@ -222,9 +222,10 @@ fn presses_front(h: Vec2, dir: Vec2) -> bool {
 /// grids' drift in metres.
 ///
 /// The cap is 2.4, or the fastest trait times 1 + 8 `motion_noise` if that is more: a
-/// track's noise would have to exceed 16 standard deviations for the cap to bind. The drift
-/// is a capped step, plus how far a held prey can swing about its holder in a step (at
-/// least a centimetre, to spare for rounding).
+/// track's noise would have to exceed 8 standard deviations for the cap to bind (21 in the
+/// default colony, whose speed traits reach 1.15). The drift is a capped step, plus how far
+/// a held prey can swing about its holder in a step (at least a centimetre, to spare for
+/// rounding).
 fn step_bounds(p: &WorldParams, fastest: f64) -> (f64, f64) {
     let b = &p.body;
     let half = (fastest * (1.0 + 8.0 * b.motion_noise) / 2.0).max(1.2);
@@ -1239,7 +1240,7 @@ mod tests {
         // The default colony (speed traits up to 1.15) keeps the grids it always had: the
         // same cells, and so every query's items in the same order.
         assert_eq!(step_bounds(&p, 1.15), (2.4, 2.0 * top * 1.2 * DT + 0.01));
-        // A fast colony's cap is 16 noise deviations above its fastest trait, and the
+        // A fast colony's cap is 8 noise deviations above its fastest trait, and the
         // drift covers a capped step and the swing of a held prey.
         let (cap, drift) = step_bounds(&p, 7.5);
         assert!((cap - 7.5 * (1.0 + 8.0 * p.body.motion_noise)).abs() < 1e-12, "{cap}");
