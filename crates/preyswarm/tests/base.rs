@@ -14,7 +14,7 @@ use std::fs::File;
 use std::io::{Read, Write};
 use std::os::fd::{AsRawFd, FromRawFd};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
+use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
 
 /// A pseudo-terminal pair: the master end, the slave's path, and the slave held open so
@@ -286,23 +286,32 @@ fn the_base_survives_a_robot_that_disconnects_garbage_and_uploads_in_a_row() {
     assert!(!events.contains("Mind1"));
 }
 
-#[test]
-fn a_base_waiting_for_robots_that_never_come_writes_what_arrived() {
+/// A base waiting for four robots, with the flags `extra`, that receives robot `robot`'s
+/// whole log of `records` records and is then left to `then`: what it printed, and its run
+/// directory.
+fn one_of_four(name: &str, extra: &[&str], robot: u32, records: u32, then: impl FnOnce(&Child)) -> (Output, PathBuf) {
     let params = UplinkParams { loss: 0.0, corruption: 0.0, ack_corruption: 0.0, ..UplinkParams::default() };
     let (mut master, path, _slave) = pty();
-    let out = tmp("give-up");
+    let out = tmp(name);
     let child = Command::new(env!("CARGO_BIN_EXE_preyswarm"))
-        .args(["base", "--port", &path, "--robots", "4", "--ack-timeout", "0.05", "--give-up", "1", "-q", "--out"])
+        .args(["base", "--port", &path, "--robots", "4", "--ack-timeout", "0.05", "-q", "--out"])
         .arg(&out)
+        .args(extra)
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(300));
-    let (h, l) = (header(7, 5), log(5, 7));
-    let mut channel = Channel::new(params, stream(1, Stream::Uplink, 7));
+    let (h, l) = (header(robot, records), log(records, robot));
+    let mut channel = Channel::new(params, stream(1, Stream::Uplink, robot as u64));
     let mut link = LineLink::new(&mut master, &mut channel, None);
     assert_eq!(upload(&mut link, &mut Sender::new(&h, &l, 1000, 10)), SenderState::Delivered);
-    let o = child.wait_with_output().unwrap();
+    then(&child);
+    (child.wait_with_output().unwrap(), out)
+}
+
+#[test]
+fn a_base_waiting_for_robots_that_never_come_writes_what_arrived() {
+    let (o, out) = one_of_four("give-up", &["--give-up", "1"], 7, 5, |_| {});
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("writing the 1 uploads received, of the 4 expected"));
     let s = summary(&out);
@@ -312,26 +321,14 @@ fn a_base_waiting_for_robots_that_never_come_writes_what_arrived() {
 
 #[test]
 fn a_base_stopped_by_ctrl_c_writes_what_arrived() {
-    let params = UplinkParams { loss: 0.0, corruption: 0.0, ack_corruption: 0.0, ..UplinkParams::default() };
-    let (mut master, path, _slave) = pty();
-    let out = tmp("interrupted");
-    let child = Command::new(env!("CARGO_BIN_EXE_preyswarm"))
-        .args(["base", "--port", &path, "--robots", "4", "--ack-timeout", "0.05", "-q", "--out"])
-        .arg(&out)
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
-    let (h, l) = (header(9, 6), log(6, 9));
-    let mut channel = Channel::new(params, stream(1, Stream::Uplink, 9));
-    let mut link = LineLink::new(&mut master, &mut channel, None);
-    assert_eq!(upload(&mut link, &mut Sender::new(&h, &l, 1000, 10)), SenderState::Delivered);
     // Three robots still to come, and 900 s before it would give up: Ctrl-C.
-    // SAFETY: a signal to the child this test spawned.
-    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) }, 0);
-    let start = Instant::now();
-    let o = child.wait_with_output().unwrap();
-    assert!(start.elapsed() < Duration::from_secs(10), "the base went on after Ctrl-C");
+    let mut stopped = None;
+    let (o, out) = one_of_four("interrupted", &[], 9, 6, |child| {
+        // SAFETY: a signal to the child this test spawned.
+        assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) }, 0);
+        stopped = Some(Instant::now());
+    });
+    assert!(stopped.unwrap().elapsed() < Duration::from_secs(10), "the base went on after Ctrl-C");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(
         String::from_utf8_lossy(&o.stderr).contains("interrupted: writing the 1 uploads received, of the 4 expected")
