@@ -796,6 +796,12 @@ fn print_phases(rows: &[(String, u32, usize, bench::PhaseProfile)]) {
 }
 
 fn bench_cmd(a: &BenchArgs) -> Result<()> {
+    // Every configuration is checked before any is measured: a count out of range fails at
+    // once, not after the rows before it.
+    let configs = std::iter::once(0)
+        .chain(a.robots.iter().copied())
+        .map(|robots| Ok((robots, bench_config(robots, a.seconds, a.spread && robots > 0)?)))
+        .collect::<Result<Vec<_>>>()?;
     let header = [
         "configuration",
         "robots",
@@ -823,9 +829,8 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
     // the same arena, so that the ratio to the limit is measured in the same stretch of a
     // noisy machine.
     let (mut per, mut phases) = (Vec::new(), Vec::new());
-    for robots in std::iter::once(0).chain(a.robots.iter().copied()) {
+    for (robots, c) in configs {
         let spread = a.spread && robots > 0;
-        let c = bench_config(robots, a.seconds, spread)?;
         let label = match (robots, spread) {
             (0, _) => "thesis-efficiency (2400 s)".to_string(),
             (_, false) => format!("density-matched ({} s)", a.seconds),

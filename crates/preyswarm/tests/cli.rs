@@ -245,6 +245,11 @@ fn bench_takes_robot_counts_either_way_and_refuses_nonsense_without_a_panic() {
         assert!(!o.status.success() && !err.contains("panicked"), "{err}");
         assert!(err.contains("--robots") || err.contains("--seconds"), "{err}");
     }
+    // A count out of range fails before anything is measured.
+    let o = preyswarm(&["bench", "--min-wall", "0.001", "--seconds", "1", "--robots", "8,2000000"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("colony.robots") && err.contains("1000000"), "{err}");
+    assert!(o.stdout.is_empty(), "{}", String::from_utf8_lossy(&o.stdout));
     for counts in [&["8", "16"][..], &["8,16"][..]] {
         let o = preyswarm(&[&["bench", "--min-wall", "0.001", "--seconds", "1", "--robots"], counts].concat());
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
