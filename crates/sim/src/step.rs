@@ -106,12 +106,11 @@ pub struct Sim {
 
 /// Wall time a run's steps have spent in each of their parts since
 /// [`Sim::count_phase_times`]: the control cycles, and the world's parts.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepPhases {
     /// Every robot's control cycle, and the cues delivered between them, in seconds.
     pub control_s: f64,
     /// The world's parts of the steps.
-    #[serde(flatten)]
     pub world: preyswarm_world::PhaseTimes,
 }
 

@@ -159,7 +159,7 @@ pub struct World {
 
 /// Wall time a world's steps have spent in each of their parts since it began to count them
 /// ([`World::count_phase_times`]): what `preyswarm bench --phases` reports.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PhaseTimes {
     /// Prey arrivals and placements, the grids' rebuilds and the bodies' re-sorts, in
     /// seconds.
