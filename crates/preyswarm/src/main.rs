@@ -800,7 +800,10 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
     // once, not after the rows before it.
     let configs = std::iter::once(0)
         .chain(a.robots.iter().copied())
-        .map(|robots| Ok((robots, bench_config(robots, a.seconds, a.spread && robots > 0)?)))
+        .map(|robots| {
+            let spread = a.spread && robots > 0;
+            Ok((robots, spread, bench_config(robots, a.seconds, spread)?))
+        })
         .collect::<Result<Vec<_>>>()?;
     let header = [
         "configuration",
@@ -829,8 +832,7 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
     // the same arena, so that the ratio to the limit is measured in the same stretch of a
     // noisy machine.
     let (mut per, mut phases) = (Vec::new(), Vec::new());
-    for (robots, c) in configs {
-        let spread = a.spread && robots > 0;
+    for (robots, spread, c) in configs {
         let label = match (robots, spread) {
             (0, _) => "thesis-efficiency (2400 s)".to_string(),
             (_, false) => format!("density-matched ({} s)", a.seconds),

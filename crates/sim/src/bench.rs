@@ -140,7 +140,7 @@ impl PhaseProfile {
 pub fn measure_phases(config: &Checked, threads: usize, min_wall_s: f64) -> Result<PhaseProfile, crate::RunError> {
     let start = Instant::now();
     let threads = preyswarm_world::Threads::new(threads).map_err(crate::RunError::Threads)?;
-    let cycles = (config.run.duration * preyswarm_robot::CYCLES_PER_S as f64).round() as u64;
+    let cycles = config.cycles();
     let mut total = PhaseProfile::default();
     for seed in 1.. {
         let mut sim = crate::Sim::on_threads(config, seed, threads.clone())?;
@@ -329,7 +329,7 @@ impl MinimalSwarm {
 /// `config.run.duration` simulated seconds at a time until `min_wall_s` have passed.
 pub fn measure_minimal(label: &str, config: &Checked, min_wall_s: f64) -> Measurement {
     let n = config.colony.robots;
-    let steps = (config.run.duration * preyswarm_robot::CYCLES_PER_S as f64).round() as u64;
+    let steps = config.cycles();
     let start = Instant::now();
     let (mut runs, mut robot_seconds) = (0u32, 0.0);
     loop {
@@ -396,7 +396,7 @@ pub fn footprint(config: &Checked, threads: usize) -> Result<Footprint, crate::R
     let threads = preyswarm_world::Threads::new(threads).map_err(crate::RunError::Threads)?;
     let mut sim = crate::Sim::on_threads(config, 1, threads)?;
     let setup_s = t0.elapsed().as_secs_f64();
-    let cycles = (config.run.duration * preyswarm_robot::CYCLES_PER_S as f64).round() as u64;
+    let cycles = config.cycles();
     let (mut crowding, mut seconds) = (0.0, 0u32);
     for cycle in 1..=cycles {
         sim.step();

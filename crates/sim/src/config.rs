@@ -544,6 +544,11 @@ pub use preyswarm_robot::MAX_DURATION_S;
 pub const MAX_ROBOTS: u32 = 1_000_000;
 
 impl Config {
+    /// The control cycles (world steps) of a whole run: `run.duration` in cycles.
+    pub fn cycles(&self) -> u64 {
+        (self.run.duration * preyswarm_robot::CYCLES_PER_S as f64).round() as u64
+    }
+
     /// The physical parameters, as the world takes them.
     pub fn world_params(&self) -> WorldParams {
         WorldParams {

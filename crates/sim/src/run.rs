@@ -244,7 +244,7 @@ pub fn run_streaming(
 ) -> Result<RunResult, RunError> {
     let threads = preyswarm_world::Threads::new(options.threads).map_err(RunError::Threads)?;
     let mut sim = Sim::on_threads(config, seed, threads)?;
-    let total_cycles = (config.run.duration * CYCLES_PER_S as f64).round() as u64;
+    let total_cycles = config.cycles();
     let mut stopped = Stop::Duration;
     let scheduled = preyswarm_world::prey::scheduled_prey(&config.prey, config.run.duration);
     if options.timeseries {

@@ -7,7 +7,7 @@ use preyswarm_robot::leaving::Cue;
 use preyswarm_robot::log::HeapLog;
 use preyswarm_robot::trace::{Cycle, Output, Trace, TraceHeader, after_step};
 use preyswarm_robot::uplink::{UploadHeader, data_packet, payloads};
-use preyswarm_robot::{CYCLES_PER_S, Command, Event, EventKind};
+use preyswarm_robot::{Command, Event, EventKind};
 use preyswarm_world::rng::{Stream, stream_seed};
 
 /// A robot's recorded run: the trace, and the log and upload header its controller ended
@@ -64,7 +64,7 @@ pub fn record(config: &Checked, seed: u64, robot: usize) -> Result<Recorded, Tra
         return Err(TraceError::NoRobot { robot, robots });
     }
     let i = robot - 1;
-    let cycles = (config.run.duration * CYCLES_PER_S as f64).round() as u32;
+    let cycles = config.cycles() as u32;
     let c = &sim.controllers[i];
     let header = TraceHeader {
         robot: sim.members[i],

@@ -145,9 +145,9 @@ pub struct World {
     retrieved: u32,
     first_grasp_s: Option<f64>,
     threads: Threads,
-    /// The most a track command can drive or turn a body, as a multiple of its top speed
-    /// and turning rate (see [`step_bounds`]).
-    speed_cap: f64,
+    /// The fastest a track command can drive a body (m/s) and turn it (rad/s): see
+    /// [`step_bounds`].
+    speed_caps: (f64, f64),
     /// Steps between re-sorts of the bodies into space order (0: never).
     resort_every: u64,
     /// Where the bodies are stored, once they have been re-sorted (until then each robot's
@@ -267,7 +267,8 @@ impl World {
         let (r, pr) = (p.body.radius, p.prey.radius);
         let reach = (p.front_sensor.range + r.max(pr)).max(2.0 * r + p.body.grip_depth + pr);
         let fastest = robots.iter().map(|b| b.0.speed).fold(0.0, f64::max);
-        let (speed_cap, drift) = step_bounds(&p, fastest);
+        let (cap, drift) = step_bounds(&p, fastest);
+        let speed_caps = (cap * p.body.top_speed, cap * p.body.turn_rate.to_radians());
         let extent = p.arena.radius + 0.01;
         let bodies = threads.map(robots.len(), |i| {
             let (traits, _, heading) = robots[i];
@@ -306,7 +307,7 @@ impl World {
             retrieved: 0,
             first_grasp_s: None,
             threads,
-            speed_cap,
+            speed_caps,
             resort_every: if robots.len() >= RESORT_FROM { RESORT_EVERY } else { 0 },
             order: None,
             phase_times: None,
@@ -872,7 +873,7 @@ impl World {
         let mut w =
             0.5 * (cmd.right - cmd.left) as f64 * bp.turn_rate.to_radians() * speed * (1.0 + bp.motion_noise * z2);
         // Bounded so that no body outruns the grids' drift (see `step_bounds`).
-        let (v_cap, w_cap) = (self.speed_cap * bp.top_speed, self.speed_cap * bp.turn_rate.to_radians());
+        let (v_cap, w_cap) = self.speed_caps;
         let v = v.clamp(-v_cap, v_cap);
         w = w.clamp(-w_cap, w_cap);
         if held.is_some() {

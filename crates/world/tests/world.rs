@@ -83,6 +83,15 @@ fn crowding_counts_the_other_robots_within_the_front_sensors_reach() {
     assert_eq!(world_with(&[], &[]).crowding(), 0.0);
 }
 
+/// Fails if two of the discs of radius `r` at `bodies` overlap.
+fn assert_apart(bodies: &[Vec2], r: f64, step: usize) {
+    for (i, a) in bodies.iter().enumerate() {
+        for b in &bodies[i + 1..] {
+            assert!((*a - *b).norm() >= 2.0 * r - 1e-9, "robots overlap at step {step}: {}", (*a - *b).norm());
+        }
+    }
+}
+
 #[test]
 fn robots_never_leave_the_arena_nor_interpenetrate_under_random_commands() {
     let p = WorldParams::default();
@@ -110,11 +119,9 @@ fn robots_never_leave_the_arena_nor_interpenetrate_under_random_commands() {
         w.step(&cmds);
         w.sense(&mut readings);
         let bodies: Vec<Vec2> = (0..n).map(|i| w.robot(i).pos).collect();
+        assert_apart(&bodies, r, step);
         for (i, a) in bodies.iter().enumerate() {
             assert!(a.norm() <= big - r + 1e-9, "robot {i} left the arena at step {step}");
-            for b in &bodies[i + 1..] {
-                assert!((*a - *b).norm() >= 2.0 * r - 1e-9, "robots overlap at step {step}");
-            }
             for q in w.prey().filter(|q| q.holders == 0) {
                 assert!((*a - q.pos).norm() >= r + pr - 1e-9, "robot {i} overlaps a free prey at step {step}");
             }
@@ -612,12 +619,7 @@ fn fast_robots_never_interpenetrate_either() {
             }
         }
         w.step(&cmds);
-        let bodies: Vec<Vec2> = (0..n).map(|i| w.robot(i).pos).collect();
-        for (i, a) in bodies.iter().enumerate() {
-            for b in &bodies[i + 1..] {
-                assert!((*a - *b).norm() >= 2.0 * r - 1e-9, "robots overlap at step {step}: {}", (*a - *b).norm());
-            }
-        }
+        assert_apart(&(0..n).map(|i| w.robot(i).pos).collect::<Vec<_>>(), r, step);
     }
 }
 
