@@ -196,11 +196,13 @@ pub(crate) fn prefetch<T>(x: &T) {
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
         let at = x as *const T as *const i8;
+        let (first, lines) = cache_lines(at as usize, std::mem::size_of::<T>());
+        let line = at.wrapping_sub(at as usize - first);
         // SAFETY: a prefetch is a hint: it never faults, whatever the address, and
         // neither reads into nor writes any value the program sees.
         unsafe {
-            for k in 0..std::mem::size_of::<T>().div_ceil(64) {
-                _mm_prefetch(at.wrapping_add(64 * k), _MM_HINT_T0);
+            for k in 0..lines {
+                _mm_prefetch(line.wrapping_add(CACHE_LINE * k), _MM_HINT_T0);
             }
         }
     }
@@ -208,9 +210,42 @@ pub(crate) fn prefetch<T>(x: &T) {
     let _ = x;
 }
 
+/// The size of a cache line on the processors preyswarm prefetches for, in bytes.
+const CACHE_LINE: usize = 64;
+
+/// The cache lines that the `size` bytes from address `at` lie on: the first line's
+/// address and how many lines. An item need not start on a line (a 120-byte body at an
+/// address 16 past one spans three lines, not two).
+#[inline]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+fn cache_lines(at: usize, size: usize) -> (usize, usize) {
+    let first = at & !(CACHE_LINE - 1);
+    let last = (at + size.max(1) - 1) & !(CACHE_LINE - 1);
+    (first, (last - first) / CACHE_LINE + 1)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_prefetch_asks_for_every_line_an_item_lies_on() {
+        // A 120-byte body 16 bytes into a line lies on three lines, though 120 < 128.
+        assert_eq!(cache_lines(1024 + 16, 120), (1024, 3));
+        assert_eq!(cache_lines(1024, 120), (1024, 2));
+        assert_eq!(cache_lines(1024 + 63, 1), (1024, 1));
+        assert_eq!(cache_lines(1024 + 60, 8), (1024, 2));
+        assert_eq!(cache_lines(1024, 0), (1024, 1));
+        // Every byte of every placement is on one of the lines asked for.
+        for size in [1, 8, 16, 120, 256] {
+            for at in 4096..4096 + 64 {
+                let (first, lines) = cache_lines(at, size);
+                assert_eq!(first % 64, 0);
+                assert!(first <= at && at + size <= first + 64 * lines, "{at} {size}");
+                assert!(at + size > first + 64 * (lines - 1), "{at} {size}: a line too many");
+            }
+        }
+    }
 
     #[test]
     fn every_item_is_visited_once_with_its_index_on_any_number_of_threads() {
