@@ -89,7 +89,20 @@ pub fn back_raw(light: &LightParams, d: f64, cos_facing: f64) -> f64 {
 /// rounded and saturated to `0..=LIGHT_MAX`. `z` is a standard normal draw.
 pub fn to_reading(raw: f64, gain: f64, offset: f64, sd: f64, z: f64) -> u16 {
     let v = gain * raw + offset + sd * z;
-    v.round().clamp(0.0, LIGHT_MAX as f64) as u16
+    round_to_reading(v)
+}
+
+/// `v.round().clamp(0.0, LIGHT_MAX) as u16`, the same for every `v` (NaN reads 0), without
+/// the call to a software `round` that a processor without SSE4.1's rounding instruction
+/// needs: every reading is rounded twice per robot and step.
+#[inline]
+fn round_to_reading(v: f64) -> u16 {
+    // Saturating first changes nothing (what rounds below 0 or above the top saturates
+    // anyway); then the truncation is exact, and so is `v - t` (a double's fraction is a
+    // double).
+    let v = v.clamp(0.0, LIGHT_MAX as f64);
+    let t = v as u16;
+    if v - t as f64 >= 0.5 { t + 1 } else { t }
 }
 
 #[cfg(test)]
@@ -125,6 +138,41 @@ mod tests {
         let l = LightParams::default();
         assert!((front_raw(&p, &l, 0.0, 1.0) - p.black).abs() < 1e-12);
         assert!((front_raw(&p, &l, 1.0, 0.0) - (p.white + front_pool(&l, 1.0))).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_reading_is_rounded_half_away_from_zero_and_saturated_as_round_does() {
+        let reference = |v: f64| v.round().clamp(0.0, LIGHT_MAX as f64) as u16;
+        let half = 0.5f64;
+        let below_half = f64::from_bits(half.to_bits() - 1);
+        let mut values = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            1e300,
+            -1e300,
+            4e9,
+            -4e9,
+        ];
+        for k in -(LIGHT_MAX as i32 + 100)..LIGHT_MAX as i32 + 100 {
+            let k = k as f64;
+            for f in [0.0, 0.25, below_half, half, f64::from_bits(half.to_bits() + 1), 0.75, 1.0 - f64::EPSILON] {
+                values.extend([k + f, k - f]);
+            }
+        }
+        for v in values {
+            assert_eq!(round_to_reading(v), reference(v), "{v:e} ({:#x})", v.to_bits());
+        }
+        assert_eq!(round_to_reading(2.5), 3);
+        assert_eq!(round_to_reading(LIGHT_MAX as f64 - 0.5), LIGHT_MAX);
+        assert_eq!(round_to_reading(LIGHT_MAX as f64 - 1.5), LIGHT_MAX - 1);
+        assert_eq!(round_to_reading(below_half), 0);
+        assert_eq!(round_to_reading(-0.5), 0);
     }
 
     #[test]
