@@ -1016,10 +1016,11 @@ fn reproduce_cmd(a: &ReproduceArgs) -> Result<()> {
         t_l_from_e0: a.t_l_from_e0,
         ..Default::default()
     };
-    let mut report = reproduce::reproduce(&o)?;
+    let (mut report, first) = reproduce::reproduce_and_measure(&o)?;
     let mut lines = Vec::new();
     if let Some(n) = a.campaigns {
-        let (section, _) = preyswarm_study::ranges::ranges(&o, n)?;
+        // The campaign just run is the first of the n.
+        let (section, _) = preyswarm_study::ranges::ranges_with_first(&o, n, Some(first))?;
         let ranges = &section.tables[0];
         for k in 0..ranges.rows.len() {
             let cell = |c| ranges.cell(k, c).unwrap_or("");

@@ -622,8 +622,9 @@ impl Config {
                 ));
             }
         }
-        // Contacts are resolved once a cycle: a robot must not move farther than its own
-        // radius in one, or it could pass through a nest-mate or a prey.
+        // Moves are swept, so no body passes through another; but the bumpers, sensors and
+        // gripper are read once a cycle, and a robot moving farther than its own radius in
+        // one could pass a prey or a nest-mate between two readings.
         let fastest = b.top_speed * self.traits.speed.support().1;
         if fastest * preyswarm_robot::CYCLE_S > b.radius {
             return Err(top.fail(

@@ -51,11 +51,16 @@ impl Metrics {
     /// The metrics of a campaign (E1's are `None` if it did not run E1); `seed` seeds the
     /// Monte Carlo tests.
     pub fn of(c: &Campaign, seed: u64) -> Metrics {
+        let (_, e) = analysis::e2(&c.pairs(), seed);
+        Metrics::with_findings(c, &e)
+    }
+
+    /// The metrics of a campaign whose E2 has been analysed already (into `e`, with the
+    /// seed [`Metrics::of`] would be given).
+    pub(crate) fn with_findings(c: &Campaign, e: &E2Findings) -> Metrics {
         let times: Vec<f64> = analysis::e0::found(&c.e0, c.e0_cap_s);
-        let pairs = c.pairs();
-        let (_, e) = analysis::e2(&pairs, seed);
         let e1 = c.e1.as_ref().map(|(v, f)| (analysis::e1::all_reached_p_min(v), analysis::e1::all_reached_p_min(f)));
-        Metrics::from_parts(&times, c.e0.len(), &e, e1.unwrap_or((None, None)))
+        Metrics::from_parts(&times, c.e0.len(), e, e1.unwrap_or((None, None)))
     }
 
     fn from_parts(times: &[f64], trials: usize, e: &E2Findings, e1: (Option<f64>, Option<f64>)) -> Metrics {

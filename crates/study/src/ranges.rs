@@ -12,12 +12,24 @@ use preyswarm_sim::campaign::Progress;
 /// the thesis's measurement where it is calibration data. This is how much a study of
 /// `o.pairs` pairs can vary from one campaign to the next.
 pub fn ranges(o: &ReproduceOptions, campaigns: u32) -> Result<(Section, Vec<Metrics>), ReproduceError> {
+    ranges_with_first(o, campaigns, None)
+}
+
+/// [`ranges`], given the metrics of the campaign under `o.seed` itself if they are known
+/// already (from [`crate::reproduce::reproduce_and_measure`]), so that it runs one campaign
+/// fewer: the same section and metrics.
+pub fn ranges_with_first(
+    o: &ReproduceOptions,
+    campaigns: u32,
+    first: Option<Metrics>,
+) -> Result<(Section, Vec<Metrics>), ReproduceError> {
     use rayon::prelude::*;
     if campaigns == 0 || campaigns > 100_000 {
         return Err(ReproduceError::Invalid(format!("--campaigns {campaigns}: from 1 to 100000")));
     }
-    let progress = Progress::counted("campaigns", campaigns as u64, "campaigns", o.quiet);
-    let all: Vec<Metrics> = (0..campaigns as u64)
+    let known = u64::from(first.is_some());
+    let progress = Progress::counted("campaigns", campaigns as u64 - known, "campaigns", o.quiet);
+    let rest: Vec<Metrics> = (known..campaigns as u64)
         .into_par_iter()
         .map(|k| {
             let ok = ReproduceOptions { seed: o.seed.wrapping_add(k), quiet: true, ..o.clone() };
@@ -26,6 +38,7 @@ pub fn ranges(o: &ReproduceOptions, campaigns: u32) -> Result<(Section, Vec<Metr
             Ok(m)
         })
         .collect::<Result<_, ReproduceError>>()?;
+    let all: Vec<Metrics> = first.into_iter().chain(rest).collect();
     let mut panels = Vec::new();
     let mut t = Table::new(
         "validation_ranges",

@@ -8,18 +8,27 @@
 use crate::analysis::{self, Pair};
 use crate::campaign::{ReproduceError, ReproduceOptions, run_campaign};
 use crate::logs::{LogError, RunLogs};
+use crate::metrics::Metrics;
 use preyswarm_report::{Report, Section};
 use serde_json::json;
 use std::path::PathBuf;
 
 /// Runs the campaign and analyses it.
 pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
+    reproduce_and_measure(o).map(|(report, _)| report)
+}
+
+/// [`reproduce`], and the campaign's headline figures ([`Metrics::of`] the campaign), for
+/// [`crate::ranges::ranges_with_first`] to use as its first campaign instead of running it
+/// again.
+pub fn reproduce_and_measure(o: &ReproduceOptions) -> Result<(Report, Metrics), ReproduceError> {
     let c = run_campaign(o, true)?;
     let (e0, t_l) = analysis::e0(&c.e0, c.e0_cap_s);
     let (vdr, fdr) = c.e1.as_ref().expect("the campaign ran E1");
     let e1 = analysis::e1(vdr, fdr, c.e1_initial_prey);
     let pairs = c.pairs();
     let (e2, findings) = analysis::e2(&pairs, o.seed);
+    let metrics = Metrics::with_findings(&c, &findings);
     let mut sections = vec![e0, e1];
     sections.extend(e2);
     sections.push(analysis::hypotheses(&findings));
@@ -70,7 +79,9 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
         "configurations": configs,
         "note": "configurations are those of the first run of each kind; teams list the pool numbers of each pair",
     });
-    Ok(Report { title: "preyswarm — reproduction of the prey-retrieval study".into(), intro, sections, manifest })
+    let report =
+        Report { title: "preyswarm — reproduction of the prey-retrieval study".into(), intro, sections, manifest };
+    Ok((report, metrics))
 }
 
 /// E0 from a file of measured trials (see [`crate::logs::parse_trials`]): the geometric

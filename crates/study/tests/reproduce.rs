@@ -207,6 +207,13 @@ fn quantiles_interpolate_as_numpy_and_ranges_are_those_of_the_separate_campaigns
         let ok = ReproduceOptions { seed: 11 + k as u64, ..o.clone() };
         assert_eq!(m, &Metrics::of(&run_campaign(&ok, true).unwrap(), ok.seed), "campaign {k} is seed {}", ok.seed);
     }
+    // `reproduce --campaigns` hands the campaign it reported on to the ranges as their
+    // first: its metrics are those of seed 11, and the ranges come out the same.
+    let (_, first) = preyswarm_study::reproduce::reproduce_and_measure(&o).unwrap();
+    assert_eq!(first, all[0]);
+    let (given, all_given) = preyswarm_study::ranges::ranges_with_first(&o, 3, Some(first)).unwrap();
+    assert_eq!(all_given, all);
+    assert_eq!(given.tables[0].rows, section.tables[0].rows);
     let t = &section.tables[0];
     let row = t.rows.iter().position(|r| r[0] == "nu_control").unwrap();
     let mut nu: Vec<f64> = all.iter().map(|m| m.get("nu_control").unwrap()).collect();
