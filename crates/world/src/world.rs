@@ -262,10 +262,11 @@ impl World {
     ) -> World {
         // A query must find everything within the farthest interaction of a point (what
         // the front sensor sees, queried around the sensor; contacts and grasps, queried
-        // around the body) while bodies move up to a step's drift from where the step's
-        // rebuild binned them (with a centimetre to spare for rounding).
+        // around the body; a prey touching the body, queried around the sensor) while
+        // bodies move up to a step's drift from where the step's rebuild binned them (with a
+        // centimetre to spare for rounding).
         let (r, pr) = (p.body.radius, p.prey.radius);
-        let reach = (p.front_sensor.range + r.max(pr)).max(2.0 * r + p.body.grip_depth + pr);
+        let reach = (p.front_sensor.range + r.max(pr)).max(2.0 * r + pr + p.body.grip_depth.max(CONTACT));
         let fastest = robots.iter().map(|b| b.0.speed).fold(0.0, f64::max);
         let (cap, drift) = step_bounds(&p, fastest);
         let speed_caps = (cap * p.body.top_speed, cap * p.body.turn_rate.to_radians());
@@ -473,7 +474,8 @@ impl World {
 
     /// [`World::step`] then [`World::sense`], with the same results, in one pass over the
     /// bodies after the moves: each robot's bumpers are found and its sensors read while its
-    /// body and neighbourhood are in the cache (docs/model.md §7.19).
+    /// body and neighbourhood are in the cache, in one query of its neighbours for both
+    /// (docs/model.md §7.19).
     pub fn step_and_sense(&mut self, commands: &[Command], out: &mut [Readings]) {
         self.advance(commands);
         self.sense_with(out, true);
@@ -538,12 +540,7 @@ impl World {
             let (env, robots, threads) = self.split();
             // A robot's bumpers and readings read no other robot's bumpers: each robot's
             // can be found in turn.
-            let one = |i: usize, b: &mut Body| {
-                if contacts {
-                    (b.front_bumper, b.back_bumper) = env.bumpers(i, b.shoved.take());
-                }
-                env.sense_one(i, b)
-            };
+            let one = |i: usize, b: &mut Body| if contacts { env.touch_and_sense(i, b) } else { env.sense_one(i, b) };
             match &mut order {
                 None => threads.for_each2(robots, out, |i, b, out| *out = one(i, b)),
                 Some(o) => {
@@ -1000,41 +997,60 @@ impl Env<'_> {
     /// Robot `i`'s front and back bumpers: pressed by the wall, a nest-mate or a prey it
     /// does not hold within touching distance, or by the prey it `shoved` in the step.
     fn bumpers(&self, i: usize, shoved: Option<bool>) -> (bool, bool) {
+        let mut touch = self.touch(i, shoved);
+        let p = self.pos[i];
+        let robot_reach = 2.0 * self.p.body.radius + CONTACT;
+        self.robot_grid.for_each_within(p, robot_reach, |j, o| touch.robot(j, o));
+        let prey_reach = self.p.body.radius + self.p.prey.radius + CONTACT;
+        self.prey_grid.for_each_within(p, prey_reach, |k, o| touch.prey(k, o));
+        (touch.front, touch.back)
+    }
+
+    /// Robot `i`'s contacts so far: those of the prey it `shoved` in the step and of the
+    /// wall, to which each nearby body's is added ([`Touch::robot`], [`Touch::prey`]).
+    fn touch(&self, i: usize, shoved: Option<bool>) -> Touch<'_> {
         let (r, pr, big) = (self.p.body.radius, self.p.prey.radius, self.p.arena.radius);
         let (robot_reach, prey_reach) = (2.0 * r + CONTACT, r + pr + CONTACT);
-        let (robot_touch, prey_touch) = (robot_reach * robot_reach, prey_reach * prey_reach);
-        let wall = (big - r - CONTACT).max(0.0);
-        let (p, h) = (self.pos[i], self.dir[i]);
-        // A prey shoved in the step presses the bumper on its side.
-        let (mut front, mut back) = (shoved == Some(true), shoved == Some(false));
-        // The front whisker and the back lever between them cover the whole body.
-        let mut touch = |dir: Vec2| {
-            if presses_front(h, dir) {
-                front = true;
-            } else {
-                back = true;
-            }
+        let mut touch = Touch {
+            i,
+            p: self.pos[i],
+            h: self.dir[i],
+            robot_touch: robot_reach * robot_reach,
+            prey_touch: prey_reach * prey_reach,
+            prey: self.prey,
+            // A prey shoved in the step presses the bumper on its side.
+            front: shoved == Some(true),
+            back: shoved == Some(false),
         };
-        if p.norm2() >= wall * wall {
-            touch(p);
+        let wall = (big - r - CONTACT).max(0.0);
+        if touch.p.norm2() >= wall * wall {
+            touch.press(touch.p);
         }
-        self.robot_grid.for_each_within(p, robot_reach, |j, o| {
-            let o = o - p;
-            if j != i && o.norm2() <= robot_touch {
-                touch(o);
-            }
-        });
-        self.prey_grid.for_each_within(p, prey_reach, |k, o| {
-            let o = o - p;
-            if o.norm2() <= prey_touch && self.prey[k].alive && !self.prey[k].held_by(i) {
-                touch(o);
-            }
-        });
-        (front, back)
+        touch
     }
 
     /// What robot `i`'s sensors read now; draws the sensor noise from its body's stream.
     fn sense_one(&self, i: usize, b: &mut Body) -> Readings {
+        let covered = self.covered::<false>(i, &mut None);
+        self.read(i, b, covered)
+    }
+
+    /// Robot `i`'s bumpers (pressed as [`Env::bumpers`] finds them, by the prey it shoved in
+    /// the step or what it touches now), then what its sensors read ([`Env::sense_one`]), in
+    /// one look around it: the same bumpers and readings, with each nearby body read once.
+    fn touch_and_sense(&self, i: usize, b: &mut Body) -> Readings {
+        let mut touch = Some(self.touch(i, b.shoved.take()));
+        let covered = self.covered::<true>(i, &mut touch);
+        let touch = touch.expect("still there");
+        (b.front_bumper, b.back_bumper) = (touch.front, touch.back);
+        self.read(i, b, covered)
+    }
+
+    /// How much of robot `i`'s front sensor's view the bodies ahead of it cover; with
+    /// `CONTACTS`, each body met also goes to `touch` (which is then `Some`): the robots
+    /// within touching distance are looked for in the same cells as those the sensor sees.
+    #[inline]
+    fn covered<const CONTACTS: bool>(&self, i: usize, touch: &mut Option<Touch<'_>>) -> f64 {
         let fs = self.p.front_sensor;
         let (r, pr) = (self.p.body.radius, self.p.prey.radius);
         let (p, h) = (self.pos[i], self.dir[i]);
@@ -1052,16 +1068,29 @@ impl Env<'_> {
             let dist = d2.sqrt();
             uncovered *= 1.0 - model.coverage((dist - rad).max(0.0), along / dist, dark);
         };
-        // The sensor sees robots only ahead of it, in the half disc of radius `reach`.
-        let (lo, hi) = half_disc_box(s, h, reach);
+        // The sensor sees robots only ahead of it, in the half disc of radius `reach`. A
+        // query of a larger box meets the robots in that half disc in the same order.
+        let (mut lo, mut hi) = half_disc_box(s, h, reach);
+        if CONTACTS {
+            let near = Vec2::new(2.0 * r + CONTACT, 2.0 * r + CONTACT);
+            let (a, b) = (p - near, p + near);
+            (lo, hi) = (Vec2::new(lo.x.min(a.x), lo.y.min(a.y)), Vec2::new(hi.x.max(b.x), hi.y.max(b.y)));
+        }
         self.robot_grid.for_each_in(lo, hi, |j, o| {
+            if let Some(t) = touch.as_mut().filter(|_| CONTACTS) {
+                t.robot(j, o);
+            }
             if j != i {
                 see(o, r, fs.robot_darkness);
             }
         });
-        // After a step's removals every prey in the grid is alive.
+        // After a step's removals every prey in the grid is alive. The 3×3 cells around the
+        // sensor hold every prey the body touches.
         let mut in_jaws_now = false;
-        self.prey_grid.for_each_near(s, |_, o| {
+        self.prey_grid.for_each_near(s, |k, o| {
+            if let Some(t) = touch.as_mut().filter(|_| CONTACTS) {
+                t.prey(k, o);
+            }
             if in_jaws(self.p, (o - p).unrotate_by(h)) {
                 // Between the jaws a prey fills the sensor's whole view.
                 in_jaws_now = true;
@@ -1069,7 +1098,17 @@ impl Env<'_> {
                 see(o, pr, 1.0);
             }
         });
-        let covered = if in_jaws_now { 1.0 } else { 1.0 - uncovered };
+        if in_jaws_now { 1.0 } else { 1.0 - uncovered }
+    }
+
+    /// Robot `i`'s readings, its front sensor's view `covered` as [`Env::covered`] found;
+    /// draws the sensor noise from its body's stream.
+    #[inline]
+    fn read(&self, i: usize, b: &mut Body, covered: f64) -> Readings {
+        let fs = self.p.front_sensor;
+        let r = self.p.body.radius;
+        let (p, h) = (self.pos[i], self.dir[i]);
+        let s = p + h * r;
         let back_pos = p - h * r;
         let d_back = back_pos.norm();
         let cos_facing = if d_back > 1e-9 { h.dot(back_pos) / d_back } else { 1.0 };
@@ -1085,6 +1124,50 @@ impl Env<'_> {
         };
         let back = to_reading(raw_back, t.back_gain, 0.0, t.back_noise, zb);
         Readings { front, back, front_bumper: b.front_bumper }
+    }
+}
+
+/// One robot's bumpers as the bodies around it press them: the front whisker and the back
+/// lever between them cover the whole body.
+struct Touch<'a> {
+    i: usize,
+    p: Vec2,
+    h: Vec2,
+    robot_touch: f64,
+    prey_touch: f64,
+    prey: &'a [Prey],
+    front: bool,
+    back: bool,
+}
+
+impl Touch<'_> {
+    /// A contact in direction `dir` from the body's centre.
+    #[inline]
+    fn press(&mut self, dir: Vec2) {
+        if presses_front(self.h, dir) {
+            self.front = true;
+        } else {
+            self.back = true;
+        }
+    }
+
+    /// Robot `j`, at `o`: a contact if it is another robot within touching distance.
+    #[inline]
+    fn robot(&mut self, j: usize, o: Vec2) {
+        let o = o - self.p;
+        if j != self.i && o.norm2() <= self.robot_touch {
+            self.press(o);
+        }
+    }
+
+    /// Prey `k`, at `o`: a contact if it is within touching distance, alive, and not held by
+    /// this robot.
+    #[inline]
+    fn prey(&mut self, k: usize, o: Vec2) {
+        let o = o - self.p;
+        if o.norm2() <= self.prey_touch && self.prey[k].alive && !self.prey[k].held_by(self.i) {
+            self.press(o);
+        }
     }
 }
 
