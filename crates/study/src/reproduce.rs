@@ -18,9 +18,9 @@ pub fn reproduce(o: &ReproduceOptions) -> Result<Report, ReproduceError> {
     reproduce_and_measure(o).map(|(report, _)| report)
 }
 
-/// [`reproduce`], and the campaign's headline figures ([`Metrics::of`] the campaign), for
-/// [`crate::ranges::ranges_with_first`] to use as its first campaign instead of running it
-/// again.
+/// [`reproduce`], and the campaign's headline figures ([`Metrics::of`] the campaign), so
+/// that `reproduce --campaigns` counts it as the first of its campaigns instead of running
+/// it again.
 pub fn reproduce_and_measure(o: &ReproduceOptions) -> Result<(Report, Metrics), ReproduceError> {
     let c = run_campaign(o, true)?;
     let (e0, t_l) = analysis::e0(&c.e0, c.e0_cap_s);

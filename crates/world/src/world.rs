@@ -1031,7 +1031,7 @@ impl Env<'_> {
 
     /// What robot `i`'s sensors read now; draws the sensor noise from its body's stream.
     fn sense_one(&self, i: usize, b: &mut Body) -> Readings {
-        let covered = self.covered::<false>(i, &mut None);
+        let covered = self.covered::<false>(i, None);
         self.read(i, b, covered)
     }
 
@@ -1039,18 +1039,17 @@ impl Env<'_> {
     /// the step or what it touches now), then what its sensors read ([`Env::sense_one`]), in
     /// one look around it: the same bumpers and readings, with each nearby body read once.
     fn touch_and_sense(&self, i: usize, b: &mut Body) -> Readings {
-        let mut touch = Some(self.touch(i, b.shoved.take()));
-        let covered = self.covered::<true>(i, &mut touch);
-        let touch = touch.expect("still there");
+        let mut touch = self.touch(i, b.shoved.take());
+        let covered = self.covered::<true>(i, Some(&mut touch));
         (b.front_bumper, b.back_bumper) = (touch.front, touch.back);
         self.read(i, b, covered)
     }
 
     /// How much of robot `i`'s front sensor's view the bodies ahead of it cover; with
-    /// `CONTACTS`, each body met also goes to `touch` (which is then `Some`): the robots
+    /// `CONTACTS`, each body met also goes to `touch` (which is then given): the robots
     /// within touching distance are looked for in the same cells as those the sensor sees.
     #[inline]
-    fn covered<const CONTACTS: bool>(&self, i: usize, touch: &mut Option<Touch<'_>>) -> f64 {
+    fn covered<const CONTACTS: bool>(&self, i: usize, mut touch: Option<&mut Touch<'_>>) -> f64 {
         let fs = self.p.front_sensor;
         let (r, pr) = (self.p.body.radius, self.p.prey.radius);
         let (p, h) = (self.pos[i], self.dir[i]);
@@ -1077,7 +1076,7 @@ impl Env<'_> {
             (lo, hi) = (Vec2::new(lo.x.min(a.x), lo.y.min(a.y)), Vec2::new(hi.x.max(b.x), hi.y.max(b.y)));
         }
         self.robot_grid.for_each_in(lo, hi, |j, o| {
-            if let Some(t) = touch.as_mut().filter(|_| CONTACTS) {
+            if CONTACTS && let Some(t) = touch.as_deref_mut() {
                 t.robot(j, o);
             }
             if j != i {
@@ -1088,7 +1087,7 @@ impl Env<'_> {
         // sensor hold every prey the body touches.
         let mut in_jaws_now = false;
         self.prey_grid.for_each_near(s, |k, o| {
-            if let Some(t) = touch.as_mut().filter(|_| CONTACTS) {
+            if CONTACTS && let Some(t) = touch.as_deref_mut() {
                 t.prey(k, o);
             }
             if in_jaws(self.p, (o - p).unrotate_by(h)) {
