@@ -648,6 +648,12 @@ struct BenchArgs {
     /// grids, moves, sensing, the rest), in ns per robot-second, as ARGoS's profiler does.
     #[arg(long)]
     phases: bool,
+    /// Also step the fewest and the most robots of `--robots` in turn, 10 steps of the
+    /// larger colony then as many robot-steps of the smaller, and print both costs per
+    /// robot-second (of the steps) and their ratio: how the cost grows with the colony,
+    /// with the machine's load falling on both alike.
+    #[arg(long)]
+    interleave: bool,
 }
 
 /// `bench`'s probe, run in a fresh process of its own so that its memory is the run's.
@@ -805,6 +811,16 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
             Ok((robots, spread, bench_config(robots, a.seconds, spread)?))
         })
         .collect::<Result<Vec<_>>>()?;
+    // The fewest and the most robots, for `--interleave`.
+    let (fewest, most) = (
+        configs.iter().skip(1).min_by_key(|c| c.0).map(|c| &c.2),
+        configs.iter().skip(1).max_by_key(|c| c.0).map(|c| &c.2),
+    );
+    let pair = match (fewest, most) {
+        (Some(s), Some(b)) if s.colony.robots < b.colony.robots => Some((s, b)),
+        _ if a.interleave => bail!("--interleave: give --robots two different counts at least"),
+        _ => None,
+    };
     let header = [
         "configuration",
         "robots",
@@ -832,15 +848,15 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
     // the same arena, so that the ratio to the limit is measured in the same stretch of a
     // noisy machine.
     let (mut per, mut phases) = (Vec::new(), Vec::new());
-    for (robots, spread, c) in configs {
+    for &(robots, spread, ref c) in &configs {
         let label = match (robots, spread) {
             (0, _) => "thesis-efficiency (2400 s)".to_string(),
             (_, false) => format!("density-matched ({} s)", a.seconds),
             (_, true) => format!("spread over arena ({} s)", a.seconds),
         };
         for &threads in &a.threads {
-            let m = bench::measure(&label, &c, threads, a.min_wall)?;
-            let floor = bench::measure_minimal("minimal", &c, a.min_wall);
+            let m = bench::measure(&label, c, threads, a.min_wall)?;
+            let floor = bench::measure_minimal("minimal", c, a.min_wall);
             let f = footprint_of(robots, a.seconds, threads, spread)?;
             let bytes = f.bytes_per_robot.map_or("-".to_string(), |b| format!("{b:.0}"));
             let ns = m.ns_per_robot_second();
@@ -864,7 +880,7 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
                 per.push(ns);
             }
             if a.phases {
-                phases.push((m.label.clone(), m.robots, threads, bench::measure_phases(&c, threads, a.min_wall)?));
+                phases.push((m.label.clone(), m.robots, threads, bench::measure_phases(c, threads, a.min_wall)?));
             }
         }
     }
@@ -875,6 +891,17 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
             "cost per robot-second on {} thread(s), largest over smallest across the scaled runs: {:.2}",
             a.threads[0],
             hi / lo
+        );
+    }
+    if let Some((small, big)) = pair.filter(|_| a.interleave) {
+        let m = bench::measure_interleaved(small, big, a.threads[0], a.min_wall)?;
+        let [s, b] = m.ns_per_robot_second;
+        out!(
+            "in turn on {} thread(s), steps only: {} robots {s:.0} ns/robot-s, {} robots {b:.0} ns/robot-s, largest over smallest: {:.2}",
+            a.threads[0],
+            small.colony.robots,
+            big.colony.robots,
+            b / s
         );
     }
     if a.phases {

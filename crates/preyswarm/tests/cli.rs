@@ -292,6 +292,19 @@ fn bench_takes_robot_counts_either_way_and_refuses_nonsense_without_a_panic() {
             assert!(v[1..].iter().all(|&x| x > 0.0) && v[0] >= 0.0, "{row}");
         }
     }
+    // --interleave steps the fewest and the most robots in turn, whatever order they were
+    // given in, and needs two counts.
+    let o = preyswarm(&["bench", "--min-wall", "0.001", "--seconds", "2", "--robots", "300,50", "--interleave"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = String::from_utf8_lossy(&o.stdout).to_string();
+    let line = s.lines().find(|l| l.starts_with("in turn on 1 thread(s)")).unwrap_or_else(|| panic!("{s}"));
+    let numbers: Vec<f64> = line.split([' ', ',', ':']).filter_map(|w| w.parse().ok()).collect();
+    let [_, small, s_ns, big, b_ns, ratio] = numbers[..] else { panic!("{line}") };
+    assert_eq!((small, big), (50.0, 300.0), "{line}");
+    assert!(s_ns > 0.0 && (ratio - b_ns / s_ns).abs() < 0.01 + 1.0 / s_ns, "{line}");
+    let o = preyswarm(&["bench", "--min-wall", "0.001", "--seconds", "2", "--robots", "50", "--interleave"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--interleave") && o.stdout.is_empty(), "{err}");
 }
 
 #[test]

@@ -159,6 +159,70 @@ pub fn measure_phases(config: &Checked, threads: usize, min_wall_s: f64) -> Resu
     Ok(total)
 }
 
+/// Two colonies' costs per robot-second, measured in turn ([`measure_interleaved`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Interleaved {
+    /// The steps' wall time per robot-second of the smaller colony and of the larger, in
+    /// nanoseconds.
+    pub ns_per_robot_second: [f64; 2],
+    /// Robot-seconds each simulated.
+    pub robot_seconds: [f64; 2],
+    /// Runs of each begun (the last of the smaller may be cut short).
+    pub runs: [u64; 2],
+}
+
+/// Steps of the larger colony per turn in [`measure_interleaved`]: about a tenth of a
+/// second of wall time at 10⁵ robots, short beside the machine's changes of load.
+pub const INTERLEAVE_STEPS: u64 = 10;
+
+/// Steps `small` and `big` (the colony with more robots) in turn on `threads` threads:
+/// [`INTERLEAVE_STEPS`] steps of the larger, then as many robot-steps of the smaller, each in
+/// whole runs with seeds 1, 2, …, until the larger has run whole runs for at least
+/// `min_wall_s` wall seconds (and at least one). The two costs per robot-second, of the
+/// steps alone as [`measure_phases`] times them (not the set-up or the end), are then
+/// measured in the same stretches of a shared machine: their ratio is how the cost grows
+/// with the colony, whatever the machine's load does meanwhile.
+pub fn measure_interleaved(
+    small: &Checked,
+    big: &Checked,
+    threads: usize,
+    min_wall_s: f64,
+) -> Result<Interleaved, crate::RunError> {
+    let threads = preyswarm_world::Threads::new(threads).map_err(crate::RunError::Threads)?;
+    let configs = [small, big];
+    let sizes = configs.map(|c| u64::from(c.colony.robots));
+    let mut sims: [Option<(crate::Sim, u64)>; 2] = [None, None];
+    let (mut wall, mut out) = ([0.0; 2], Interleaved::default());
+    loop {
+        for k in [1, 0] {
+            let mut robot_steps = 0;
+            while robot_steps < INTERLEAVE_STEPS * sizes[1] {
+                let (sim, done) = match &mut sims[k] {
+                    Some(s) => s,
+                    empty => {
+                        out.runs[k] += 1;
+                        empty.insert((crate::Sim::on_threads(configs[k], out.runs[k], threads.clone())?, 0))
+                    }
+                };
+                let t = Instant::now();
+                sim.step();
+                wall[k] += t.elapsed().as_secs_f64();
+                *done += 1;
+                robot_steps += sizes[k];
+                if *done == configs[k].cycles() {
+                    sims[k] = None;
+                }
+            }
+            out.robot_seconds[k] += robot_steps as f64 / preyswarm_robot::CYCLES_PER_S as f64;
+        }
+        if sims[1].is_none() && wall[1] >= min_wall_s {
+            break;
+        }
+    }
+    out.ns_per_robot_second = [0, 1].map(|k| 1e9 * wall[k] / out.robot_seconds[k]);
+    Ok(out)
+}
+
 /// The floor a swarm step can reach, written for the benchmark: the least any simulator of
 /// these robots must do each 100 ms step, with none of preyswarm's sensing, control or
 /// prey. Robots are points of `radius` in a disc, in structure-of-arrays `f64`; each step
@@ -506,6 +570,21 @@ mod tests {
         assert!(ns[..4].iter().all(|&x| x > 0.0) && ns[4] >= 0.0, "{ns:?}");
         let runs = prof.robot_seconds / (4.0 * 30.0);
         assert!(runs >= 1.0 && runs.fract() == 0.0, "{runs}");
+    }
+
+    #[test]
+    fn two_colonies_measured_in_turn_simulate_as_many_robot_seconds_in_whole_runs() {
+        let config = |n: u32| {
+            let c = crate::Loaded::preset("thesis-efficiency", &["run.duration=5".into()]).unwrap().config.into_inner();
+            Checked::new(at_thesis_density(&c, n), "test").unwrap()
+        };
+        let (small, big) = (config(20), config(200));
+        let m = measure_interleaved(&small, &big, 1, 0.0).unwrap();
+        // One whole run of the larger colony (nothing asked for more), and as many
+        // robot-steps of the smaller: ten whole runs of 20 robots for one of 200.
+        assert_eq!(m.robot_seconds, [1000.0, 1000.0]);
+        assert_eq!(m.runs, [10, 1]);
+        assert!(m.ns_per_robot_second.iter().all(|&ns| ns > 0.0), "{m:?}");
     }
 
     #[test]
