@@ -194,9 +194,12 @@ pub fn measure_interleaved(
     let mut sims: [Option<(crate::Sim, u64)>; 2] = [None, None];
     let (mut wall, mut out) = ([0.0; 2], Interleaved::default());
     loop {
+        // The larger colony's turn ends early where its run does; the smaller then makes as
+        // many robot-steps as it did.
+        let mut turn = INTERLEAVE_STEPS * sizes[1];
         for k in [1, 0] {
             let mut robot_steps = 0;
-            while robot_steps < INTERLEAVE_STEPS * sizes[1] {
+            while robot_steps < turn {
                 let (sim, done) = match &mut sims[k] {
                     Some(s) => s,
                     empty => {
@@ -211,8 +214,12 @@ pub fn measure_interleaved(
                 robot_steps += sizes[k];
                 if *done == configs[k].cycles() {
                     sims[k] = None;
+                    if k == 1 {
+                        break;
+                    }
                 }
             }
+            turn = robot_steps;
             out.robot_seconds[k] += robot_steps as f64 / preyswarm_robot::CYCLES_PER_S as f64;
         }
         if sims[1].is_none() && wall[1] >= min_wall_s {
@@ -574,17 +581,21 @@ mod tests {
 
     #[test]
     fn two_colonies_measured_in_turn_simulate_as_many_robot_seconds_in_whole_runs() {
-        let config = |n: u32| {
-            let c = crate::Loaded::preset("thesis-efficiency", &["run.duration=5".into()]).unwrap().config.into_inner();
+        let config = |n: u32, duration: &str| {
+            let set = format!("run.duration={duration}");
+            let c = crate::Loaded::preset("thesis-efficiency", &[set]).unwrap().config.into_inner();
             Checked::new(at_thesis_density(&c, n), "test").unwrap()
         };
-        let (small, big) = (config(20), config(200));
-        let m = measure_interleaved(&small, &big, 1, 0.0).unwrap();
-        // One whole run of the larger colony (nothing asked for more), and as many
-        // robot-steps of the smaller: ten whole runs of 20 robots for one of 200.
-        assert_eq!(m.robot_seconds, [1000.0, 1000.0]);
-        assert_eq!(m.runs, [10, 1]);
-        assert!(m.ns_per_robot_second.iter().all(|&ns| ns > 0.0), "{m:?}");
+        // Runs of 50 steps, and of 51 (not a whole number of turns).
+        for (duration, robot_seconds) in [("5", 1000.0), ("5.1", 1020.0)] {
+            let (small, big) = (config(20, duration), config(200, duration));
+            let m = measure_interleaved(&small, &big, 1, 0.0).unwrap();
+            // One whole run of the larger colony (nothing asked for more), and as many
+            // robot-steps of the smaller: ten whole runs of 20 robots for one of 200.
+            assert_eq!(m.robot_seconds, [robot_seconds; 2], "{duration} s");
+            assert_eq!(m.runs, [10, 1], "{duration} s");
+            assert!(m.ns_per_robot_second.iter().all(|&ns| ns > 0.0), "{m:?}");
+        }
     }
 
     #[test]
