@@ -191,6 +191,7 @@ pub fn measure_interleaved(
     let threads = preyswarm_world::Threads::new(threads).map_err(crate::RunError::Threads)?;
     let configs = [small, big];
     let sizes = configs.map(|c| u64::from(c.colony.robots));
+    let cycles = configs.map(|c| c.cycles());
     let mut sims: [Option<(crate::Sim, u64)>; 2] = [None, None];
     let (mut wall, mut out) = ([0.0; 2], Interleaved::default());
     loop {
@@ -212,7 +213,7 @@ pub fn measure_interleaved(
                 wall[k] += t.elapsed().as_secs_f64();
                 *done += 1;
                 robot_steps += sizes[k];
-                if *done == configs[k].cycles() {
+                if *done == cycles[k] {
                     sims[k] = None;
                     if k == 1 {
                         break;

@@ -999,18 +999,24 @@ impl Env<'_> {
     fn bumpers(&self, i: usize, shoved: Option<bool>) -> (bool, bool) {
         let mut touch = self.touch(i, shoved);
         let p = self.pos[i];
-        let robot_reach = 2.0 * self.p.body.radius + CONTACT;
+        let (robot_reach, prey_reach) = self.touching_reach();
         self.robot_grid.for_each_within(p, robot_reach, |j, o| touch.robot(j, o));
-        let prey_reach = self.p.body.radius + self.p.prey.radius + CONTACT;
         self.prey_grid.for_each_within(p, prey_reach, |k, o| touch.prey(k, o));
         (touch.front, touch.back)
+    }
+
+    /// How far from a body's centre the centre of a robot, and of a prey, touches it.
+    #[inline]
+    fn touching_reach(&self) -> (f64, f64) {
+        let (r, pr) = (self.p.body.radius, self.p.prey.radius);
+        (2.0 * r + CONTACT, r + pr + CONTACT)
     }
 
     /// Robot `i`'s contacts so far: those of the prey it `shoved` in the step and of the
     /// wall, to which each nearby body's is added ([`Touch::robot`], [`Touch::prey`]).
     fn touch(&self, i: usize, shoved: Option<bool>) -> Touch<'_> {
-        let (r, pr, big) = (self.p.body.radius, self.p.prey.radius, self.p.arena.radius);
-        let (robot_reach, prey_reach) = (2.0 * r + CONTACT, r + pr + CONTACT);
+        let (r, big) = (self.p.body.radius, self.p.arena.radius);
+        let (robot_reach, prey_reach) = self.touching_reach();
         let mut touch = Touch {
             i,
             p: self.pos[i],
@@ -1071,7 +1077,8 @@ impl Env<'_> {
         // query of a larger box meets the robots in that half disc in the same order.
         let (mut lo, mut hi) = half_disc_box(s, h, reach);
         if CONTACTS {
-            let near = Vec2::new(2.0 * r + CONTACT, 2.0 * r + CONTACT);
+            let touching = self.touching_reach().0;
+            let near = Vec2::new(touching, touching);
             let (a, b) = (p - near, p + near);
             (lo, hi) = (Vec2::new(lo.x.min(a.x), lo.y.min(a.y)), Vec2::new(hi.x.max(b.x), hi.y.max(b.y)));
         }
