@@ -115,15 +115,44 @@ impl Packet {
 
 /// CRC-16/CCITT-FALSE (polynomial 0x1021, initial value 0xFFFF, no reflection).
 pub fn crc16(data: &[u8]) -> u16 {
-    let mut crc: u16 = 0xFFFF;
-    for &b in data {
-        crc ^= (b as u16) << 8;
-        for _ in 0..8 {
-            crc = if crc & 0x8000 != 0 { (crc << 1) ^ 0x1021 } else { crc << 1 };
-        }
-    }
-    crc
+    data.iter().fold(0xFFFF, |crc: u16, &b| (crc << 8) ^ CRC16_TABLE[((crc >> 8) as u8 ^ b) as usize])
 }
+
+/// What eight shifts of [`crc16`]'s register do to each top byte: a byte at a time instead
+/// of a bit at a time, the same checks (a base uploads a whole colony's logs at the end
+/// of a run). 512 bytes, made at compile time.
+const CRC16_TABLE: [u16; 256] = {
+    let mut t = [0u16; 256];
+    let mut i = 0;
+    while i < 256 {
+        let mut crc = (i as u16) << 8;
+        let mut k = 0;
+        while k < 8 {
+            crc = if crc & 0x8000 != 0 { (crc << 1) ^ 0x1021 } else { crc << 1 };
+            k += 1;
+        }
+        t[i] = crc;
+        i += 1;
+    }
+    t
+};
+
+/// [`Crc32`]'s table, as [`CRC16_TABLE`] is [`crc16`]'s (1 KiB).
+const CRC32_TABLE: [u32; 256] = {
+    let mut t = [0u32; 256];
+    let mut i = 0;
+    while i < 256 {
+        let mut crc = i as u32;
+        let mut k = 0;
+        while k < 8 {
+            crc = if crc & 1 != 0 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
+            k += 1;
+        }
+        t[i] = crc;
+        i += 1;
+    }
+    t
+};
 
 /// An incremental CRC-32 (ISO-HDLC: reflected polynomial 0xEDB88320, as in zlib).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -139,10 +168,7 @@ impl Crc32 {
     /// Feeds bytes.
     pub fn update(&mut self, data: &[u8]) {
         for &b in data {
-            self.0 ^= b as u32;
-            for _ in 0..8 {
-                self.0 = if self.0 & 1 != 0 { (self.0 >> 1) ^ 0xEDB8_8320 } else { self.0 >> 1 };
-            }
+            self.0 = (self.0 >> 8) ^ CRC32_TABLE[(self.0 as u8 ^ b) as usize];
         }
     }
     /// The checksum of everything fed so far.
@@ -930,6 +956,54 @@ mod tests {
         c.update(b"12345");
         c.update(b"6789");
         assert_eq!(c.value(), 0xCBF4_3926);
+    }
+
+    /// The two CRCs as their definitions say, a bit at a time.
+    fn crc16_by_bits(data: &[u8]) -> u16 {
+        let mut crc: u16 = 0xFFFF;
+        for &b in data {
+            crc ^= (b as u16) << 8;
+            for _ in 0..8 {
+                crc = if crc & 0x8000 != 0 { (crc << 1) ^ 0x1021 } else { crc << 1 };
+            }
+        }
+        crc
+    }
+
+    fn crc32_by_bits(data: &[u8]) -> u32 {
+        let mut crc = 0xFFFF_FFFFu32;
+        for &b in data {
+            crc ^= b as u32;
+            for _ in 0..8 {
+                crc = if crc & 1 != 0 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
+            }
+        }
+        !crc
+    }
+
+    #[test]
+    fn the_crcs_by_table_are_the_crcs_by_bits() {
+        // Every byte alone, and strings of every length to 64 from a fixed sequence.
+        let mut state = 0x9E37_79B9_7F4A_7C15_u64;
+        let mut strings: Vec<Vec<u8>> = (0..=255u8).map(|b| vec![b]).collect();
+        for len in 0..=64 {
+            strings.push(
+                (0..len)
+                    .map(|_| {
+                        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+                        (state >> 56) as u8
+                    })
+                    .collect(),
+            );
+        }
+        for s in &strings {
+            assert_eq!(crc16(s), crc16_by_bits(s), "{s:?}");
+            let mut c = Crc32::default();
+            let (a, b) = s.split_at(s.len() / 3);
+            c.update(a);
+            c.update(b);
+            assert_eq!(c.value(), crc32_by_bits(s), "{s:?}");
+        }
     }
 
     #[test]

@@ -163,7 +163,8 @@ struct SimLink<'a, R> {
     now: u64,
     air_ms: u64,
     ack: Option<(u64, Packet)>,
-    sent: Vec<Packet>,
+    /// Every packet put on the air, if they are kept.
+    sent: Option<Vec<Packet>>,
 }
 
 impl<R: rand::Rng> Clock for SimLink<'_, R> {
@@ -175,7 +176,9 @@ impl<R: rand::Rng> Clock for SimLink<'_, R> {
 impl<R: rand::Rng> IrLink for SimLink<'_, R> {
     fn send(&mut self, packet: &[u8]) {
         let p = Packet::from_bytes(packet).expect("the sender's packets fit");
-        self.sent.push(p);
+        if let Some(sent) = self.sent.as_mut() {
+            sent.push(p);
+        }
         self.ack = self
             .channel
             .data(p)
@@ -206,7 +209,7 @@ pub fn upload<R: rand::Rng>(
     params: &UplinkParams,
     channel: &mut Channel<R>,
 ) -> UploadReport {
-    upload_recorded(header, events, params, channel).0
+    upload_keeping(header, events, params, channel, false).0
 }
 
 /// As [`upload`], with every packet the robot put on the air, in order (repeats included):
@@ -217,10 +220,23 @@ pub fn upload_recorded<R: rand::Rng>(
     params: &UplinkParams,
     channel: &mut Channel<R>,
 ) -> (UploadReport, Vec<Packet>) {
+    let (report, sent) = upload_keeping(header, events, params, channel, true);
+    (report, sent.unwrap_or_default())
+}
+
+/// The upload, and every packet put on the air if `keep`: a run's uploads do not keep
+/// them (a million robots' would be copied and freed for nothing).
+fn upload_keeping<R: rand::Rng>(
+    header: &UploadHeader,
+    events: &[Event],
+    params: &UplinkParams,
+    channel: &mut Channel<R>,
+    keep: bool,
+) -> (UploadReport, Option<Vec<Packet>>) {
     let timeout_ms = (params.timeout * 1000.0).round().max(1.0) as u64;
     let air_ms = (params.airtime * 1000.0).round().max(0.0) as u64;
     let mut sender = Sender::new(header, events, timeout_ms, params.tries);
-    let mut link = SimLink { channel, base: Receiver::new(), now: 0, air_ms, ack: None, sent: Vec::new() };
+    let mut link = SimLink { channel, base: Receiver::new(), now: 0, air_ms, ack: None, sent: keep.then(Vec::new) };
     let state = preyswarm_robot::board::upload(&mut link, &mut sender);
     let report = UploadReport {
         outcome: link.base.outcome(),
