@@ -235,9 +235,8 @@ impl Sim {
         });
         drop(thresholds);
         let controllers_listen = controllers.iter().any(|c| c.rule().uses_cues());
-        let mut world = World::on_threads(wp, bodies, schedule, seed, threads.clone());
         let mut readings = vec![Readings::default(); bodies.len()];
-        world.sense(&mut readings);
+        let world = World::sensed_on_threads(wp, bodies, schedule, seed, threads.clone(), &mut readings);
         let mut sim = Sim {
             world,
             controllers,

@@ -260,6 +260,36 @@ impl World {
         seed: u64,
         threads: Threads,
     ) -> World {
+        let mut w = World::without_contacts(p, robots, schedule, seed, threads);
+        w.update_contacts();
+        w
+    }
+
+    /// [`World::on_threads`] followed by [`World::sense`] into `out`, with the same world
+    /// and readings: each robot's first contacts are found in the pass that reads its
+    /// sensors, in one query of its neighbours for both, as a step does (a million robots'
+    /// set-up saves a pass over them).
+    pub fn sensed_on_threads(
+        p: WorldParams,
+        robots: &[(Traits, Vec2, f64)],
+        schedule: PreySchedule,
+        seed: u64,
+        threads: Threads,
+        out: &mut [Readings],
+    ) -> World {
+        let mut w = World::without_contacts(p, robots, schedule, seed, threads);
+        w.sense_with(out, true);
+        w
+    }
+
+    /// The world of [`World::on_threads`] before any robot's bumpers are found.
+    fn without_contacts(
+        p: WorldParams,
+        robots: &[(Traits, Vec2, f64)],
+        schedule: PreySchedule,
+        seed: u64,
+        threads: Threads,
+    ) -> World {
         // A query must find everything within the farthest interaction of a point (what
         // the front sensor sees, queried around the sensor; contacts and grasps, queried
         // around the body; a prey touching the body, queried around the sensor) while
@@ -316,8 +346,10 @@ impl World {
         w.rebuild_grids();
         w.arrive(0);
         w.place_pending();
-        w.rebuild_grids();
-        w.update_contacts();
+        // The robots have not moved: only the prey's grid may have changed.
+        if w.prey_arrived {
+            w.rebuild_prey_grid();
+        }
         w
     }
 

@@ -549,6 +549,35 @@ fn free_prey_vanish_after_exponential_lifetimes_drawn_from_the_seed() {
 }
 
 #[test]
+fn a_world_built_and_sensed_in_one_pass_is_the_world_built_then_sensed() {
+    let p = WorldParams::default();
+    let r = p.body.radius;
+    // A row of robots each touching the next, facing either way, one against the wall,
+    // and prey put down in front of some: bumpers pressed from the start, prey in view.
+    let mut bodies: Vec<_> = (0..8)
+        .map(|i| (p_traits(i), Vec2::new(-0.8 + i as f64 * (2.0 * r + 0.0005), 0.1), (i % 3) as f64 * 1.7))
+        .collect();
+    bodies.push((p_traits(8), Vec2::new(0.0, -(p.arena.radius - r - 0.0003)), 0.4));
+    let prey = [Vec2::new(-0.7, 0.4), Vec2::new(0.1, 0.3), Vec2::new(0.5, -0.2)];
+    let schedule = || PreySchedule { arrivals: prey.iter().map(|&pos| PreyArrival { second: 0, pos }).collect() };
+    for threads in [1, 3] {
+        let threads = preyswarm_world::Threads::new(threads).unwrap();
+        let mut a = World::on_threads(p.clone(), &bodies, schedule(), 3, threads.clone());
+        let mut ra = vec![Readings::default(); bodies.len()];
+        a.sense(&mut ra);
+        let mut rb = vec![Readings::default(); bodies.len()];
+        let b = World::sensed_on_threads(p.clone(), &bodies, schedule(), 3, threads, &mut rb);
+        assert_eq!(ra, rb);
+        let pressed = (0..bodies.len()).filter(|&i| a.robot(i).front_bumper || a.robot(i).back_bumper).count();
+        assert!(pressed >= 8 && a.prey_in_arena() == 3, "{pressed} pressed, {} prey", a.prey_in_arena());
+        for i in 0..bodies.len() {
+            assert_eq!(a.robot(i), b.robot(i), "robot {i}");
+        }
+        assert!(a.prey().zip(b.prey()).all(|(x, y)| x == y));
+    }
+}
+
+#[test]
 fn a_fused_step_and_sense_gives_what_a_step_then_a_sense_give() {
     let mut p = WorldParams::default();
     p.prey.shove = 0.5;
