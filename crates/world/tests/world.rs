@@ -573,7 +573,7 @@ fn a_world_built_and_sensed_in_one_pass_is_the_world_built_then_sensed() {
         for i in 0..bodies.len() {
             assert_eq!(a.robot(i), b.robot(i), "robot {i}");
         }
-        assert!(a.prey().zip(b.prey()).all(|(x, y)| x == y));
+        assert!(a.prey().eq(b.prey()), "the same prey, in the same order");
     }
 }
 
