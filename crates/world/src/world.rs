@@ -1069,7 +1069,7 @@ impl Env<'_> {
 
     /// What robot `i`'s sensors read now; draws the sensor noise from its body's stream.
     fn sense_one(&self, i: usize, b: &mut Body) -> Readings {
-        let covered = self.covered::<false>(i, None);
+        let covered = self.covered(i, None);
         self.read(i, b, covered)
     }
 
@@ -1078,16 +1078,16 @@ impl Env<'_> {
     /// one look around it: the same bumpers and readings, with each nearby body read once.
     fn touch_and_sense(&self, i: usize, b: &mut Body) -> Readings {
         let mut touch = self.touch(i, b.shoved.take());
-        let covered = self.covered::<true>(i, Some(&mut touch));
+        let covered = self.covered(i, Some(&mut touch));
         (b.front_bumper, b.back_bumper) = (touch.front, touch.back);
         self.read(i, b, covered)
     }
 
-    /// How much of robot `i`'s front sensor's view the bodies ahead of it cover; with
-    /// `CONTACTS`, each body met also goes to `touch` (which is then given): the robots
-    /// within touching distance are looked for in the same cells as those the sensor sees.
+    /// How much of robot `i`'s front sensor's view the bodies ahead of it cover; given a
+    /// `touch`, each body met also goes to it: the robots within touching distance are looked
+    /// for in the same cells as those the sensor sees.
     #[inline]
-    fn covered<const CONTACTS: bool>(&self, i: usize, mut touch: Option<&mut Touch<'_>>) -> f64 {
+    fn covered(&self, i: usize, mut touch: Option<&mut Touch<'_>>) -> f64 {
         let fs = self.p.front_sensor;
         let (r, pr) = (self.p.body.radius, self.p.prey.radius);
         let (p, h) = (self.pos[i], self.dir[i]);
@@ -1108,14 +1108,14 @@ impl Env<'_> {
         // The sensor sees robots only ahead of it, in the half disc of radius `reach`. A
         // query of a larger box meets the robots in that half disc in the same order.
         let (mut lo, mut hi) = half_disc_box(s, h, reach);
-        if CONTACTS {
+        if touch.is_some() {
             let touching = self.touching_reach().0;
             let near = Vec2::new(touching, touching);
             let (a, b) = (p - near, p + near);
             (lo, hi) = (Vec2::new(lo.x.min(a.x), lo.y.min(a.y)), Vec2::new(hi.x.max(b.x), hi.y.max(b.y)));
         }
         self.robot_grid.for_each_in(lo, hi, |j, o| {
-            if CONTACTS && let Some(t) = touch.as_deref_mut() {
+            if let Some(t) = touch.as_deref_mut() {
                 t.robot(j, o);
             }
             if j != i {
@@ -1126,7 +1126,7 @@ impl Env<'_> {
         // sensor hold every prey the body touches.
         let mut in_jaws_now = false;
         self.prey_grid.for_each_near(s, |k, o| {
-            if CONTACTS && let Some(t) = touch.as_deref_mut() {
+            if let Some(t) = touch.as_deref_mut() {
                 t.prey(k, o);
             }
             if in_jaws(self.p, (o - p).unrotate_by(h)) {
