@@ -38,10 +38,12 @@ pub struct Grid {
     track: bool,
     /// Whether an item has been moved out of the cell the last rebuild put it in.
     moved_out: bool,
+    /// How many items query the grid each step ([`Grid::queried_by`]).
+    queriers: usize,
 }
 
 /// A rebuild is sparse, touching only the cells that hold items, when the grid has more
-/// than this many cells per item (as the prey's grid of a large colony has).
+/// than this many cells per item and per querier ([`Grid::queried_by`]).
 const SPARSE_CELLS_PER_ITEM: usize = 16;
 
 const NO_SLOT: u32 = u32::MAX;
@@ -67,7 +69,18 @@ impl Grid {
             unsorted: Vec::new(),
             track: false,
             moved_out: false,
+            queriers: 0,
         }
+    }
+
+    /// The grid, which `n` items query every step: it is rebuilt dense (every cell's bounds
+    /// set) unless it has more than 16 cells per querier as well as per item. A sparse
+    /// grid's query reads each cell's bounds where a dense one's reads each row's, so a
+    /// grid of few items queried by many (the prey's, by a large colony) is cheaper dense,
+    /// its rebuild's pass over every cell included. The same items either way.
+    pub fn queried_by(mut self, n: usize) -> Grid {
+        self.queriers = n;
+        self
     }
 
     /// The grid, noting from now on whether [`Grid::set_pos`] moves an item out of its
@@ -106,7 +119,7 @@ impl Grid {
         live: impl Fn(usize) -> bool,
         key: impl Fn(usize) -> u32,
     ) {
-        let sparse = n.saturating_mul(SPARSE_CELLS_PER_ITEM) < self.side * self.side;
+        let sparse = n.max(self.queriers).saturating_mul(SPARSE_CELLS_PER_ITEM) < self.side * self.side;
         self.rebuild_as(sparse, n, pos, live, key);
     }
 
@@ -449,6 +462,18 @@ mod tests {
         assert!(g.touched.is_some());
         g.rebuild(1000, |i| Vec2::new((i % 40) as f64 * 0.05 - 0.99, (i / 40) as f64 * 0.05 - 0.99), |_| true);
         assert!(g.touched.is_none());
+        // Queried by many, a grid of few items takes the dense way, and meets them alike.
+        let few: Vec<Vec2> = (0..10).map(|i| Vec2::new(i as f64 * 0.1 - 0.5, 0.02 * i as f64)).collect();
+        let mut queried = Grid::new(1.0, 0.04, 0.01).queried_by(1000);
+        queried.rebuild(10, |i| few[i], |_| true);
+        assert!(queried.touched.is_none());
+        g.rebuild(10, |i| few[i], |_| true);
+        assert!(g.touched.is_some());
+        assert_eq!(seen(&queried, &few), seen(&g, &few));
+        // Queried by few, it stays sparse.
+        let mut little = Grid::new(1.0, 0.04, 0.01).queried_by(20);
+        little.rebuild(10, |i| few[i], |_| true);
+        assert!(little.touched.is_some());
     }
 
     #[test]

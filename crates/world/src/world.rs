@@ -331,7 +331,8 @@ impl World {
             prey_arrived: true,
             prey_died: false,
             robot_grid: Grid::new(extent, reach, drift),
-            prey_grid: Grid::new(extent, reach, drift).tracking_moves(),
+            // Every robot queries the prey's grid each step, however few the prey.
+            prey_grid: Grid::new(extent, reach, drift).tracking_moves().queried_by(robots.len()),
             rng: stream(seed, Stream::World, 0),
             front_model,
             appeared: 0,
