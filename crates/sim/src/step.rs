@@ -77,9 +77,24 @@ pub const MAX_LOGGED_EVENTS: usize = 40_000_000;
 /// printed whole would repeat it).
 impl std::error::Error for RunError {}
 
-/// The robot's name for a pool number.
+/// The robot's name for a pool number: `Mind` and the number in decimal.
 pub fn robot_name(pool_id: u32) -> String {
-    format!("Mind{pool_id}")
+    // Digit by digit rather than through the formatting machinery, which cost a twentieth
+    // of the end of a large run, where every robot's record takes its name.
+    let mut digits = [0u8; 10];
+    let (mut n, mut k) = (pool_id, digits.len());
+    loop {
+        k -= 1;
+        digits[k] = b'0' + (n % 10) as u8;
+        n /= 10;
+        if n == 0 {
+            break;
+        }
+    }
+    let mut name = String::with_capacity(4 + digits.len() - k);
+    name.push_str("Mind");
+    name.extend(digits[k..].iter().map(|&d| char::from(d)));
+    name
 }
 
 /// A run set up and ready to step: the world and the robots. Used by the run module's `run`, and by
@@ -324,5 +339,15 @@ impl Sim {
             *c += t0.elapsed().as_secs_f64();
         }
         self.world.step_and_sense(&self.commands, &mut self.readings);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_robot_is_named_mind_and_its_number_in_decimal() {
+        for id in [0, 1, 9, 10, 99, 100, 4242, 999_999, 1_000_000, u32::MAX - 1, u32::MAX] {
+            assert_eq!(super::robot_name(id), format!("Mind{id}"));
+        }
     }
 }
