@@ -645,7 +645,8 @@ struct BenchArgs {
     #[arg(long)]
     spread: bool,
     /// Also print, for each row, the time its run's steps spent in each part (control,
-    /// grids, moves, sensing, the rest), in ns per robot-second, as ARGoS's profiler does.
+    /// grids, moves, sensing, the rest), in ns per robot-second, as ARGoS's profiler does;
+    /// with `--interleave`, also the parts of the steps made in turn (rows `in turn`).
     #[arg(long)]
     phases: bool,
     /// Also step the fewest and the most robots of `--robots` in turn, 10 steps of the
@@ -903,6 +904,12 @@ fn bench_cmd(a: &BenchArgs) -> Result<()> {
             big.colony.robots,
             b / s
         );
+        if a.phases {
+            // The parts of the same steps, timed in turn: comparable as the rows' are not.
+            for (k, c) in [small, big].into_iter().enumerate() {
+                phases.push(("in turn".to_string(), c.colony.robots, a.threads[0], m.phases[k]));
+            }
+        }
     }
     if a.phases {
         print_phases(&phases);

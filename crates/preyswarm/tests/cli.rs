@@ -293,8 +293,9 @@ fn bench_takes_robot_counts_either_way_and_refuses_nonsense_without_a_panic() {
         }
     }
     // --interleave steps the fewest and the most robots in turn, whatever order they were
-    // given in, and needs two counts.
-    let o = preyswarm(&["bench", "--min-wall", "0.001", "--seconds", "2", "--robots", "300,50", "--interleave"]);
+    // given in, and needs two counts; with --phases, the parts of those steps too.
+    let args = ["bench", "--min-wall", "0.001", "--seconds", "2", "--robots", "300,50", "--interleave"];
+    let o = preyswarm(&[&args[..], &["--phases"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = String::from_utf8_lossy(&o.stdout).to_string();
     let line = s.lines().find(|l| l.starts_with("in turn on 1 thread(s)")).unwrap_or_else(|| panic!("{s}"));
@@ -302,6 +303,19 @@ fn bench_takes_robot_counts_either_way_and_refuses_nonsense_without_a_panic() {
     let [_, small, s_ns, big, b_ns, ratio] = numbers[..] else { panic!("{line}") };
     assert_eq!((small, big), (50.0, 300.0), "{line}");
     assert!(s_ns > 0.0 && (ratio - b_ns / s_ns).abs() < 0.01 + 1.0 / s_ns, "{line}");
+    let in_turn: Vec<Vec<f64>> = s
+        .lines()
+        .filter(|l| l.starts_with("in turn ") && !l.starts_with("in turn on"))
+        .map(|l| l["in turn".len()..].split_whitespace().map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(in_turn.iter().map(|r| r[0]).collect::<Vec<_>>(), [50.0, 300.0], "{s}");
+    for r in &in_turn {
+        // robots, threads, then control, grids, moves, sensing (each took time) and the rest.
+        assert!(r.len() == 7 && r[2..6].iter().all(|&x| x > 0.0) && r[6] >= 0.0, "{s}");
+    }
+    let o = preyswarm(&args);
+    let s = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success() && !s.contains("phases, ns/robot-s"), "{s}");
     let o = preyswarm(&["bench", "--min-wall", "0.001", "--seconds", "2", "--robots", "50", "--interleave"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("--interleave") && o.stdout.is_empty(), "{err}");

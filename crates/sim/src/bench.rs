@@ -169,6 +169,9 @@ pub struct Interleaved {
     pub robot_seconds: [f64; 2],
     /// Runs of each begun (the last of the smaller may be cut short).
     pub runs: [u64; 2],
+    /// Where each colony's steps spent that time, timed in the same stretches: how each
+    /// part's cost grows with the colony, as `--phases` gives it with `--interleave`.
+    pub phases: [PhaseProfile; 2],
 }
 
 /// Steps of the larger colony per turn in [`measure_interleaved`]: about a tenth of a
@@ -181,7 +184,8 @@ pub const INTERLEAVE_STEPS: u64 = 10;
 /// `min_wall_s` wall seconds (and at least one). The two costs per robot-second, of the
 /// steps alone as [`measure_phases`] times them (not the set-up or the end), are then
 /// measured in the same stretches of a shared machine: their ratio is how the cost grows
-/// with the colony, whatever the machine's load does meanwhile.
+/// with the colony, whatever the machine's load does meanwhile. Each part of the steps is
+/// timed too ([`Interleaved::phases`]).
 pub fn measure_interleaved(
     small: &Checked,
     big: &Checked,
@@ -205,7 +209,9 @@ pub fn measure_interleaved(
                     Some(s) => s,
                     empty => {
                         out.runs[k] += 1;
-                        empty.insert((crate::Sim::on_threads(configs[k], out.runs[k], threads.clone())?, 0))
+                        let mut sim = crate::Sim::on_threads(configs[k], out.runs[k], threads.clone())?;
+                        sim.count_phase_times();
+                        empty.insert((sim, 0))
                     }
                 };
                 let t = Instant::now();
@@ -214,6 +220,7 @@ pub fn measure_interleaved(
                 *done += 1;
                 robot_steps += sizes[k];
                 if *done == cycles[k] {
+                    out.phases[k].phases += sim.phase_times().expect("counted since the set-up");
                     sims[k] = None;
                     if k == 1 {
                         break;
@@ -228,6 +235,13 @@ pub fn measure_interleaved(
         }
     }
     out.ns_per_robot_second = [0, 1].map(|k| 1e9 * wall[k] / out.robot_seconds[k]);
+    for k in [0, 1] {
+        // The smaller colony's last run may be cut short: its steps count too.
+        if let Some((sim, _)) = &sims[k] {
+            out.phases[k].phases += sim.phase_times().expect("counted since the set-up");
+        }
+        (out.phases[k].steps_s, out.phases[k].robot_seconds) = (wall[k], out.robot_seconds[k]);
+    }
     Ok(out)
 }
 
@@ -596,6 +610,13 @@ mod tests {
             assert_eq!(m.robot_seconds, [robot_seconds; 2], "{duration} s");
             assert_eq!(m.runs, [10, 1], "{duration} s");
             assert!(m.ns_per_robot_second.iter().all(|&ns| ns > 0.0), "{m:?}");
+            // The parts of the same steps (the larger colony's, of its finished run): each
+            // took time, and together no more than the steps.
+            for (p, ns) in m.phases.iter().zip(m.ns_per_robot_second) {
+                assert_eq!((p.robot_seconds, 1e9 * p.steps_s / p.robot_seconds), (robot_seconds, ns));
+                let parts = p.ns_per_robot_second();
+                assert!(parts[..4].iter().all(|&x| x > 0.0) && parts[4] >= 0.0, "{parts:?}");
+            }
         }
     }
 
