@@ -610,8 +610,8 @@ mod tests {
             assert_eq!(m.robot_seconds, [robot_seconds; 2], "{duration} s");
             assert_eq!(m.runs, [10, 1], "{duration} s");
             assert!(m.ns_per_robot_second.iter().all(|&ns| ns > 0.0), "{m:?}");
-            // The parts of the same steps (the larger colony's, of its finished run): each
-            // took time, and together no more than the steps.
+            // The parts of the same steps, for each colony: each took time, and together no
+            // more than the steps.
             for (p, ns) in m.phases.iter().zip(m.ns_per_robot_second) {
                 assert_eq!((p.robot_seconds, 1e9 * p.steps_s / p.robot_seconds), (robot_seconds, ns));
                 let parts = p.ns_per_robot_second();
