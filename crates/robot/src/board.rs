@@ -12,7 +12,7 @@
 
 use crate::leaving::LeavingRule;
 use crate::log::LogBuffer;
-use crate::uplink::{MAX_PACKET, Sender, SenderState};
+use crate::uplink::{MAX_PACKET, Packet, Sender, SenderState};
 use crate::{CYCLES_PER_S, Command, Controller, Readings};
 
 /// A clock in milliseconds that only goes forward.
@@ -36,6 +36,11 @@ pub trait Board: Clock {
 pub trait IrLink: Clock {
     /// Puts one packet on the air.
     fn send(&mut self, packet: &[u8]);
+    /// Puts one of the uplink's packets on the air: [`IrLink::send`] of its bytes, unless the
+    /// link takes the packet itself (a simulated one, saving a copy per packet).
+    fn send_packet(&mut self, packet: &Packet) {
+        self.send(packet.as_bytes());
+    }
     /// Waits until a packet arrives or the clock reads `until_ms`, whichever is first: the
     /// packet's length in `buf`, or `None` at the deadline.
     fn receive(&mut self, buf: &mut [u8; MAX_PACKET], until_ms: u64) -> Option<usize>;
@@ -66,7 +71,7 @@ pub fn upload<K: IrLink + ?Sized>(link: &mut K, sender: &mut Sender<'_>) -> Send
     let mut buf = [0u8; MAX_PACKET];
     loop {
         if let Some(p) = sender.poll_transmit(link.now_ms()) {
-            link.send(p.as_bytes());
+            link.send_packet(&p);
         }
         let Some(deadline) = sender.next_timeout() else { return sender.state() };
         if let Some(n) = link.receive(&mut buf, deadline) {

@@ -99,6 +99,13 @@ impl Packet {
     pub fn as_bytes(&self) -> &[u8] {
         &self.bytes[..self.len as usize]
     }
+    /// Writes the packet into `buf` and returns its length; `buf`'s bytes past the packet
+    /// are overwritten too (a copy of fixed size, which a colony's uploads make once for
+    /// every acknowledgement).
+    pub fn copy_to(&self, buf: &mut [u8; MAX_PACKET]) -> usize {
+        *buf = self.bytes;
+        self.len()
+    }
     /// The bytes, for a channel that corrupts them.
     pub fn as_bytes_mut(&mut self) -> &mut [u8] {
         &mut self.bytes[..self.len as usize]
@@ -133,6 +140,30 @@ const CRC16_TABLE: [u16; 256] = {
         }
         t[i] = crc;
         i += 1;
+    }
+    t
+};
+
+/// The [`crc16`] of every acknowledgement's first three bytes, `[ACK_TAG, seq, status]`, by
+/// status code (0 processed, 1 refused) and sequence byte: made at compile time, so that
+/// neither end computes it for each of a colony's acknowledgements (1 KiB).
+const ACK_CRC: [[u16; 256]; 2] = {
+    let mut t = [[0u16; 256]; 2];
+    let mut s = 0;
+    while s < 2 {
+        let mut seq = 0;
+        while seq < 256 {
+            let mut crc = 0xFFFFu16;
+            let bytes = [ACK_TAG, seq as u8, s as u8];
+            let mut k = 0;
+            while k < 3 {
+                crc = (crc << 8) ^ CRC16_TABLE[((crc >> 8) as u8 ^ bytes[k]) as usize];
+                k += 1;
+            }
+            t[s][seq] = crc;
+            seq += 1;
+        }
+        s += 1;
     }
     t
 };
@@ -180,12 +211,19 @@ impl Crc32 {
 /// A data packet carrying `payload` (1 to [`MAX_PAYLOAD`] bytes) as packet `seq`.
 pub fn data_packet(seq: u8, payload: &[u8]) -> Packet {
     assert!(!payload.is_empty() && payload.len() <= MAX_PAYLOAD, "payloads are 1 to 5 bytes");
-    let mut b = [0u8; MAX_PACKET];
-    b[0] = seq;
-    b[1..1 + payload.len()].copy_from_slice(payload);
-    let n = 1 + payload.len();
-    let c = crc16(&b[..n]);
-    b[n..n + 2].copy_from_slice(&c.to_be_bytes());
+    let mut p = [0u8; MAX_PAYLOAD];
+    p[..payload.len()].copy_from_slice(payload);
+    data_packet_of(seq, p, payload.len())
+}
+
+/// [`data_packet`] of the first `n` bytes of `p` (1 to [`MAX_PAYLOAD`], the rest zeros), as
+/// the [`Sender`] makes each of its packets: copies of fixed size only.
+fn data_packet_of(seq: u8, p: [u8; MAX_PAYLOAD], n: usize) -> Packet {
+    let mut b = [seq, p[0], p[1], p[2], p[3], p[4], 0, 0];
+    let n = 1 + n.min(MAX_PAYLOAD);
+    let [c0, c1] = crc16(&b[..n]).to_be_bytes();
+    b[n] = c0;
+    b[n + 1] = c1;
     Packet { bytes: b, len: (n + 2) as u8 }
 }
 
@@ -213,23 +251,19 @@ pub fn ack_packet(seq: u8, status: AckStatus) -> Packet {
         AckStatus::Processed => 0,
         AckStatus::Refused => 1,
     };
-    let mut b = [ACK_TAG, seq, s, 0, 0];
-    let c = crc16(&b[..3]);
-    b[3..5].copy_from_slice(&c.to_be_bytes());
-    Packet::from_bytes(&b).expect("5 bytes")
+    let [c0, c1] = ACK_CRC[s as usize][seq as usize].to_be_bytes();
+    Packet { bytes: [ACK_TAG, seq, s, c0, c1, 0, 0, 0], len: 5 }
 }
 
 /// The sequence byte and status of an acknowledgement, or `None` if it is not a valid one.
 pub fn parse_ack(p: &[u8]) -> Option<(u8, AckStatus)> {
-    if p.len() != 5 || p[0] != ACK_TAG || crc16(&p[..3]).to_be_bytes() != p[3..5] {
+    // A status byte other than 0 and 1 makes no acknowledgement, whatever its check says.
+    let &[ACK_TAG, seq, s @ (0 | 1), c0, c1] = p else { return None };
+    if ACK_CRC[s as usize][seq as usize].to_be_bytes() != [c0, c1] {
         return None;
     }
-    let status = match p[2] {
-        0 => AckStatus::Processed,
-        1 => AckStatus::Refused,
-        _ => return None,
-    };
-    Some((p[1], status))
+    let status = if s == 0 { AckStatus::Processed } else { AckStatus::Refused };
+    Some((seq, status))
 }
 
 /// The experiment's constants as the robot reports them.
@@ -586,7 +620,7 @@ impl<'a> Sender<'a> {
     /// Builds packet `next` (its payload, sequence byte and check).
     fn make_packet(&mut self) {
         if let Some((p, n)) = payload(&self.header, self.events, self.next, &self.crc) {
-            self.packet = data_packet(self.next as u8, &p[..n]);
+            self.packet = data_packet_of(self.next as u8, p, n);
         }
     }
 
@@ -979,6 +1013,48 @@ mod tests {
             }
         }
         !crc
+    }
+
+    #[test]
+    fn the_acknowledgements_checks_by_table_are_their_crcs_by_bits() {
+        for (s, status) in [(0u8, AckStatus::Processed), (1, AckStatus::Refused)] {
+            for seq in 0..=255u8 {
+                let want = crc16_by_bits(&[ACK_TAG, seq, s]).to_be_bytes();
+                let a = ack_packet(seq, status);
+                assert_eq!(a.as_bytes(), [ACK_TAG, seq, s, want[0], want[1]], "ack {seq} {status:?}");
+                assert_eq!(parse_ack(a.as_bytes()), Some((seq, status)));
+                // Any one bit flipped in it makes it no acknowledgement at all.
+                for bit in 0..40 {
+                    let mut b = a;
+                    b.as_bytes_mut()[bit / 8] ^= 1 << (bit % 8);
+                    assert_eq!(parse_ack(b.as_bytes()), None, "ack {seq} {status:?}, bit {bit}");
+                }
+            }
+        }
+        // A status byte the format does not know is refused even with a right check.
+        let c = crc16_by_bits(&[ACK_TAG, 7, 2]).to_be_bytes();
+        assert_eq!(parse_ack(&[ACK_TAG, 7, 2, c[0], c[1]]), None);
+    }
+
+    #[test]
+    fn packets_copy_whole_and_pad_with_zeros() {
+        for n in 0..=MAX_PACKET {
+            let b: Vec<u8> = (1..=n as u8).collect();
+            let p = Packet::from_bytes(&b).expect("fits");
+            assert_eq!(p.as_bytes(), &b[..]);
+            let mut buf = [0xEE; MAX_PACKET];
+            assert_eq!(p.copy_to(&mut buf), n);
+            assert_eq!(&buf[..n], &b[..]);
+            assert!(buf[n..].iter().all(|&x| x == 0), "{buf:?}");
+        }
+        assert_eq!(Packet::from_bytes(&[0; MAX_PACKET + 1]), None);
+        for n in 1..=MAX_PAYLOAD {
+            let payload: Vec<u8> = (10..10 + n as u8).collect();
+            let d = data_packet(3, &payload);
+            let c = crc16_by_bits(&d.as_bytes()[..1 + n]).to_be_bytes();
+            assert_eq!(d.as_bytes(), [&[3][..], &payload, &c].concat());
+            assert_eq!(parse_data(d.as_bytes()), Some((3, &payload[..])));
+        }
     }
 
     #[test]

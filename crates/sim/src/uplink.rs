@@ -175,7 +175,10 @@ impl<R: rand::Rng> Clock for SimLink<'_, R> {
 
 impl<R: rand::Rng> IrLink for SimLink<'_, R> {
     fn send(&mut self, packet: &[u8]) {
-        let p = Packet::from_bytes(packet).expect("the sender's packets fit");
+        self.send_packet(&Packet::from_bytes(packet).expect("the sender's packets fit"));
+    }
+    fn send_packet(&mut self, p: &Packet) {
+        let p = *p;
         if let Some(sent) = self.sent.as_mut() {
             sent.push(p);
         }
@@ -190,8 +193,7 @@ impl<R: rand::Rng> IrLink for SimLink<'_, R> {
         match self.ack.take() {
             Some((at, a)) if at <= until_ms => {
                 self.now = self.now.max(at);
-                buf[..a.len()].copy_from_slice(a.as_bytes());
-                Some(a.len())
+                Some(a.copy_to(buf))
             }
             _ => {
                 self.now = self.now.max(until_ms);
