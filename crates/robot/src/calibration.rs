@@ -127,13 +127,21 @@ fn mean_sd(samples: &[u16], pose: &'static str, sensor: &'static str) -> Result<
     if samples.is_empty() {
         return Err(CalibrationError::NoSamples(pose));
     }
-    for reading in [0, crate::LIGHT_MAX] {
-        if 2 * samples.iter().filter(|&&s| s == reading).count() >= samples.len() {
+    // One pass for the readings at either end and the sum: in integers, exact, and so the
+    // same as the sum in doubles in order (each partial sum an integer far below 2^53).
+    let (mut low, mut high, mut sum) = (0usize, 0usize, 0u64);
+    for &s in samples {
+        low += usize::from(s == 0);
+        high += usize::from(s == crate::LIGHT_MAX);
+        sum += u64::from(s);
+    }
+    for (reading, count) in [(0, low), (crate::LIGHT_MAX, high)] {
+        if 2 * count >= samples.len() {
             return Err(CalibrationError::Saturated { pose, sensor, reading });
         }
     }
     let n = samples.len() as f64;
-    let mean = samples.iter().map(|&s| s as f64).sum::<f64>() / n;
+    let mean = sum as f64 / n;
     let var = if samples.len() > 1 {
         samples
             .iter()

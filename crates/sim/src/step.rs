@@ -11,7 +11,7 @@ use crate::config::{Checked, Start};
 use preyswarm_robot::leaving::LeavingRule;
 use preyswarm_robot::{CalibrationError, Controller, Program, Readings, Thresholds};
 use preyswarm_world::rng::{Stream, StreamRng, stream, stream_seed};
-use preyswarm_world::world::{calibration_samples, nest_poses_on};
+use preyswarm_world::world::{calibration_samples_into, nest_poses_on};
 use preyswarm_world::{PreySchedule, Threads, Traits, World};
 use std::fmt;
 
@@ -232,11 +232,19 @@ impl Sim {
     ) -> Result<Sim, RunError> {
         let wp = config.world_params();
         // Each robot calibrates from its own stream: on any thread, the same thresholds.
+        // Each thread draws its robots' samples into the same three vectors.
+        thread_local! {
+            static SAMPLES: std::cell::RefCell<[Vec<u16>; 3]> = Default::default();
+        }
         let thresholds = threads.try_map(bodies.len(), |i| {
-            let [grip, ahead, nest] = calibration_samples(&wp, &bodies[i].0, seed, i as u64);
-            let samples =
-                preyswarm_robot::CalibrationSamples { prey_in_gripper: &grip, prey_ahead: &ahead, in_nest: &nest };
-            Thresholds::calibrate(&samples, &config.controller.calibration)
+            SAMPLES
+                .with_borrow_mut(|out| {
+                    calibration_samples_into(&wp, &bodies[i].0, seed, i as u64, out);
+                    let [grip, ahead, nest] = &*out;
+                    let samples =
+                        preyswarm_robot::CalibrationSamples { prey_in_gripper: grip, prey_ahead: ahead, in_nest: nest };
+                    Thresholds::calibrate(&samples, &config.controller.calibration)
+                })
                 .map_err(|cause| RunError::Calibration { robot: robot_name(members[i]), cause })
         })?;
         // Every robot runs one program: its durations and its rule's constants are held once.

@@ -1228,6 +1228,15 @@ fn half_disc_box(s: Vec2, h: Vec2, reach: f64) -> (Vec2, Vec2) {
 /// [`crate::params::CalibrationPoses`] on an empty floor: a prey in the gripper, a prey
 /// 20 cm ahead, and the robot in the nest with its back to the light.
 pub fn calibration_samples(p: &WorldParams, traits: &Traits, seed: u64, index: u64) -> [Vec<u16>; 3] {
+    let mut out = Default::default();
+    calibration_samples_into(p, traits, seed, index, &mut out);
+    out
+}
+
+/// [`calibration_samples`] written into `out`, whose vectors are emptied first: a colony's
+/// set-up calibrates every robot in the same three vectors on each thread, not in three
+/// new ones for each robot.
+pub fn calibration_samples_into(p: &WorldParams, traits: &Traits, seed: u64, index: u64, out: &mut [Vec<u16>; 3]) {
     let mut rng = stream(seed, Stream::Calibration, index);
     let n = p.calibration.samples.max(1) as usize;
     let fs = p.front_sensor;
@@ -1235,22 +1244,21 @@ pub fn calibration_samples(p: &WorldParams, traits: &Traits, seed: u64, index: u
     // The robot stands at front_distance facing along the tangent: its sensor is at
     // (front_distance, r).
     let d_front = (p.calibration.front_distance.powi(2) + r * r).sqrt();
-    let mut sample = |raw: f64, gain: f64, offset: f64, sd: f64| -> Vec<u16> {
-        (0..n)
-            .map(|_| {
-                let z: f64 = StandardNormal.sample(&mut rng);
-                to_reading(raw, gain, offset, sd, z)
-            })
-            .collect()
-    };
     let in_gripper = front_raw(&fs, &p.light, d_front, 1.0);
     let ahead = front_raw(&fs, &p.light, d_front, coverage(&fs, p.calibration.prey_ahead, 1.0, 1.0));
     let nest = back_raw(&p.light, (p.calibration.nest_distance - r).max(0.0), 1.0);
-    [
-        sample(in_gripper, traits.front_gain, traits.front_offset, traits.front_noise),
-        sample(ahead, traits.front_gain, traits.front_offset, traits.front_noise),
-        sample(nest, traits.back_gain, 0.0, traits.back_noise),
-    ]
+    let poses = [
+        (in_gripper, traits.front_gain, traits.front_offset, traits.front_noise),
+        (ahead, traits.front_gain, traits.front_offset, traits.front_noise),
+        (nest, traits.back_gain, 0.0, traits.back_noise),
+    ];
+    for (v, (raw, gain, offset, sd)) in out.iter_mut().zip(poses) {
+        v.clear();
+        v.extend((0..n).map(|_| {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            to_reading(raw, gain, offset, sd, z)
+        }));
+    }
 }
 
 /// Start poses for `n` robots, spread evenly over the annulus between `inner` and `outer`

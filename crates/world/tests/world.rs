@@ -3,7 +3,7 @@
 use preyswarm_robot::{BUMPER_READING, CalibrationSamples, Command, GripperMotor, Readings, Thresholds};
 use preyswarm_world::prey::sample_annulus;
 use preyswarm_world::rng::{Stream, stream};
-use preyswarm_world::world::calibration_samples;
+use preyswarm_world::world::{calibration_samples, calibration_samples_into};
 use preyswarm_world::{PreyArrival, PreySchedule, Traits, Vec2, World, WorldParams};
 use rand::RngExt;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
@@ -303,6 +303,24 @@ fn nominal_thresholds() -> Thresholds {
         &preyswarm_robot::controller::ControllerParams::default().calibration,
     )
     .unwrap()
+}
+
+#[test]
+fn calibration_samples_drawn_into_used_vectors_are_those_drawn_afresh() {
+    let p = WorldParams::default();
+    let n = p.calibration.samples as usize;
+    // Noisy sensors, so that each robot's samples are its stream's.
+    let t = Traits { front_noise: 4.0, back_noise: 6.0, ..Traits::NOMINAL };
+    // Vectors left over from another robot's samples, longer and shorter than a pose's.
+    let mut out = [vec![7u16; n + 5], vec![9u16; 3], Vec::new()];
+    for index in 0..4 {
+        calibration_samples_into(&p, &t, 11, index, &mut out);
+        let fresh = calibration_samples(&p, &t, 11, index);
+        assert_eq!(out, fresh, "robot {index}");
+        assert!(fresh.iter().all(|v| v.len() == n));
+    }
+    // Each robot's stream is its own: two robots' samples differ.
+    assert_ne!(calibration_samples(&p, &t, 11, 0), calibration_samples(&p, &t, 11, 1));
 }
 
 fn front_reading(robot: Vec2, heading: f64, prey: &[Vec2], others: &[Vec2]) -> u16 {
