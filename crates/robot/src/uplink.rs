@@ -122,7 +122,13 @@ impl Packet {
 
 /// CRC-16/CCITT-FALSE (polynomial 0x1021, initial value 0xFFFF, no reflection).
 pub fn crc16(data: &[u8]) -> u16 {
-    data.iter().fold(0xFFFF, |crc: u16, &b| (crc << 8) ^ CRC16_TABLE[((crc >> 8) as u8 ^ b) as usize])
+    data.iter().fold(0xFFFF, |crc, &b| crc16_step(crc, b))
+}
+
+/// [`crc16`]'s register after one more byte `b`.
+#[inline]
+const fn crc16_step(crc: u16, b: u8) -> u16 {
+    (crc << 8) ^ CRC16_TABLE[((crc >> 8) as u8 ^ b) as usize]
 }
 
 /// What eight shifts of [`crc16`]'s register do to each top byte: a byte at a time instead
@@ -153,14 +159,7 @@ const ACK_CRC: [[u16; 256]; 2] = {
     while s < 2 {
         let mut seq = 0;
         while seq < 256 {
-            let mut crc = 0xFFFFu16;
-            let bytes = [ACK_TAG, seq as u8, s as u8];
-            let mut k = 0;
-            while k < 3 {
-                crc = (crc << 8) ^ CRC16_TABLE[((crc >> 8) as u8 ^ bytes[k]) as usize];
-                k += 1;
-            }
-            t[s][seq] = crc;
+            t[s][seq] = crc16_step(crc16_step(crc16_step(0xFFFF, ACK_TAG), seq as u8), s as u8);
             seq += 1;
         }
         s += 1;
