@@ -301,7 +301,7 @@ pub(crate) fn gather(
 ) -> RunResult {
     let end = cycle as u32;
     let threads = sim.threads().clone();
-    let (world, mut controllers, members, activity) = sim.into_parts();
+    let (world, controllers, members, activity) = sim.into_parts();
     // What the records need of the world is taken out of it, and the world (bodies, grids,
     // prey) freed before the records are made.
     let bodies: Vec<(f64, Traits)> =
@@ -310,21 +310,9 @@ pub(crate) fn gather(
     drop(world);
     // The logs reach the base, a chunk of robots at a time from the last, on the run's
     // threads (each upload has its own channel stream): each chunk's controllers are freed
-    // once its records are made, and their storage shrinks, so that a large colony's
-    // memory does not double at its end.
-    let mut chunks = Vec::new();
-    while !controllers.is_empty() {
-        let from = controllers.len().saturating_sub(1 << 16);
-        let chunk = &controllers[from..];
-        let records = threads.map(chunk.len(), |k| {
-            let i = from + k;
-            robot_record(&chunk[k], members[i], i, bodies[i], config, seed)
-        });
-        chunks.push(records);
-        controllers.truncate(from);
-        controllers.shrink_to_fit();
-    }
-    let robots: Vec<RobotRecord> = chunks.into_iter().rev().flatten().collect();
+    // once its records are made, so that a large colony's memory does not double at its end.
+    let robots =
+        map_freeing(controllers, 1 << 16, &threads, |i, c| robot_record(c, members[i], i, bodies[i], config, seed));
     let robot_cycles = cycle * robots.len() as u64;
     let mut result = RunResult {
         config: Config::clone(config),
@@ -344,6 +332,35 @@ pub(crate) fn gather(
     };
     tally_logs(&mut result, end);
     result
+}
+
+/// `[f(0, &items[0]), f(1, &items[1]), …]` on `threads`, a `chunk` of items at a time from
+/// the last: each chunk's items are freed, and their storage shrunk, once its results are
+/// made, and each result is written where it belongs in the results' storage, which fills
+/// as the items' empties, and is not copied again.
+fn map_freeing<C: Sync, T: Send>(
+    mut items: Vec<C>,
+    chunk: usize,
+    threads: &preyswarm_world::Threads,
+    f: impl Fn(usize, &C) -> T + Sync + Send,
+) -> Vec<T> {
+    let n = items.len();
+    let mut out: Vec<T> = Vec::with_capacity(n);
+    while !items.is_empty() {
+        let from = items.len().saturating_sub(chunk.max(1));
+        let these = &items[from..];
+        let slots = &mut out.spare_capacity_mut()[from..from + these.len()];
+        threads.for_each(slots, |k, slot| {
+            slot.write(f(from + k, &these[k]));
+        });
+        items.truncate(from);
+        items.shrink_to_fit();
+    }
+    // SAFETY: the chunks, each from `from` to where the one before began, cover 0..n, and
+    // every slot of each was written above. (Had a call panicked, the results written would
+    // only have leaked: the length was still 0.)
+    unsafe { out.set_len(n) };
+    out
 }
 
 /// Robot `i`'s record at the end of a run: its log uploaded (or taken directly, with the
@@ -434,5 +451,26 @@ impl RowFiller {
         self.trips.feed_until(&self.events, &mut self.next, now);
         row.retrievals = self.trips.retrievals();
         row.duty_time_s = self.trips.colony_duty_s(now);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use preyswarm_world::Threads;
+
+    #[test]
+    fn results_made_a_chunk_at_a_time_from_the_last_are_the_plain_map_in_order() {
+        for threads in [1, 2] {
+            let threads = Threads::new(threads).unwrap();
+            // Empty, one item, chunks that divide the items and chunks that do not, a chunk
+            // of one, and one larger than all of them; and enough items for a pool to share.
+            for (n, chunk) in [(0, 3), (1, 3), (9, 3), (10, 3), (10, 1), (10, 100), (20_000, 4_097)] {
+                let items: Vec<String> = (0..n).map(|i| format!("robot {i}")).collect();
+                let want: Vec<(usize, String)> = items.iter().enumerate().map(|(i, s)| (i, s.to_uppercase())).collect();
+                let got = map_freeing(items, chunk, &threads, |i, s| (i, s.to_uppercase()));
+                assert_eq!(got, want, "{n} items in chunks of {chunk}");
+            }
+        }
     }
 }
