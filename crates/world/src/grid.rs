@@ -30,7 +30,7 @@ pub struct Grid {
     items: Vec<Item>,
     slot: Vec<u32>,
     /// The cells holding items, in cell order, when the last rebuild was sparse; `None`
-    /// when it was dense (every cell's `starts` and `fill` set).
+    /// when it was dense (every cell's `starts` set, and `fill` unused).
     touched: Option<Vec<u32>>,
     /// The cells whose items the last rebuild met out of key order (kept for its storage).
     unsorted: Vec<u32>,
@@ -48,6 +48,10 @@ const SPARSE_CELLS_PER_ITEM: usize = 16;
 
 const NO_SLOT: u32 = u32::MAX;
 
+/// The bit a dense rebuild sets on a cell's cursor until the cell's first item is met (see
+/// [`Grid::bound`]); a grid holds fewer than 2^31 items.
+const UNMET: u32 = 1 << 31;
+
 impl Grid {
     /// A grid covering [-extent, extent]² whose queries find every item within `reach`
     /// of the queried point (and some farther) while no item has moved more than `drift`
@@ -61,11 +65,12 @@ impl Grid {
             half: extent,
             side,
             starts: vec![0; side * side + 1],
-            fill: vec![0; side * side],
+            // Made by the first sparse rebuild: a dense grid has none.
+            fill: Vec::new(),
             items: Vec::new(),
             slot: Vec::new(),
-            // Every cell is empty, as after a sparse rebuild of nothing.
-            touched: Some(Vec::new()),
+            // Every cell is empty, as after a dense rebuild of nothing.
+            touched: None,
             unsorted: Vec::new(),
             track: false,
             moved_out: false,
@@ -124,8 +129,10 @@ impl Grid {
     }
 
     /// [`Grid::rebuild_keyed`], dense (setting every cell) or sparse (only those holding
-    /// items, where most are empty): the same grid either way. Each cell's run is
-    /// `starts[c]..fill[c]`; a dense rebuild's `starts` are also the running totals.
+    /// items, where most are empty): the same grid either way. A sparse rebuild's cell `c`
+    /// holds `starts[c]..fill[c]`; a dense one's `starts[c]..starts[c + 1]` (as
+    /// [`Grid::bound`] reads them), with no `fill` at all: one array of bounds to clear,
+    /// sum and keep, not two.
     fn rebuild_as(
         &mut self,
         sparse: bool,
@@ -136,7 +143,8 @@ impl Grid {
     ) {
         let cells = self.side * self.side;
         self.moved_out = false;
-        // Empty the cells the last rebuild filled: all, or those it lists.
+        // Empty the cells the last rebuild filled: those it lists if it was sparse, all if
+        // it was dense (`fill` made, all zeros, the first time a rebuild is sparse).
         match self.touched.take() {
             Some(mut t) if sparse => {
                 for &c in &t {
@@ -145,29 +153,38 @@ impl Grid {
                 t.clear();
                 self.touched = Some(t);
             }
-            // Dense: `starts` is all written below.
-            _ if !sparse => self.fill.fill(0),
-            _ => {
+            Some(_) => self.starts.fill(0),
+            None if sparse => {
                 self.starts.fill(0);
-                self.fill.fill(0);
+                self.fill.clear();
+                self.fill.resize(cells, 0);
                 self.touched = Some(Vec::new());
             }
+            None => self.starts.fill(0),
         }
+        assert!(n < UNMET as usize, "a grid holds fewer than 2^31 items");
         self.slot.clear();
         self.slot.resize(n, NO_SLOT);
-        // Count each cell's items in `fill`, then make `starts` and `fill` its run's start.
+        // Count each cell's items: a sparse rebuild's in `fill[c]`, a dense one's in
+        // `starts[c + 1]`.
         for i in 0..n {
             if live(i) {
                 let c = self.cell_of(pos(i));
                 self.slot[i] = c as u32;
-                if let Some(t) = self.touched.as_mut()
-                    && self.fill[c] == 0
-                {
-                    t.push(c as u32);
+                match self.touched.as_mut() {
+                    Some(t) => {
+                        if self.fill[c] == 0 {
+                            t.push(c as u32);
+                        }
+                        self.fill[c] += 1;
+                    }
+                    None => self.starts[c + 1] += 1,
                 }
-                self.fill[c] += 1;
             }
         }
+        // Then where each cell's run starts, in what counts as the cell's cursor while it
+        // fills: `fill[c]` sparse, `starts[c + 1]` dense, which the filling then leaves at
+        // the start of cell c + 1 (`starts[0]` stays 0).
         let mut total = 0;
         match self.touched.as_mut() {
             Some(t) => {
@@ -180,12 +197,12 @@ impl Grid {
                 }
             }
             None => {
-                for (start, fill) in self.starts.iter_mut().zip(self.fill.iter_mut()) {
-                    let count = *fill;
-                    (*start, *fill) = (total, total);
+                // Each cursor marked [`UNMET`] until its cell's first item is met.
+                for bound in &mut self.starts[1..] {
+                    let count = *bound;
+                    *bound = total | UNMET;
                     total += count;
                 }
-                self.starts[cells] = total;
             }
         }
         self.items.clear();
@@ -193,16 +210,26 @@ impl Grid {
         // Each cell's run fills in index order; a cell where a key comes after a larger
         // one is noted, to be put in key order after.
         self.unsorted.clear();
+        let dense = self.touched.is_none();
         for i in 0..n {
             let c = self.slot[i];
             if c != NO_SLOT {
-                let s = self.fill[c as usize];
+                let (s, first) = if dense {
+                    let cursor = &mut self.starts[c as usize + 1];
+                    let (s, first) = (*cursor & !UNMET, *cursor & UNMET != 0);
+                    *cursor = s + 1;
+                    (s, first)
+                } else {
+                    let cursor = &mut self.fill[c as usize];
+                    let s = *cursor;
+                    *cursor = s + 1;
+                    (s, s == self.starts[c as usize])
+                };
                 let k = key(i);
-                if s > self.starts[c as usize] && self.items[s as usize - 1].key > k {
+                if !first && self.items[s as usize - 1].key > k {
                     self.unsorted.push(c);
                 }
                 self.items[s as usize] = Item { pos: pos(i), index: i as u32, key: k };
-                self.fill[c as usize] = s + 1;
                 self.slot[i] = s;
             }
         }
@@ -212,7 +239,11 @@ impl Grid {
         self.unsorted.dedup();
         for &c in &self.unsorted {
             let c = c as usize;
-            let (a, b) = (self.starts[c] as usize, self.fill[c] as usize);
+            let (a, b) = if dense {
+                (self.bound(c), self.bound(c + 1))
+            } else {
+                (self.starts[c] as usize, self.fill[c] as usize)
+            };
             let run = &mut self.items[a..b];
             for s in 1..run.len() {
                 let it = run[s];
@@ -227,6 +258,13 @@ impl Grid {
                 self.slot[it.index as usize] = (a + s) as u32;
             }
         }
+    }
+
+    /// Where the run of cell `c` starts, after a dense rebuild: `starts[c]`, less the
+    /// [`UNMET`] bit of a cell that no item came to.
+    #[inline]
+    fn bound(&self, c: usize) -> usize {
+        (self.starts[c] & !UNMET) as usize
     }
 
     /// Where item `i` stands in the grid's order (cell after cell, row by row, each cell's
@@ -324,8 +362,7 @@ impl Grid {
             let row = y * self.side;
             if self.touched.is_none() {
                 // Dense: the row's cells' runs are one stretch of items.
-                let a = self.starts[row + x0] as usize;
-                let b = self.starts[row + x1 + 1] as usize;
+                let (a, b) = (self.bound(row + x0), self.bound(row + x1 + 1));
                 for it in &self.items[a..b] {
                     f(it.index as usize, it.pos);
                 }
