@@ -125,7 +125,7 @@ pub fn crc16(data: &[u8]) -> u16 {
     // Two bytes a step, by two lookups that do not wait on each other: the table is linear
     // (T[a ^ b] = T[a] ^ T[b]), so two byte steps, (c << 8) ^ T[(c >> 8) ^ b0] and then b1,
     // come to T2[(c >> 8) ^ b0] ^ T[(c & 0xFF) ^ b1]. A packet's check covers at most seven
-    // bytes, each one waiting on the last byte by byte.
+    // bytes, which a byte at a time would look up one after another, each waiting on the last.
     let mut pairs = data.chunks_exact(2);
     let crc = pairs.by_ref().fold(0xFFFF, |crc: u16, b| {
         CRC16_TABLE2[((crc >> 8) as u8 ^ b[0]) as usize] ^ CRC16_TABLE[(crc as u8 ^ b[1]) as usize]
@@ -158,14 +158,14 @@ const CRC16_TABLE: [u16; 256] = {
     t
 };
 
-/// Sixteen shifts of [`crc16`]'s register for each top byte (the low byte zero): the first
-/// of a pair of bytes' lookups. 512 bytes, made at compile time.
+/// Sixteen shifts of [`crc16`]'s register for each top byte (the low byte zero), i.e. two
+/// steps over zero bytes: the first of a pair of bytes' lookups. 512 bytes, made at compile
+/// time.
 const CRC16_TABLE2: [u16; 256] = {
     let mut t = [0u16; 256];
     let mut i = 0;
     while i < 256 {
-        let one = CRC16_TABLE[i];
-        t[i] = (one << 8) ^ CRC16_TABLE[(one >> 8) as usize];
+        t[i] = crc16_step(crc16_step((i as u16) << 8, 0), 0);
         i += 1;
     }
     t

@@ -153,14 +153,14 @@ impl Grid {
                 t.clear();
                 self.touched = Some(t);
             }
-            Some(_) => self.starts.fill(0),
             None if sparse => {
                 self.starts.fill(0);
                 self.fill.clear();
                 self.fill.resize(cells, 0);
                 self.touched = Some(Vec::new());
             }
-            None => self.starts.fill(0),
+            // Dense, after either kind: `fill` is not used.
+            _ => self.starts.fill(0),
         }
         assert!(n < UNMET as usize, "a grid holds fewer than 2^31 items");
         self.slot.clear();
