@@ -201,12 +201,12 @@ impl Sim {
         let poses = nest_poses_on(&wp, n, config.colony.start_inner, config.colony.start_outer, &threads)
             .ok_or(RunError::NoRoom { robots: n })?;
         // Each pool robot's traits come from its own stream, so they are drawn on the run's
-        // threads; the poses and traits go as the bodies are built from them.
+        // threads; the bodies are built from the traits and the poses where they lie.
         let traits = threads.map(n, |k| config.traits.draw(config.colony.pool_seed, members[k]));
-        let bodies: Vec<_> = traits.into_iter().zip(poses).map(|(t, (pos, heading))| (t, pos, heading)).collect();
         let seconds = config.run.duration.ceil() as u32;
         let schedule = PreySchedule::generate(&wp.prey, seconds, seed);
-        Sim::setup(config, seed, &bodies, schedule, &members, threads)
+        let body = |i: usize| (traits[i], poses[i].0, poses[i].1);
+        Sim::setup(config, seed, n, body, schedule, &members, threads)
     }
 
     /// Builds a run with explicit bodies (traits, position, heading), prey schedule and pool
@@ -219,13 +219,15 @@ impl Sim {
         schedule: PreySchedule,
         members: &[u32],
     ) -> Result<Sim, RunError> {
-        Sim::setup(config, seed, bodies, schedule, members, Threads::default())
+        Sim::setup(config, seed, bodies.len(), |i| bodies[i], schedule, members, Threads::default())
     }
 
+    /// The run of `n` robots, robot i's traits, position and heading being `body(i)`.
     fn setup(
         config: &Checked,
         seed: u64,
-        bodies: &[(Traits, preyswarm_world::Vec2, f64)],
+        n: usize,
+        body: impl Fn(usize) -> (Traits, preyswarm_world::Vec2, f64) + Sync + Send,
         schedule: PreySchedule,
         members: &[u32],
         threads: Threads,
@@ -236,10 +238,10 @@ impl Sim {
         thread_local! {
             static SAMPLES: std::cell::RefCell<[Vec<u16>; 3]> = Default::default();
         }
-        let thresholds = threads.try_map(bodies.len(), |i| {
+        let thresholds = threads.try_map(n, |i| {
             SAMPLES
                 .with_borrow_mut(|out| {
-                    calibration_samples_into(&wp, &bodies[i].0, seed, i as u64, out);
+                    calibration_samples_into(&wp, &body(i).0, seed, i as u64, out);
                     let [grip, ahead, nest] = &*out;
                     let samples =
                         preyswarm_robot::CalibrationSamples { prey_in_gripper: grip, prey_ahead: ahead, in_nest: nest };
@@ -249,7 +251,7 @@ impl Sim {
         })?;
         // Every robot runs one program: its durations and its rule's constants are held once.
         let program = Program::new(&config.controller, config.leaving.build());
-        let controllers = threads.map(bodies.len(), |i| {
+        let controllers = threads.map(n, |i| {
             let mut c = program.robot(thresholds[i], stream_seed(seed, Stream::Controller, i as u64));
             if config.colony.start == Start::Search {
                 c.start_searching();
@@ -258,14 +260,14 @@ impl Sim {
         });
         drop(thresholds);
         let controllers_listen = controllers.iter().any(|c| c.rule().uses_cues());
-        let mut readings = vec![Readings::default(); bodies.len()];
-        let world = World::sensed_on_threads(wp, bodies, schedule, seed, threads.clone(), &mut readings);
+        let mut readings = vec![Readings::default(); n];
+        let world = World::sensed_from(wp, n, body, schedule, seed, threads.clone(), &mut readings);
         let mut sim = Sim {
             world,
             controllers,
             members: members.to_vec(),
             readings,
-            commands: vec![preyswarm_robot::Command::STOP; bodies.len()],
+            commands: vec![preyswarm_robot::Command::STOP; n],
             activity: Activity::default(),
             broadcast: config.broadcast,
             listening: controllers_listen,

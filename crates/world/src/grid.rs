@@ -274,6 +274,28 @@ impl Grid {
         self.slot.get(i).filter(|&&s| s != NO_SLOT).map(|&s| s as usize)
     }
 
+    /// How many items the last rebuild indexed.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    /// Whether the last rebuild indexed no item.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+
+    /// The item at place `s` of the grid's order (see [`Grid::place`]) and its position:
+    /// going through places 0..[`Grid::len`] meets every item cell after cell, so that the
+    /// neighbours each one queries were met just before (a pass over all items that reads
+    /// far less memory than one in index order, where items lie scattered over the grid).
+    #[inline]
+    pub fn at_place(&self, s: usize) -> (usize, Vec2) {
+        let it = &self.items[s];
+        (it.index as usize, it.pos)
+    }
+
     /// Renumbers every item to its place in the grid's order, calling `swap(a, b)` for
     /// each exchange that puts the caller's storage of the items in that order too: the
     /// item at place k becomes item k. Every item must be indexed (as robots all are).
@@ -511,6 +533,39 @@ mod tests {
         let mut little = Grid::new(1.0, 0.04, 0.01).queried_by(20);
         little.rebuild(10, |i| few[i], |_| true);
         assert!(little.touched.is_some());
+    }
+
+    #[test]
+    fn going_through_the_places_meets_every_indexed_item_once_cell_after_cell() {
+        // Items of which every third is not indexed, several to a cell, in a grid rebuilt
+        // dense and then sparse.
+        let pts: Vec<Vec2> = (0..400)
+            .map(|i| Vec2::new(((i * 29) % 89) as f64 * 0.022 - 1.0, ((i * 61) % 83) as f64 * 0.024 - 1.0))
+            .collect();
+        let live = |i: usize| i % 3 != 1;
+        for sparse in [false, true] {
+            let mut g = Grid::new(1.1, 0.2, 0.0);
+            g.rebuild_as(sparse, pts.len(), |i| pts[i], live, |i| i as u32);
+            assert_eq!(g.touched.is_some(), sparse);
+            let indexed = (0..pts.len()).filter(|&i| live(i)).count();
+            assert_eq!(g.len(), indexed);
+            assert!(!g.is_empty());
+            let mut met = vec![false; pts.len()];
+            let mut last_cell = 0;
+            for s in 0..g.len() {
+                let (i, p) = g.at_place(s);
+                assert!(live(i) && !met[i], "item {i} at place {s}");
+                met[i] = true;
+                assert_eq!(p, pts[i]);
+                assert_eq!(g.place(i), Some(s));
+                let cell = g.cell_of(p);
+                assert!(cell >= last_cell, "place {s}: cell {cell} after {last_cell}");
+                last_cell = cell;
+            }
+        }
+        let mut none = Grid::new(1.1, 0.2, 0.0);
+        none.rebuild(3, |i| pts[i], |_| false);
+        assert!(none.is_empty());
     }
 
     #[test]

@@ -260,7 +260,7 @@ impl World {
         seed: u64,
         threads: Threads,
     ) -> World {
-        let mut w = World::without_contacts(p, robots, schedule, seed, threads);
+        let mut w = World::without_contacts(p, robots.len(), |i| robots[i], schedule, seed, threads);
         w.update_contacts();
         w
     }
@@ -277,15 +277,32 @@ impl World {
         threads: Threads,
         out: &mut [Readings],
     ) -> World {
-        let mut w = World::without_contacts(p, robots, schedule, seed, threads);
+        World::sensed_from(p, robots.len(), |i| robots[i], schedule, seed, threads, out)
+    }
+
+    /// [`World::sensed_on_threads`] for `n` robots, robot i's traits, position and heading
+    /// being `robot(i)`: a colony drawn into separate arrays of traits and poses is built
+    /// without first copying them into one (a million robots' set-up writes 88 MB less).
+    pub fn sensed_from(
+        p: WorldParams,
+        n: usize,
+        robot: impl Fn(usize) -> (Traits, Vec2, f64) + Sync + Send,
+        schedule: PreySchedule,
+        seed: u64,
+        threads: Threads,
+        out: &mut [Readings],
+    ) -> World {
+        let mut w = World::without_contacts(p, n, robot, schedule, seed, threads);
         w.sense_with(out, true);
         w
     }
 
-    /// The world of [`World::on_threads`] before any robot's bumpers are found.
+    /// The world of [`World::on_threads`] before any robot's bumpers are found, for `n`
+    /// robots given as [`World::sensed_from`] takes them.
     fn without_contacts(
         p: WorldParams,
-        robots: &[(Traits, Vec2, f64)],
+        n: usize,
+        robot: impl Fn(usize) -> (Traits, Vec2, f64) + Sync + Send,
         schedule: PreySchedule,
         seed: u64,
         threads: Threads,
@@ -297,12 +314,12 @@ impl World {
         // centimetre to spare for rounding).
         let (r, pr) = (p.body.radius, p.prey.radius);
         let reach = (p.front_sensor.range + r.max(pr)).max(2.0 * r + pr + p.body.grip_depth.max(CONTACT));
-        let fastest = robots.iter().map(|b| b.0.speed).fold(0.0, f64::max);
+        let fastest = (0..n).map(|i| robot(i).0.speed).fold(0.0, f64::max);
         let (cap, drift) = step_bounds(&p, fastest);
         let speed_caps = (cap * p.body.top_speed, cap * p.body.turn_rate.to_radians());
         let extent = p.arena.radius + 0.01;
-        let bodies = threads.map(robots.len(), |i| {
-            let (traits, _, heading) = robots[i];
+        let bodies = threads.map(n, |i| {
+            let (traits, _, heading) = robot(i);
             Body {
                 heading,
                 traits,
@@ -320,8 +337,8 @@ impl World {
             p,
             steps: 0,
             robots: bodies,
-            pos: robots.iter().map(|r| r.1).collect(),
-            dir: robots.iter().map(|r| Vec2::from_angle(r.2)).collect(),
+            pos: (0..n).map(|i| robot(i).1).collect(),
+            dir: (0..n).map(|i| Vec2::from_angle(robot(i).2)).collect(),
             prey: Vec::with_capacity(64),
             schedule,
             next_arrival: 0,
@@ -332,7 +349,7 @@ impl World {
             prey_died: false,
             robot_grid: Grid::new(extent, reach, drift),
             // Every robot queries the prey's grid each step, however few the prey.
-            prey_grid: Grid::new(extent, reach, drift).tracking_moves().queried_by(robots.len()),
+            prey_grid: Grid::new(extent, reach, drift).tracking_moves().queried_by(n),
             rng: stream(seed, Stream::World, 0),
             front_model,
             appeared: 0,
@@ -340,7 +357,7 @@ impl World {
             first_grasp_s: None,
             threads,
             speed_caps,
-            resort_every: if robots.len() >= RESORT_FROM { RESORT_EVERY } else { 0 },
+            resort_every: if n >= RESORT_FROM { RESORT_EVERY } else { 0 },
             order: None,
             phase_times: None,
         };
@@ -1299,12 +1316,14 @@ pub fn nest_poses_on(p: &WorldParams, n: usize, inner: f64, outer: f64, threads:
     }
 }
 
-/// Whether no two poses are closer than `gap`, checked through a grid.
+/// Whether no two poses are closer than `gap`, checked through a grid, pose after pose in
+/// the grid's order: a colony's poses in index order lie all over the arena (a spiral's
+/// turns), and each one's neighbours would be far in memory from the last one's.
 fn spaced(poses: &[(Vec2, f64)], gap: f64, extent: f64, threads: &Threads) -> bool {
     let mut g = Grid::new(extent, gap, 1e-6);
     g.rebuild(poses.len(), |i| poses[i].0, |_| true);
-    let apart = threads.map(poses.len(), |i| {
-        let a = poses[i].0;
+    let apart = threads.map(g.len(), |s| {
+        let (i, a) = g.at_place(s);
         let mut ok = true;
         g.for_each_within(a, gap, |j, b| ok &= j == i || (b - a).norm2() >= gap * gap);
         ok
@@ -1362,6 +1381,33 @@ mod tests {
             w.prey_vanished(),
             w.prey_appeared()
         );
+    }
+
+    #[test]
+    fn poses_are_spaced_exactly_when_no_pair_of_them_is_closer_than_the_gap() {
+        // Clusters of poses at spacings around the gap, so that the closest pair is now just
+        // under it and now just over, in one cell or across cells; checked against every pair.
+        let threads = [Threads::default(), Threads::new(2).unwrap()];
+        let mut rng = stream(4, Stream::World, 1);
+        let (gap, extent) = (0.07, 3.0);
+        let (mut apart, mut close) = (0, 0);
+        for trial in 0..200 {
+            let n = 2 + trial % 40;
+            let spacing = gap * (0.9 + 0.2 * rng.random::<f64>());
+            let origin = Vec2::new(rng.random::<f64>() * 4.0 - 2.0, rng.random::<f64>() * 4.0 - 2.0);
+            let poses: Vec<(Vec2, f64)> = (0..n)
+                .map(|k| {
+                    let jitter = Vec2::new(rng.random::<f64>(), rng.random::<f64>()) * (0.05 * gap);
+                    (origin + Vec2::new((k % 7) as f64, (k / 7) as f64) * spacing + jitter, 0.0)
+                })
+                .collect();
+            let brute = (0..n).all(|i| (0..i).all(|j| (poses[i].0 - poses[j].0).norm2() >= gap * gap));
+            for t in &threads {
+                assert_eq!(spaced(&poses, gap, extent, t), brute, "trial {trial}");
+            }
+            if brute { apart += 1 } else { close += 1 }
+        }
+        assert!(apart > 30 && close > 30, "{apart} spaced and {close} not");
     }
 
     #[test]
