@@ -261,7 +261,7 @@ impl Sim {
         drop(thresholds);
         let controllers_listen = controllers.iter().any(|c| c.rule().uses_cues());
         let mut readings = vec![Readings::default(); n];
-        let world = World::sensed_from(wp, n, body, schedule, seed, threads.clone(), &mut readings);
+        let world = World::from_fn(wp, n, body, schedule, seed, threads.clone(), Some(&mut readings));
         let mut sim = Sim {
             world,
             controllers,

@@ -260,9 +260,7 @@ impl World {
         seed: u64,
         threads: Threads,
     ) -> World {
-        let mut w = World::without_contacts(p, robots.len(), |i| robots[i], schedule, seed, threads);
-        w.update_contacts();
-        w
+        World::from_fn(p, robots.len(), |i| robots[i], schedule, seed, threads, None)
     }
 
     /// [`World::on_threads`] followed by [`World::sense`] into `out`, with the same world
@@ -277,35 +275,22 @@ impl World {
         threads: Threads,
         out: &mut [Readings],
     ) -> World {
-        World::sensed_from(p, robots.len(), |i| robots[i], schedule, seed, threads, out)
+        World::from_fn(p, robots.len(), |i| robots[i], schedule, seed, threads, Some(out))
     }
 
-    /// [`World::sensed_on_threads`] for `n` robots, robot i's traits, position and heading
-    /// being `robot(i)`: a colony drawn into separate arrays of traits and poses is built
-    /// without first copying them into one (a million robots' set-up writes 88 MB less).
-    pub fn sensed_from(
+    /// A world of `n` robots, robot i's traits, position and heading being `robot(i)`, on
+    /// `threads`: a colony drawn into separate arrays of traits and poses is built without
+    /// first copying them into one (a million robots' set-up writes 88 MB less). With
+    /// `sense_into`, [`World::sensed_on_threads`]: the first contacts found in the pass that
+    /// reads the sensors into it; without, [`World::on_threads`].
+    pub fn from_fn(
         p: WorldParams,
         n: usize,
         robot: impl Fn(usize) -> (Traits, Vec2, f64) + Sync + Send,
         schedule: PreySchedule,
         seed: u64,
         threads: Threads,
-        out: &mut [Readings],
-    ) -> World {
-        let mut w = World::without_contacts(p, n, robot, schedule, seed, threads);
-        w.sense_with(out, true);
-        w
-    }
-
-    /// The world of [`World::on_threads`] before any robot's bumpers are found, for `n`
-    /// robots given as [`World::sensed_from`] takes them.
-    fn without_contacts(
-        p: WorldParams,
-        n: usize,
-        robot: impl Fn(usize) -> (Traits, Vec2, f64) + Sync + Send,
-        schedule: PreySchedule,
-        seed: u64,
-        threads: Threads,
+        sense_into: Option<&mut [Readings]>,
     ) -> World {
         // A query must find everything within the farthest interaction of a point (what
         // the front sensor sees, queried around the sensor; contacts and grasps, queried
@@ -367,6 +352,10 @@ impl World {
         // The robots have not moved: only the prey's grid may have changed.
         if w.prey_arrived {
             w.rebuild_prey_grid();
+        }
+        match sense_into {
+            Some(out) => w.sense_with(out, true),
+            None => w.update_contacts(),
         }
         w
     }
