@@ -323,7 +323,9 @@ impl World {
             steps: 0,
             robots: bodies,
             pos: (0..n).map(|i| robot(i).1).collect(),
-            dir: (0..n).map(|i| Vec2::from_angle(robot(i).2)).collect(),
+            // A colony's headings run to millions of radians (a spiral's turns), whose sines
+            // and cosines are slow: made on the run's threads, as the bodies are.
+            dir: threads.map(n, |i| Vec2::from_angle(robot(i).2)),
             prey: Vec::with_capacity(64),
             schedule,
             next_arrival: 0,
