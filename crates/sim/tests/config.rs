@@ -420,3 +420,40 @@ fn the_changing_environment_presets_change_their_rate_at_2400_s() {
         assert_eq!(preyswarm_world::prey::rate_at(p, 2400.0), after, "{name}");
     }
 }
+
+/// The README's headings, outside its code blocks, and the lines of prose that hold a
+/// heading's marker mid-line (a heading a reflow has run into the paragraph before it).
+fn readme_headings() -> (Vec<String>, Vec<String>) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../README.md");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let (mut headings, mut swallowed, mut in_code) = (Vec::new(), Vec::new(), false);
+    for line in text.lines() {
+        if line.trim_start().starts_with("```") {
+            in_code = !in_code;
+        } else if !in_code && line.starts_with('#') {
+            headings.push(line.to_string());
+        } else if !in_code && (line.contains(" ## ") || line.contains(" ### ")) {
+            swallowed.push(line.to_string());
+        }
+    }
+    (headings, swallowed)
+}
+
+#[test]
+fn the_readme_keeps_each_section_a_user_looks_for_under_a_heading_of_its_own() {
+    let (headings, swallowed) = readme_headings();
+    assert!(swallowed.is_empty(), "README.md: headings run into prose: {swallowed:?}");
+    for section in [
+        "## Install",
+        "## Presets",
+        "## Configuration",
+        "## Output files",
+        "## Performance",
+        "## Determinism",
+        "## Architecture",
+        "## The viewer",
+        "## Citing",
+    ] {
+        assert!(headings.iter().any(|h| h == section), "README.md has no heading {section:?}");
+    }
+}
