@@ -42,6 +42,15 @@ pub struct Grid {
     queriers: usize,
 }
 
+/// The most rows of cells a query's [`Runs`] hold.
+pub const RUN_ROWS: usize = 3;
+
+/// The runs of items, one per row of cells (`start..end` in the grid's order; empty for
+/// the rows a query does not reach), that one query of a dense grid reads: see
+/// [`Grid::runs_within`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Runs([[u32; 2]; RUN_ROWS]);
+
 /// A rebuild is sparse, touching only the cells that hold items, when the grid has more
 /// than this many cells per item and per querier ([`Grid::queried_by`]).
 const SPARSE_CELLS_PER_ITEM: usize = 16;
@@ -376,6 +385,54 @@ impl Grid {
         self.visit([x0, x1], [y0, y1], f);
     }
 
+    /// The runs of items a [`Grid::for_each_within`] of `p` and `radius` reads in a dense
+    /// grid, one per row of cells, looked up now so that [`Grid::visit_runs`] reads them
+    /// later without the rows' bounds: `None` if the grid is sparse or the query spans more
+    /// than [`RUN_ROWS`] rows. They hold until the next rebuild.
+    #[inline]
+    pub fn runs_within(&self, p: Vec2, radius: f64) -> Option<Runs> {
+        if self.touched.is_some() {
+            return None;
+        }
+        // The cells `for_each_in` reads, computed as it does.
+        let (r, d) = (Vec2::new(radius, radius), self.drift);
+        let (lo, hi) = (p - r, p + r);
+        let (x0, x1) = (self.coord(lo.x - d), self.coord(hi.x + d));
+        let (y0, y1) = (self.coord(lo.y - d), self.coord(hi.y + d));
+        if y1 - y0 >= RUN_ROWS {
+            return None;
+        }
+        let mut runs = Runs::default();
+        for (run, y) in runs.0.iter_mut().zip(y0..=y1) {
+            let row = y * self.side;
+            *run = [self.bound(row + x0) as u32, self.bound(row + x1 + 1) as u32];
+        }
+        Some(runs)
+    }
+
+    /// Asks the processor to fetch the first items of each of `runs` into its cache (a
+    /// hint only: it changes no value).
+    #[inline]
+    pub fn prefetch_runs(&self, runs: &Runs) {
+        for &[a, b] in &runs.0 {
+            if a < b {
+                crate::threads::prefetch(&self.items[a as usize]);
+            }
+        }
+    }
+
+    /// Calls `f(index, position)` for every item of `runs` (from [`Grid::runs_within`]
+    /// since the last rebuild), row after row: the items the query they were looked up for
+    /// meets, in the same order.
+    #[inline]
+    pub fn visit_runs(&self, runs: &Runs, mut f: impl FnMut(usize, Vec2)) {
+        for &[a, b] in &runs.0 {
+            for it in &self.items[a as usize..b as usize] {
+                f(it.index as usize, it.pos);
+            }
+        }
+    }
+
     /// Calls `f(index, position)` for every item in the cells of columns `x[0]..=x[1]`
     /// and rows `y[0]..=y[1]`, row after row, each row's cells in order.
     #[inline]
@@ -470,6 +527,48 @@ mod tests {
         // It reads fewer cells: queries up to a third of the reach long meet fewer than
         // half the items.
         assert!(2 * total_within < total_near, "{total_within} of {total_near}");
+    }
+
+    #[test]
+    fn runs_looked_up_before_the_items_move_meet_what_the_query_meets_after() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut unit = move || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (reach, drift, n) = (0.3, 0.05, 900);
+        let mut pts: Vec<Vec2> = (0..n).map(|_| Vec2::new(2.4 * unit() - 1.2, 2.4 * unit() - 1.2)).collect();
+        let mut g = Grid::new(1.25, reach, drift);
+        g.rebuild_as(false, n, |i| pts[i], |i| i % 9 != 4, |i| i as u32);
+        let queries: Vec<(Vec2, f64)> =
+            (0..400).map(|_| (Vec2::new(2.5 * unit() - 1.25, 2.5 * unit() - 1.25), 0.8 * reach * unit())).collect();
+        let runs: Vec<Option<Runs>> = queries.iter().map(|&(q, radius)| g.runs_within(q, radius)).collect();
+        let wider: Vec<Option<Runs>> = queries.iter().map(|&(q, radius)| g.runs_within(q, radius + 0.06)).collect();
+        // Then the items move by up to the drift, as they do in a step.
+        for (i, p) in pts.iter_mut().enumerate() {
+            *p = *p + Vec2::from_angle(std::f64::consts::TAU * unit()) * (drift * unit());
+            g.set_pos(i, *p);
+        }
+        let (mut met, mut more) = (0, 0);
+        for (k, &(q, radius)) in queries.iter().enumerate() {
+            let (mut within, mut from_runs, mut from_wider) = (vec![], vec![], vec![]);
+            g.for_each_within(q, radius, |i, p| within.push((i, p)));
+            g.visit_runs(&runs[k].expect("dense, within three rows"), |i, p| from_runs.push((i, p)));
+            assert_eq!(from_runs, within, "query {k}: the same items in the same order");
+            // Wider runs meet those items, in that order, and others, farther than `radius`.
+            g.visit_runs(&wider[k].expect("within three rows"), |i, p| from_wider.push((i, p)));
+            let mut rest = from_wider.iter();
+            assert!(within.iter().all(|w| rest.any(|x| x == w)), "query {k}");
+            for x in from_wider.iter().filter(|x| !within.contains(x)) {
+                assert!((x.1 - q).norm() > radius, "query {k}: item {} within reach but not met", x.0);
+            }
+            (met, more) = (met + within.len(), more + from_wider.len());
+        }
+        assert!(met > 2000 && more > met, "{met} items met, {more} by the wider runs");
+        // A query over more than three rows, or in a sparse grid, has no runs.
+        assert_eq!(g.runs_within(Vec2::new(0.0, 0.0), 2.0 * reach), None);
+        g.rebuild_as(true, n, |i| pts[i], |_| true, |i| i as u32);
+        assert_eq!(g.runs_within(Vec2::new(0.0, 0.0), 0.1), None);
     }
 
     #[test]

@@ -14,7 +14,7 @@
 //! robots are met in index order by every query.
 
 use crate::geometry::{sweep_circle, sweep_inside};
-use crate::grid::Grid;
+use crate::grid::{Grid, Runs};
 use crate::params::WorldParams;
 use crate::prey::PreySchedule;
 use crate::rng::{Stream, StreamRng, stream};
@@ -150,6 +150,8 @@ pub struct World {
     speed_caps: (f64, f64),
     /// Steps between re-sorts of the bodies into space order (0: never).
     resort_every: u64,
+    /// Whether the moves read grid runs looked up in space order ([`World::look_up_runs`]).
+    runs: bool,
     /// Where the bodies are stored, once they have been re-sorted (until then each robot's
     /// slot is its index).
     order: Option<Order>,
@@ -186,6 +188,10 @@ struct Order {
     index_of: Vec<u32>,
     slot_of: Vec<u32>,
     sensed: Vec<Readings>,
+    /// Each slot's runs of the robot grid and the prey grid that its move's sweep reads,
+    /// looked up in slot order after the grids' rebuild ([`World::look_up_runs`]); `None`
+    /// where a grid is sparse.
+    runs: Vec<Option<[Runs; 2]>>,
 }
 
 /// The fewest robots whose bodies are re-sorted into space order: below, they all fit in
@@ -345,6 +351,7 @@ impl World {
             threads,
             speed_caps,
             resort_every: if n >= RESORT_FROM { RESORT_EVERY } else { 0 },
+            runs: true,
             order: None,
             phase_times: None,
         };
@@ -372,6 +379,16 @@ impl World {
     /// every [`RESORT_EVERY`] steps from [`RESORT_FROM`] robots. No output depends on it.
     pub fn set_resort_every(&mut self, steps: u64) {
         self.resort_every = steps;
+    }
+
+    /// Whether, once the bodies are stored in space order, each step looks up in that order
+    /// the grid runs its moves read (the default) or the moves query the grids themselves:
+    /// the same moves either way, which tests and `preyswarm bench` compare.
+    pub fn set_runs_looked_up(&mut self, on: bool) {
+        self.runs = on;
+        if let Some(o) = &mut self.order {
+            o.runs.fill(None);
+        }
     }
 
     /// From now on, adds up the wall time each part of a step takes ([`PhaseTimes`]): a
@@ -544,6 +561,7 @@ impl World {
             self.resort();
         }
         let clock = self.lap(clock, |t| &mut t.grids_s);
+        self.look_up_runs();
         // A robot told to stop (tracks and gripper off) does nothing in the step (its bumpers
         // are found after the moves), so its body is not read at all.
         let idle = |c: &Command| *c == Command::STOP;
@@ -555,6 +573,15 @@ impl World {
                 && !idle(ahead)
             {
                 self.prefetch(o.slot_of[id + 8] as usize);
+            }
+            // And, nearer, the grid items its runs (asked for then) will read.
+            if let Some(o) = &self.order
+                && let Some(ahead) = commands.get(id + 4)
+                && !idle(ahead)
+                && let Some([robots, prey]) = &o.runs[o.slot_of[id + 4] as usize]
+            {
+                self.robot_grid.prefetch_runs(robots);
+                self.prey_grid.prefetch_runs(prey);
             }
             if idle(c) {
                 continue;
@@ -602,6 +629,34 @@ impl World {
         crate::threads::prefetch(&self.robots[slot]);
         crate::threads::prefetch(&self.pos[slot]);
         crate::threads::prefetch(&self.dir[slot]);
+        if let Some(o) = &self.order {
+            crate::threads::prefetch(&o.runs[slot]);
+        }
+    }
+
+    /// Looks up, slot after slot, the runs of the two grids that each robot's move will
+    /// sweep its body through (docs/model.md §7.19), once the bodies are stored in space
+    /// order: in that order the grids' bounds are read a row after the last, where the
+    /// moves, in index order, would read each robot's rows scattered over the grids. The
+    /// runs are those of the longest move a body can make: a shorter move's sweep reads the
+    /// same items and some more, out of its reach, which stop nothing.
+    fn look_up_runs(&mut self) {
+        if !self.runs {
+            return;
+        }
+        let Some(o) = self.order.as_mut() else { return };
+        let (r, pr) = (self.p.body.radius, self.p.prey.radius);
+        let longest = self.speed_caps.0 * DT * (1.0 + 1e-9) + 1e-9;
+        let (robot_grid, prey_grid, pos) = (&self.robot_grid, &self.prey_grid, &self.pos);
+        // Every slot's, a robot told to stop included: skipping those reads the commands
+        // scattered over memory, which measured slower than looking their runs up.
+        self.threads.for_each(&mut o.runs, |slot, runs| {
+            let p = pos[slot];
+            *runs = robot_grid
+                .runs_within(p, r + r + longest)
+                .zip(prey_grid.runs_within(p, pr + r + longest))
+                .map(|(a, b)| [a, b]);
+        });
     }
 
     /// Stores the bodies in the robot grid's order, cell after cell and by index within a
@@ -618,6 +673,7 @@ impl World {
             index_of: (0..n as u32).collect(),
             slot_of: vec![0; n],
             sensed: vec![Readings::default(); n],
+            runs: vec![None; n],
         });
         let (robots, pos, dir, index_of) = (&mut self.robots, &mut self.pos, &mut self.dir, &mut order.index_of);
         self.robot_grid.renumber_in_order(|a, b| {
@@ -861,22 +917,38 @@ impl World {
 
     /// The largest fraction of `d` a circle of radius `rad` at `c` can travel.
     fn sweep(&self, c: Vec2, d: Vec2, rad: f64, me: usize, own: usize) -> f64 {
+        self.sweep_through(c, d, rad, me, own, None)
+    }
+
+    /// [`World::sweep`], reading the grids' `runs` if given (looked up for a body at `c`,
+    /// by [`World::look_up_runs`]): the same fraction, as the runs hold every item the
+    /// grids' queries would meet, and others too far to stop the move, and the fraction
+    /// is the least over the items that can, in any order.
+    fn sweep_through(&self, c: Vec2, d: Vec2, rad: f64, me: usize, own: usize, runs: Option<&[Runs; 2]>) -> f64 {
         let mut t = sweep_inside(c, d, self.p.arena.radius - rad);
         let r = self.p.body.radius;
         let len = d.norm();
         // Only bodies within reach of the whole move can stop it.
         let near = |o: Vec2, reach: f64| (o - c).norm2() <= (reach + len) * (reach + len);
-        self.robot_grid.for_each_within(c, r + rad + len, |j, o| {
+        let robot = |j, o| {
             if j != me && t > 0.0 && near(o, r + rad) {
                 t = t.min(sweep_circle(c, d, o, r + rad));
             }
-        });
+        };
+        match runs {
+            Some([robots, _]) => self.robot_grid.visit_runs(robots, robot),
+            None => self.robot_grid.for_each_within(c, r + rad + len, robot),
+        }
         let pr = self.p.prey.radius;
-        self.prey_grid.for_each_within(c, pr + rad + len, |k, o| {
+        let prey = |k: usize, o| {
             if k != own && t > 0.0 && near(o, pr + rad) && self.prey[k].alive && !self.prey[k].held_by(me) {
                 t = t.min(sweep_circle(c, d, o, pr + rad));
             }
-        });
+        };
+        match runs {
+            Some([_, prey_runs]) => self.prey_grid.visit_runs(prey_runs, prey),
+            None => self.prey_grid.for_each_within(c, pr + rad + len, prey),
+        }
         t
     }
 
@@ -937,7 +1009,8 @@ impl World {
         let d = self.dir[i] * (v * DT);
         let len = d.norm();
         if len > 0.0 {
-            let mut t = self.sweep(p, d, r, i, own);
+            let runs = self.order.as_ref().and_then(|o| o.runs[i]);
+            let mut t = self.sweep_through(p, d, r, i, own, runs.as_ref());
             if let Some(k) = held {
                 t = t.min(self.sweep(self.prey[k].pos, d, pr, i, k));
             }

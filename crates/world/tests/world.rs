@@ -645,6 +645,57 @@ fn a_fused_step_and_sense_gives_what_a_step_then_a_sense_give() {
 }
 
 #[test]
+fn moves_read_through_runs_looked_up_in_space_order_are_the_moves_through_the_grids() {
+    // A crowd of 300 in a small arena among many prey, stored in space order in both
+    // worlds; one looks its moves' grid runs up in slot order, the other queries the grids.
+    // Half of them are fast and drive with no noise, at the grids' speed cap: a fast robot
+    // can then reach one that was binned, at the rebuild, farther away than any one step
+    // plus the grids' drift, as both drive at each other.
+    let mut p = WorldParams::default();
+    (p.arena.radius, p.body.motion_noise, p.body.turn_rate) = (3.0, 0.0, 5.0);
+    let n = 300;
+    let poses = preyswarm_world::world::nest_poses(&p, n, 0.3, 2.7).unwrap();
+    let traits = |i| if i % 2 == 0 { Traits { speed: 7.5, ..p_traits(i) } } else { p_traits(i) };
+    let bodies: Vec<_> = poses.iter().enumerate().map(|(i, &(q, h))| (traits(i), q, h)).collect();
+    let prey: Vec<Vec2> = (0..120).map(|k| Vec2::from_angle(k as f64 * 0.71) * (0.35 + 0.012 * k as f64)).collect();
+    let schedule = || PreySchedule { arrivals: prey.iter().map(|&pos| PreyArrival { second: 0, pos }).collect() };
+    let (mut a, mut b) = (World::new(p.clone(), &bodies, schedule(), 5), World::new(p.clone(), &bodies, schedule(), 5));
+    for w in [&mut a, &mut b] {
+        w.set_resort_every(11);
+    }
+    b.set_runs_looked_up(false);
+    let mut rng = stream(6, Stream::World, 2);
+    let mut cmds = vec![Command::STOP; n];
+    let (mut ra, mut rb) = (vec![Readings::default(); n], vec![Readings::default(); n]);
+    let (mut stopped, mut held) = (0, 0);
+    for step in 0..1500 {
+        if step % 7 == 0 {
+            for c in cmds.iter_mut() {
+                *c = match rng.random_range(0..8) {
+                    0..=2 => Command::FORWARD,
+                    3 => Command::BACKWARD,
+                    4 => Command::TURN_RIGHT,
+                    5 => Command::gripper(GripperMotor::Close),
+                    6 => Command::gripper(GripperMotor::Open),
+                    _ => Command::STOP,
+                };
+            }
+        }
+        a.step_and_sense(&cmds, &mut ra);
+        b.step_and_sense(&cmds, &mut rb);
+        assert_eq!(ra, rb, "readings at step {step}");
+        for i in 0..n {
+            assert_eq!(a.robot(i), b.robot(i), "robot {i} at step {step}");
+            stopped += usize::from(a.robot(i).front_bumper || a.robot(i).back_bumper);
+            held += usize::from(a.robot(i).holding);
+        }
+        assert!(a.prey().eq(b.prey()), "prey at step {step}");
+    }
+    // Moves were stopped by bodies and prey, and prey were carried about.
+    assert!(stopped > 100_000 && held > 200, "{stopped} bumpers pressed, {held} robot-steps holding");
+}
+
+#[test]
 fn fast_robots_never_interpenetrate_either() {
     let p = WorldParams::default();
     let n = 60;
