@@ -484,14 +484,18 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_short_query_meets_every_item_in_its_radius_in_the_order_of_the_full_query() {
-        // A reproducible scatter of points (a linear congruential sequence in [0, 1)).
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut unit = move || {
+    /// A reproducible scatter of numbers in [0, 1) from `state` (a linear congruential
+    /// sequence).
+    fn scatter(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
             state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
             (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        }
+    }
+
+    #[test]
+    fn a_short_query_meets_every_item_in_its_radius_in_the_order_of_the_full_query() {
+        let mut unit = scatter(0x2545_f491_4f6c_dd1d);
         let (reach, drift) = (0.3, 0.05);
         let (mut total_near, mut total_within) = (0, 0);
         for (sparse, n) in [(true, 300), (false, 900)] {
@@ -531,11 +535,7 @@ mod tests {
 
     #[test]
     fn runs_looked_up_before_the_items_move_meet_what_the_query_meets_after() {
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut unit = move || {
-            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut unit = scatter(0x9e37_79b9_7f4a_7c15);
         let (reach, drift, n) = (0.3, 0.05, 900);
         let mut pts: Vec<Vec2> = (0..n).map(|_| Vec2::new(2.4 * unit() - 1.2, 2.4 * unit() - 1.2)).collect();
         let mut g = Grid::new(1.25, reach, drift);
