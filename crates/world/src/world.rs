@@ -383,7 +383,7 @@ impl World {
 
     /// Whether, once the bodies are stored in space order, each step looks up in that order
     /// the grid runs its moves read (the default) or the moves query the grids themselves:
-    /// the same moves either way, which tests and `preyswarm bench` compare.
+    /// the same moves either way, as the tests check by stepping a world each way.
     pub fn set_runs_looked_up(&mut self, on: bool) {
         self.runs = on;
         if let Some(o) = &mut self.order {
