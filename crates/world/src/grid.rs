@@ -42,14 +42,11 @@ pub struct Grid {
     queriers: usize,
 }
 
-/// The most rows of cells a query's [`Runs`] hold.
-pub const RUN_ROWS: usize = 3;
-
-/// The runs of items, one per row of cells (`start..end` in the grid's order; empty for
-/// the rows a query does not reach), that one query of a dense grid reads: see
-/// [`Grid::runs_within`].
+/// The runs of items, one per row of the 3×3 cells around a point (`start..end` in the
+/// grid's order; empty for a row beyond the grid's edge), that a query of those cells
+/// reads in a dense grid: see [`Grid::runs_near`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Runs([[u32; 2]; RUN_ROWS]);
+pub struct Runs([[u32; 2]; 3]);
 
 /// A rebuild is sparse, touching only the cells that hold items, when the grid has more
 /// than this many cells per item and per querier ([`Grid::queried_by`]).
@@ -385,29 +382,31 @@ impl Grid {
         self.visit([x0, x1], [y0, y1], f);
     }
 
-    /// The runs of items a [`Grid::for_each_within`] of `p` and `radius` reads in a dense
-    /// grid, one per row of cells, looked up now so that [`Grid::visit_runs`] reads them
-    /// later without the rows' bounds: `None` if the grid is sparse or the query spans more
-    /// than [`RUN_ROWS`] rows. They hold until the next rebuild.
+    /// The runs of items [`Grid::for_each_near`] of `p` reads in a dense grid (`None` if
+    /// sparse), looked up now so that [`Grid::visit_runs`] reads them later without the
+    /// rows' bounds: the 3×3 cells around `p`'s, which hold every item within
+    /// [`Grid::near_reach`] of `p` while no item has moved more than the drift since the
+    /// rebuild. They hold until the next rebuild.
     #[inline]
-    pub fn runs_within(&self, p: Vec2, radius: f64) -> Option<Runs> {
+    pub fn runs_near(&self, p: Vec2) -> Option<Runs> {
         if self.touched.is_some() {
             return None;
         }
-        // The cells `for_each_in` reads, computed as it does.
-        let (r, d) = (Vec2::new(radius, radius), self.drift);
-        let (lo, hi) = (p - r, p + r);
-        let (x0, x1) = (self.coord(lo.x - d), self.coord(hi.x + d));
-        let (y0, y1) = (self.coord(lo.y - d), self.coord(hi.y + d));
-        if y1 - y0 >= RUN_ROWS {
-            return None;
-        }
+        let (cx, cy) = (self.coord(p.x), self.coord(p.y));
+        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.side - 1));
+        let (y0, y1) = (cy.saturating_sub(1), (cy + 1).min(self.side - 1));
         let mut runs = Runs::default();
         for (run, y) in runs.0.iter_mut().zip(y0..=y1) {
             let row = y * self.side;
             *run = [self.bound(row + x0) as u32, self.bound(row + x1 + 1) as u32];
         }
         Some(runs)
+    }
+
+    /// How far from a point every item the 3×3 cells around it hold may be: a cell's side
+    /// less the drift (at least the reach the grid was made for).
+    pub fn near_reach(&self) -> f64 {
+        1.0 / self.inv_cell - self.drift
     }
 
     /// Asks the processor to fetch the first items of each of `runs` into its cache (a
@@ -421,9 +420,9 @@ impl Grid {
         }
     }
 
-    /// Calls `f(index, position)` for every item of `runs` (from [`Grid::runs_within`]
-    /// since the last rebuild), row after row: the items the query they were looked up for
-    /// meets, in the same order.
+    /// Calls `f(index, position)` for every item of `runs` (from [`Grid::runs_near`] since
+    /// the last rebuild), row after row: the items the query they were looked up for meets,
+    /// in the same order.
     #[inline]
     pub fn visit_runs(&self, runs: &Runs, mut f: impl FnMut(usize, Vec2)) {
         for &[a, b] in &runs.0 {
@@ -540,35 +539,34 @@ mod tests {
         let mut pts: Vec<Vec2> = (0..n).map(|_| Vec2::new(2.4 * unit() - 1.2, 2.4 * unit() - 1.2)).collect();
         let mut g = Grid::new(1.25, reach, drift);
         g.rebuild_as(false, n, |i| pts[i], |i| i % 9 != 4, |i| i as u32);
-        let queries: Vec<(Vec2, f64)> =
-            (0..400).map(|_| (Vec2::new(2.5 * unit() - 1.25, 2.5 * unit() - 1.25), 0.8 * reach * unit())).collect();
-        let runs: Vec<Option<Runs>> = queries.iter().map(|&(q, radius)| g.runs_within(q, radius)).collect();
-        let wider: Vec<Option<Runs>> = queries.iter().map(|&(q, radius)| g.runs_within(q, radius + 0.06)).collect();
+        let queries: Vec<Vec2> = (0..400).map(|_| Vec2::new(2.5 * unit() - 1.25, 2.5 * unit() - 1.25)).collect();
+        let runs: Vec<Option<Runs>> = queries.iter().map(|&q| g.runs_near(q)).collect();
         // Then the items move by up to the drift, as they do in a step.
         for (i, p) in pts.iter_mut().enumerate() {
             *p = *p + Vec2::from_angle(std::f64::consts::TAU * unit()) * (drift * unit());
             g.set_pos(i, *p);
         }
-        let (mut met, mut more) = (0, 0);
-        for (k, &(q, radius)) in queries.iter().enumerate() {
-            let (mut within, mut from_runs, mut from_wider) = (vec![], vec![], vec![]);
-            g.for_each_within(q, radius, |i, p| within.push((i, p)));
-            g.visit_runs(&runs[k].expect("dense, within three rows"), |i, p| from_runs.push((i, p)));
-            assert_eq!(from_runs, within, "query {k}: the same items in the same order");
-            // Wider runs meet those items, in that order, and others, farther than `radius`.
-            g.visit_runs(&wider[k].expect("within three rows"), |i, p| from_wider.push((i, p)));
-            let mut rest = from_wider.iter();
-            assert!(within.iter().all(|w| rest.any(|x| x == w)), "query {k}");
-            for x in from_wider.iter().filter(|x| !within.contains(x)) {
-                assert!((x.1 - q).norm() > radius, "query {k}: item {} within reach but not met", x.0);
+        assert!(g.near_reach() >= reach, "{} against the reach {reach}", g.near_reach());
+        let (mut met, mut within) = (0, 0);
+        for (k, &q) in queries.iter().enumerate() {
+            // The runs meet what the 3×3 query meets now, in its order, every item within
+            // the near reach among them.
+            let (mut around, mut from_runs) = (vec![], vec![]);
+            g.for_each_near(q, |i, p| around.push((i, p)));
+            g.visit_runs(&runs[k].expect("dense"), |i, p| from_runs.push((i, p)));
+            assert_eq!(from_runs, around, "query {k}");
+            for (i, p) in pts.iter().enumerate() {
+                if i % 9 != 4 && (*p - q).norm() <= g.near_reach() {
+                    assert!(from_runs.contains(&(i, *p)), "query {k}: item {i} within the near reach missed");
+                    within += 1;
+                }
             }
-            (met, more) = (met + within.len(), more + from_wider.len());
+            met += from_runs.len();
         }
-        assert!(met > 2000 && more > met, "{met} items met, {more} by the wider runs");
-        // A query over more than three rows, or in a sparse grid, has no runs.
-        assert_eq!(g.runs_within(Vec2::new(0.0, 0.0), 2.0 * reach), None);
+        assert!(within > 4000 && met > within, "{met} items met, {within} of them within the near reach");
+        // A sparse grid has no runs.
         g.rebuild_as(true, n, |i| pts[i], |_| true, |i| i as u32);
-        assert_eq!(g.runs_within(Vec2::new(0.0, 0.0), 0.1), None);
+        assert_eq!(g.runs_near(Vec2::new(0.0, 0.0)), None);
     }
 
     #[test]

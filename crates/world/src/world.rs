@@ -638,8 +638,9 @@ impl World {
     /// sweep its body through (docs/model.md §7.19), once the bodies are stored in space
     /// order: in that order the grids' bounds are read a row after the last, where the
     /// moves, in index order, would read each robot's rows scattered over the grids. The
-    /// runs are those of the longest move a body can make: a shorter move's sweep reads the
-    /// same items and some more, out of its reach, which stop nothing.
+    /// runs are those of the 3×3 cells around the robot, which hold everything the longest
+    /// move a body can make can meet: a move's sweep reads the items its own query would
+    /// and some more, out of its reach, which stop nothing.
     fn look_up_runs(&mut self) {
         if !self.runs {
             return;
@@ -648,14 +649,15 @@ impl World {
         let (r, pr) = (self.p.body.radius, self.p.prey.radius);
         let longest = self.speed_caps.0 * DT * (1.0 + 1e-9) + 1e-9;
         let (robot_grid, prey_grid, pos) = (&self.robot_grid, &self.prey_grid, &self.pos);
+        // The 3×3 cells around a robot hold what its longest move can meet, with the grids'
+        // cells as large as the front sensor's reach; were a move to reach farther (bodies
+        // many times as fast as the robots), it queries the grids itself.
+        let near = r + r + longest <= robot_grid.near_reach() && pr + r + longest <= prey_grid.near_reach();
         // Every slot's, a robot told to stop included: skipping those reads the commands
         // scattered over memory, which measured slower than looking their runs up.
         self.threads.for_each(&mut o.runs, |slot, runs| {
             let p = pos[slot];
-            *runs = robot_grid
-                .runs_within(p, r + r + longest)
-                .zip(prey_grid.runs_within(p, pr + r + longest))
-                .map(|(a, b)| [a, b]);
+            *runs = if near { robot_grid.runs_near(p).zip(prey_grid.runs_near(p)).map(|(a, b)| [a, b]) } else { None };
         });
     }
 
