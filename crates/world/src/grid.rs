@@ -352,10 +352,8 @@ impl Grid {
     /// within the grid's reach of `p`, and some farther.
     #[inline]
     pub fn for_each_near(&self, p: Vec2, f: impl FnMut(usize, Vec2)) {
-        let (cx, cy) = (self.coord(p.x), self.coord(p.y));
-        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.side - 1));
-        let (y0, y1) = (cy.saturating_sub(1), (cy + 1).min(self.side - 1));
-        self.visit([x0, x1], [y0, y1], f);
+        let (x, y) = self.near_cells(p);
+        self.visit(x, y, f);
     }
 
     /// Calls `f(index, position)` for every item in the cells that can hold one within
@@ -392,15 +390,20 @@ impl Grid {
         if self.touched.is_some() {
             return None;
         }
-        let (cx, cy) = (self.coord(p.x), self.coord(p.y));
-        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.side - 1));
-        let (y0, y1) = (cy.saturating_sub(1), (cy + 1).min(self.side - 1));
+        let ([x0, x1], [y0, y1]) = self.near_cells(p);
         let mut runs = Runs::default();
         for (run, y) in runs.0.iter_mut().zip(y0..=y1) {
             let row = y * self.side;
             *run = [self.bound(row + x0) as u32, self.bound(row + x1 + 1) as u32];
         }
         Some(runs)
+    }
+
+    /// The columns and rows of the 3×3 cells around `p`'s (fewer at the grid's edge).
+    #[inline]
+    fn near_cells(&self, p: Vec2) -> ([usize; 2], [usize; 2]) {
+        let (cx, cy) = (self.coord(p.x), self.coord(p.y));
+        ([cx.saturating_sub(1), (cx + 1).min(self.side - 1)], [cy.saturating_sub(1), (cy + 1).min(self.side - 1)])
     }
 
     /// How far from a point every item the 3×3 cells around it hold may be: a cell's side
