@@ -387,16 +387,35 @@ impl Grid {
     /// rebuild. They hold until the next rebuild.
     #[inline]
     pub fn runs_near(&self, p: Vec2) -> Option<Runs> {
-        if self.touched.is_some() {
-            return None;
-        }
+        self.is_dense().then(|| self.dense_runs_near(p))
+    }
+
+    /// Whether the last rebuild was dense (every cell's bounds set), so that
+    /// [`Grid::runs_near`] finds runs.
+    #[inline]
+    pub fn is_dense(&self) -> bool {
+        self.touched.is_none()
+    }
+
+    /// [`Grid::runs_near`] of a dense grid, written into `runs`: a pass over every robot
+    /// writes them where they are kept, with no copy of them in between.
+    #[inline(always)]
+    pub fn dense_runs_near_into(&self, p: Vec2, runs: &mut Runs) {
+        debug_assert!(self.is_dense());
         let ([x0, x1], [y0, y1]) = self.near_cells(p);
-        let mut runs = Runs::default();
+        // The rows beyond the grid's edge, if any, are empty runs.
+        runs.0 = [[0; 2]; 3];
         for (run, y) in runs.0.iter_mut().zip(y0..=y1) {
             let row = y * self.side;
             *run = [self.bound(row + x0) as u32, self.bound(row + x1 + 1) as u32];
         }
-        Some(runs)
+    }
+
+    #[inline(always)]
+    fn dense_runs_near(&self, p: Vec2) -> Runs {
+        let mut runs = Runs::default();
+        self.dense_runs_near_into(p, &mut runs);
+        runs
     }
 
     /// The columns and rows of the 3×3 cells around `p`'s (fewer at the grid's edge).
@@ -410,6 +429,15 @@ impl Grid {
     /// less the drift (at least the reach the grid was made for).
     pub fn near_reach(&self) -> f64 {
         1.0 / self.inv_cell - self.drift
+    }
+
+    /// Asks the processor to fetch where item `i` stands in the grid's order (what
+    /// [`Grid::set_pos`] reads) into its cache (a hint only: it changes no value).
+    #[inline]
+    pub fn prefetch_place(&self, i: usize) {
+        if let Some(s) = self.slot.get(i) {
+            crate::threads::prefetch(s);
+        }
     }
 
     /// Asks the processor to fetch the first items of each of `runs` into its cache (a
@@ -543,7 +571,17 @@ mod tests {
         let mut g = Grid::new(1.25, reach, drift);
         g.rebuild_as(false, n, |i| pts[i], |i| i % 9 != 4, |i| i as u32);
         let queries: Vec<Vec2> = (0..400).map(|_| Vec2::new(2.5 * unit() - 1.25, 2.5 * unit() - 1.25)).collect();
-        let runs: Vec<Option<Runs>> = queries.iter().map(|&q| g.runs_near(q)).collect();
+        // Each looked up into what held the last point's runs, as a step's pass does, and the
+        // same as looked up alone.
+        let mut held = Runs([[7, 900]; 3]);
+        let runs: Vec<Runs> = queries
+            .iter()
+            .map(|&q| {
+                g.dense_runs_near_into(q, &mut held);
+                assert_eq!(g.runs_near(q), Some(held));
+                held
+            })
+            .collect();
         // Then the items move by up to the drift, as they do in a step.
         for (i, p) in pts.iter_mut().enumerate() {
             *p = *p + Vec2::from_angle(std::f64::consts::TAU * unit()) * (drift * unit());
@@ -556,7 +594,7 @@ mod tests {
             // the near reach among them.
             let (mut around, mut from_runs) = (vec![], vec![]);
             g.for_each_near(q, |i, p| around.push((i, p)));
-            g.visit_runs(&runs[k].expect("dense"), |i, p| from_runs.push((i, p)));
+            g.visit_runs(&runs[k], |i, p| from_runs.push((i, p)));
             assert_eq!(from_runs, around, "query {k}");
             for (i, p) in pts.iter().enumerate() {
                 if i % 9 != 4 && (*p - q).norm() <= g.near_reach() {

@@ -189,9 +189,12 @@ struct Order {
     slot_of: Vec<u32>,
     sensed: Vec<Readings>,
     /// Each slot's runs of the robot grid and the prey grid that its move's sweep reads,
-    /// looked up in slot order after the grids' rebuild ([`World::look_up_runs`]); `None`
-    /// where a grid is sparse.
-    runs: Vec<Option<[Runs; 2]>>,
+    /// looked up in slot order after the grids' rebuild ([`World::look_up_runs`]), when
+    /// `runs_valid`.
+    runs: Vec<[Runs; 2]>,
+    /// Whether this step's `runs` were looked up: not when a grid is sparse, the moves
+    /// could reach beyond the 3×3 cells, or the runs are not used.
+    runs_valid: bool,
 }
 
 /// The fewest robots whose bodies are re-sorted into space order: below, they all fit in
@@ -387,8 +390,16 @@ impl World {
     pub fn set_runs_looked_up(&mut self, on: bool) {
         self.runs = on;
         if let Some(o) = &mut self.order {
-            o.runs.fill(None);
+            o.runs_valid = false;
         }
+    }
+
+    /// Whether the last step's moves read grid runs looked up in space order
+    /// ([`World::set_runs_looked_up`], docs/model.md §7.19): from the first re-sort, unless
+    /// turned off, a grid was sparse, or a move could reach beyond the 3×3 cells around
+    /// its body. The moves are the same either way; this says which way they went.
+    pub fn moves_read_looked_up_runs(&self) -> bool {
+        self.order.as_ref().is_some_and(|o| o.runs_valid)
     }
 
     /// From now on, adds up the wall time each part of a step takes ([`PhaseTimes`]): a
@@ -565,21 +576,27 @@ impl World {
         // A robot told to stop (tracks and gripper off) does nothing in the step (its bumpers
         // are found after the moves), so its body is not read at all.
         let idle = |c: &Command| *c == Command::STOP;
+        // How many moves ahead a body, and then its grid items, are asked for: far enough
+        // for memory to answer, near enough that the requests in flight do not wait on one
+        // another (6 and 3 measured a little faster than 8 and 4, and 16 slower).
+        const BODY_AHEAD: usize = 6;
+        const ITEMS_AHEAD: usize = 3;
         for (id, c) in commands.iter().enumerate() {
             // The robots move in index order; once re-sorted, their bodies lie scattered in
             // memory: ask for the bodies a few moves ahead while this one moves.
             if let Some(o) = &self.order
-                && let Some(ahead) = commands.get(id + 8)
+                && let Some(ahead) = commands.get(id + BODY_AHEAD)
                 && !idle(ahead)
             {
-                self.prefetch(o.slot_of[id + 8] as usize);
+                self.prefetch(o.slot_of[id + BODY_AHEAD] as usize);
             }
             // And, nearer, the grid items its runs (asked for then) will read.
             if let Some(o) = &self.order
-                && let Some(ahead) = commands.get(id + 4)
+                && let Some(ahead) = commands.get(id + ITEMS_AHEAD)
                 && !idle(ahead)
-                && let Some([robots, prey]) = &o.runs[o.slot_of[id + 4] as usize]
+                && o.runs_valid
             {
+                let [robots, prey] = &o.runs[o.slot_of[id + ITEMS_AHEAD] as usize];
                 self.robot_grid.prefetch_runs(robots);
                 self.prey_grid.prefetch_runs(prey);
             }
@@ -629,7 +646,10 @@ impl World {
         crate::threads::prefetch(&self.robots[slot]);
         crate::threads::prefetch(&self.pos[slot]);
         crate::threads::prefetch(&self.dir[slot]);
-        if let Some(o) = &self.order {
+        self.robot_grid.prefetch_place(slot);
+        if let Some(o) = &self.order
+            && o.runs_valid
+        {
             crate::threads::prefetch(&o.runs[slot]);
         }
     }
@@ -642,9 +662,6 @@ impl World {
     /// move a body can make can meet: a move's sweep reads the items its own query would
     /// and some more, out of its reach, which stop nothing.
     fn look_up_runs(&mut self) {
-        if !self.runs {
-            return;
-        }
         let Some(o) = self.order.as_mut() else { return };
         let (r, pr) = (self.p.body.radius, self.p.prey.radius);
         let longest = self.speed_caps.0 * DT * (1.0 + 1e-9) + 1e-9;
@@ -653,11 +670,19 @@ impl World {
         // cells as large as the front sensor's reach; were a move to reach farther (bodies
         // many times as fast as the robots), it queries the grids itself.
         let near = r + r + longest <= robot_grid.near_reach() && pr + r + longest <= prey_grid.near_reach();
+        // Runs are looked up in dense grids only (a sparse grid's query reads each cell's
+        // bounds, not each row's).
+        o.runs_valid = self.runs && near && robot_grid.is_dense() && prey_grid.is_dense();
+        if !o.runs_valid {
+            return;
+        }
         // Every slot's, a robot told to stop included: skipping those reads the commands
-        // scattered over memory, which measured slower than looking their runs up.
-        self.threads.for_each(&mut o.runs, |slot, runs| {
+        // scattered over memory, which measured slower than looking their runs up. Each is
+        // written where it is kept (a copy of them in between cost more than the look-up).
+        self.threads.for_each(&mut o.runs, |slot, [robots, prey]| {
             let p = pos[slot];
-            *runs = if near { robot_grid.runs_near(p).zip(prey_grid.runs_near(p)).map(|(a, b)| [a, b]) } else { None };
+            robot_grid.dense_runs_near_into(p, robots);
+            prey_grid.dense_runs_near_into(p, prey);
         });
     }
 
@@ -675,7 +700,8 @@ impl World {
             index_of: (0..n as u32).collect(),
             slot_of: vec![0; n],
             sensed: vec![Readings::default(); n],
-            runs: vec![None; n],
+            runs: vec![Default::default(); n],
+            runs_valid: false,
         });
         let (robots, pos, dir, index_of) = (&mut self.robots, &mut self.pos, &mut self.dir, &mut order.index_of);
         self.robot_grid.renumber_in_order(|a, b| {
@@ -1011,8 +1037,8 @@ impl World {
         let d = self.dir[i] * (v * DT);
         let len = d.norm();
         if len > 0.0 {
-            let runs = self.order.as_ref().and_then(|o| o.runs[i]);
-            let mut t = self.sweep_through(p, d, r, i, own, runs.as_ref());
+            let runs = self.order.as_ref().filter(|o| o.runs_valid).map(|o| &o.runs[i]);
+            let mut t = self.sweep_through(p, d, r, i, own, runs);
             if let Some(k) = held {
                 t = t.min(self.sweep(self.prey[k].pos, d, pr, i, k));
             }

@@ -683,6 +683,9 @@ fn moves_read_through_runs_looked_up_in_space_order_are_the_moves_through_the_gr
         }
         a.step_and_sense(&cmds, &mut ra);
         b.step_and_sense(&cmds, &mut rb);
+        // From the first re-sort (the first step), every step's moves read the runs in the
+        // one world and never in the other.
+        assert!(a.moves_read_looked_up_runs() && !b.moves_read_looked_up_runs(), "step {step}");
         assert_eq!(ra, rb, "readings at step {step}");
         for i in 0..n {
             assert_eq!(a.robot(i), b.robot(i), "robot {i} at step {step}");
@@ -693,6 +696,25 @@ fn moves_read_through_runs_looked_up_in_space_order_are_the_moves_through_the_gr
     }
     // Moves were stopped by bodies and prey, and prey were carried about.
     assert!(stopped > 100_000 && held > 200, "{stopped} bumpers pressed, {held} robot-steps holding");
+    // The moves query the grids themselves where the runs would not hold what they can
+    // meet: with one body fast enough to reach beyond the 3×3 cells, and with the robots'
+    // grid sparse (the same crowd in an arena of 30 m, with ten times as many prey spread
+    // over it, whose grid stays dense).
+    let mut fast = bodies.clone();
+    fast[7].0.speed = 40.0;
+    let mut wide = p.clone();
+    wide.arena.radius = 30.0;
+    let spread = PreySchedule {
+        arrivals: (0..3000)
+            .map(|k| PreyArrival { second: 0, pos: Vec2::from_angle(k as f64 * 2.4) * (4.0 + 0.008 * k as f64) })
+            .collect(),
+    };
+    for (p, bodies, schedule) in [(p, fast, schedule()), (wide, bodies, spread)] {
+        let mut w = World::new(p, &bodies, schedule, 5);
+        w.set_resort_every(1);
+        w.step_and_sense(&vec![Command::FORWARD; n], &mut ra);
+        assert!(!w.moves_read_looked_up_runs());
+    }
 }
 
 #[test]
