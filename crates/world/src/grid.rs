@@ -387,7 +387,11 @@ impl Grid {
     /// rebuild. They hold until the next rebuild.
     #[inline]
     pub fn runs_near(&self, p: Vec2) -> Option<Runs> {
-        self.is_dense().then(|| self.dense_runs_near(p))
+        self.is_dense().then(|| {
+            let mut runs = Runs::default();
+            self.dense_runs_near_into(p, &mut runs);
+            runs
+        })
     }
 
     /// Whether the last rebuild was dense (every cell's bounds set), so that
@@ -409,13 +413,6 @@ impl Grid {
             let row = y * self.side;
             *run = [self.bound(row + x0) as u32, self.bound(row + x1 + 1) as u32];
         }
-    }
-
-    #[inline(always)]
-    fn dense_runs_near(&self, p: Vec2) -> Runs {
-        let mut runs = Runs::default();
-        self.dense_runs_near_into(p, &mut runs);
-        runs
     }
 
     /// The columns and rows of the 3×3 cells around `p`'s (fewer at the grid's edge).
@@ -469,7 +466,7 @@ impl Grid {
     fn visit(&self, [x0, x1]: [usize; 2], [y0, y1]: [usize; 2], mut f: impl FnMut(usize, Vec2)) {
         for y in y0..=y1 {
             let row = y * self.side;
-            if self.touched.is_none() {
+            if self.is_dense() {
                 // Dense: the row's cells' runs are one stretch of items.
                 let (a, b) = (self.bound(row + x0), self.bound(row + x1 + 1));
                 for it in &self.items[a..b] {

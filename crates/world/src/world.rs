@@ -389,9 +389,6 @@ impl World {
     /// the same moves either way, as the tests check by stepping a world each way.
     pub fn set_runs_looked_up(&mut self, on: bool) {
         self.runs = on;
-        if let Some(o) = &mut self.order {
-            o.runs_valid = false;
-        }
     }
 
     /// Whether the last step's moves read grid runs looked up in space order
@@ -399,7 +396,13 @@ impl World {
     /// turned off, a grid was sparse, or a move could reach beyond the 3×3 cells around
     /// its body. The moves are the same either way; this says which way they went.
     pub fn moves_read_looked_up_runs(&self) -> bool {
-        self.order.as_ref().is_some_and(|o| o.runs_valid)
+        self.looked_up_runs().is_some()
+    }
+
+    /// Every slot's runs looked up for this step's moves, if they were.
+    #[inline]
+    fn looked_up_runs(&self) -> Option<&[[Runs; 2]]> {
+        self.order.as_ref().filter(|o| o.runs_valid).map(|o| &o.runs[..])
     }
 
     /// From now on, adds up the wall time each part of a step takes ([`PhaseTimes`]): a
@@ -594,9 +597,9 @@ impl World {
             if let Some(o) = &self.order
                 && let Some(ahead) = commands.get(id + ITEMS_AHEAD)
                 && !idle(ahead)
-                && o.runs_valid
+                && let Some(runs) = self.looked_up_runs()
             {
-                let [robots, prey] = &o.runs[o.slot_of[id + ITEMS_AHEAD] as usize];
+                let [robots, prey] = &runs[o.slot_of[id + ITEMS_AHEAD] as usize];
                 self.robot_grid.prefetch_runs(robots);
                 self.prey_grid.prefetch_runs(prey);
             }
@@ -647,10 +650,8 @@ impl World {
         crate::threads::prefetch(&self.pos[slot]);
         crate::threads::prefetch(&self.dir[slot]);
         self.robot_grid.prefetch_place(slot);
-        if let Some(o) = &self.order
-            && o.runs_valid
-        {
-            crate::threads::prefetch(&o.runs[slot]);
+        if let Some(runs) = self.looked_up_runs() {
+            crate::threads::prefetch(&runs[slot]);
         }
     }
 
@@ -1037,7 +1038,7 @@ impl World {
         let d = self.dir[i] * (v * DT);
         let len = d.norm();
         if len > 0.0 {
-            let runs = self.order.as_ref().filter(|o| o.runs_valid).map(|o| &o.runs[i]);
+            let runs = self.looked_up_runs().map(|runs| &runs[i]);
             let mut t = self.sweep_through(p, d, r, i, own, runs);
             if let Some(k) = held {
                 t = t.min(self.sweep(self.prey[k].pos, d, pr, i, k));
