@@ -238,6 +238,25 @@ fn reproduce_writes_the_report_and_analyse_reads_run_directories() {
 }
 
 #[test]
+#[cfg(target_os = "linux")]
+fn memory_per_robot_is_measured_in_a_process_of_its_own() {
+    // As bench measures it: a process that runs nothing else, so no memory another run
+    // freed hides part of this one's. The set-up alone (traits, calibration, bodies, minds
+    // and their logs, the grids) takes about 600 bytes a robot, and the run's events and
+    // results hundreds more; the process's own start-up is not counted.
+    for threads in ["1", "2"] {
+        let args = ["bench-footprint", "--robots", "10000", "--seconds", "5", "--threads", threads];
+        let o = preyswarm(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let f: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+        let b = f["bytes_per_robot"].as_f64().expect("Linux reports the resident set");
+        assert!(b > 500.0 && b < 1e5, "{threads} threads: {b} bytes per robot");
+        let (setup, end) = (f["setup_s"].as_f64().unwrap(), f["teardown_s"].as_f64().unwrap());
+        assert!(setup > 0.0 && end > 0.0, "{f}");
+    }
+}
+
+#[test]
 fn bench_takes_robot_counts_either_way_and_refuses_nonsense_without_a_panic() {
     for args in [["--robots", "0", "--seconds", "1"], ["--robots", "8", "--seconds", "NaN"]] {
         let o = preyswarm(&[&["bench", "--min-wall", "0.001"], &args[..]].concat());

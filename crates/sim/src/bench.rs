@@ -643,19 +643,4 @@ mod tests {
             assert!(crowd_spread < 0.5 * crowd_nest, "{n}: {crowd_spread} against {crowd_nest}");
         }
     }
-
-    #[test]
-    fn memory_per_robot_is_measured_where_the_system_says() {
-        let mut c = crate::Loaded::preset("thesis-efficiency", &["run.duration=5".into()]).unwrap().config.into_inner();
-        c = at_thesis_density(&c, 2000);
-        let c = Checked::new(c, "test").unwrap();
-        if cfg!(target_os = "linux") {
-            for threads in [1, 2] {
-                let f = footprint(&c, threads).unwrap();
-                let b = f.bytes_per_robot.expect("Linux reports the resident set");
-                assert!(b > 100.0 && b < 1e6, "{b} bytes per robot");
-                assert!(f.setup_s > 0.0 && f.teardown_s > 0.0, "{f:?}");
-            }
-        }
-    }
 }
