@@ -57,15 +57,17 @@ def _table(text, pyarrow):
 
 def run(preset_or_path, seed=None, set=None, pyarrow=False):
     """Runs one experiment (a preset's name or a configuration file's path) and returns
-    ``{"events", "timeseries", "robots", "summary"}``: the same numbers ``preyswarm run``
-    writes. ``robots`` is the long form, one row per robot per second (``time_s``,
-    ``robot``, ``state``, ``p_leave``), which concatenates across runs whatever their
-    teams. ``set`` is a dict of configuration keys to values (or a list of ``key=value``)."""
-    events, timeseries, robots, summary = _preyswarm.run(str(preset_or_path), seed, _sets(set))
+    ``{"events", "timeseries", "robots", "robot_summary", "summary"}``: the same numbers
+    ``preyswarm run`` writes. ``robots`` is the long form, one row per robot per second
+    (``time_s``, ``robot``, ``state``, ``p_leave``), which concatenates across runs whatever
+    their teams; ``robot_summary`` one row per robot of its figures at the end. ``set`` is a
+    dict of configuration keys to values (or a list of ``key=value``)."""
+    events, timeseries, robots, table, summary = _preyswarm.run(str(preset_or_path), seed, _sets(set))
     return {
         "events": _table(events, pyarrow),
         "timeseries": _table(timeseries, pyarrow),
         "robots": _table(robots, pyarrow),
+        "robot_summary": _table(table, pyarrow),
         "summary": json.loads(summary),
     }
 
@@ -79,7 +81,7 @@ def sweep(plan, out, resume=False, threads=None, pyarrow=False):
 
 def read(path, pyarrow=False):
     """Reads any preyswarm directory: a run's (``events``, ``timeseries``, ``robots`` from
-    ``robot_timeseries.csv``, ``summary``, ``manifest``), a sweep's (``results`` from Parquet, ``summary``, ``manifest``), or a
+    ``robot_timeseries.csv``, ``robot_summary``, ``summary``, ``manifest``), a sweep's (``results`` from Parquet, ``summary``, ``manifest``), or a
     report's (every table under ``tables/`` by name, ``manifest``)."""
     path = os.fspath(path)
     join = lambda *p: os.path.join(path, *p)  # noqa: E731
@@ -102,6 +104,8 @@ def read(path, pyarrow=False):
             out["timeseries"] = _table(open(join("timeseries.csv")).read(), pyarrow)
         if os.path.exists(join("robot_timeseries.csv")):
             out["robots"] = _table(open(join("robot_timeseries.csv")).read(), pyarrow)
+        if os.path.exists(join("robot_summary.csv")):
+            out["robot_summary"] = _table(open(join("robot_summary.csv")).read(), pyarrow)
         if os.path.exists(join("summary.json")):
             out["summary"] = json.load(open(join("summary.json")))
         out["manifest"] = manifest

@@ -19,7 +19,8 @@ fn load(preset_or_path: &str, sets: &[String]) -> PyResult<Loaded> {
 }
 
 /// Runs one experiment and returns its files' texts: (events.csv, timeseries.csv,
-/// robot_timeseries.csv, summary.json), the same bytes `preyswarm run` writes.
+/// robot_timeseries.csv, robot_summary.csv, summary.json), the same bytes `preyswarm run`
+/// writes.
 #[pyfunction]
 #[pyo3(signature = (preset_or_path, seed=None, sets=Vec::new()))]
 fn run(
@@ -27,7 +28,7 @@ fn run(
     preset_or_path: &str,
     seed: Option<u64>,
     sets: Vec<String>,
-) -> PyResult<(String, String, String, String)> {
+) -> PyResult<(String, String, String, String, String)> {
     let loaded = load(preset_or_path, &sets)?;
     let seed = seed.unwrap_or(loaded.config.run.seed);
     let result = py
@@ -36,8 +37,11 @@ fn run(
     let events = output::events_csv(&result);
     let names = result.robots.iter().map(|r| r.name.as_str());
     let (timeseries, robots) = preyswarm_sim::timeseries::timeseries_csvs(&result.timeseries, names);
+    let mut table = Vec::new();
+    output::write_robot_summary_csv(&result, &mut table).expect("writing to memory cannot fail");
+    let table = String::from_utf8(table).expect("every field is UTF-8");
     let summary = serde_json::to_string_pretty(&output::summary_json(&result)).expect("JSON serialises");
-    Ok((events, timeseries, robots, summary))
+    Ok((events, timeseries, robots, table, summary))
 }
 
 /// Runs the sweep of the plan file `plan` into `out` (resuming what is there with

@@ -26,7 +26,15 @@ def test_a_run_is_the_cli_run_of_the_same_seed(tmp_path):
     pd.testing.assert_frame_equal(r["events"], on_disk["events"])
     pd.testing.assert_frame_equal(r["timeseries"], on_disk["timeseries"])
     pd.testing.assert_frame_equal(r["robots"], on_disk["robots"])
+    pd.testing.assert_frame_equal(r["robot_summary"], on_disk["robot_summary"])
     assert r["summary"] == on_disk["summary"]
+    # A row per robot: the figures of its record in summary.json.
+    table = r["robot_summary"].set_index("robot")
+    for robot in r["summary"]["robots"]:
+        row = table.loc[robot["name"]]
+        assert row["final_p_leave"] == robot["final_p_leave"] and row["exits"] == robot["exits"]
+        assert row["front_gain"] == robot["traits"]["front_gain"] and row["n_t"] == robot["thresholds"]["n_t"]
+        assert bool(row["upload_whole"]) == robot["upload"]["whole"]
     # The long form pivots back to the wide table's P_l columns, and counts its states.
     wide = r["robots"].pivot(index="time_s", columns="robot", values="p_leave")
     for name in wide.columns:

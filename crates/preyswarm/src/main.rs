@@ -708,7 +708,9 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
                 .unwrap_or_else(|| "undefined".into())
         );
         if result.robots.len() > PRINT_ROBOTS_LIMIT {
-            out!("{} robots: each one's figures are in summary.json", result.robots.len());
+            let n = result.robots.len();
+            let json = if n <= output::SUMMARY_ROBOTS_LIMIT { " and summary.json" } else { "" };
+            out!("{n} robots: each one's figures are in robot_summary.csv{json}");
         }
         if !robot_series {
             out!(

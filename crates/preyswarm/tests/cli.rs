@@ -110,7 +110,11 @@ fn run_writes_a_complete_run_directory() {
     // Nothing half-written is left behind.
     let names: Vec<String> =
         std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-    assert_eq!(names.len(), 5, "{names:?}");
+    assert_eq!(names.len(), 6, "{names:?}");
+    // Each robot's row in the table, in pool order.
+    let table = text(&dir.join("robot_summary.csv"));
+    let robots: Vec<&str> = table.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(robots, ["Mind1", "Mind2", "Mind3", "Mind4"]);
 }
 
 #[test]
@@ -141,7 +145,7 @@ fn the_printed_configuration_runs_exactly_like_its_preset() {
     let o = preyswarm(&["run", file.to_str().unwrap(), "--seed", "9", "-q", "--out", b.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(o.stdout.is_empty(), "--quiet prints nothing");
-    for f in ["events.csv", "timeseries.csv", "summary.json"] {
+    for f in ["events.csv", "timeseries.csv", "robot_summary.csv", "summary.json"] {
         assert_eq!(text(&a.join(f)), text(&b.join(f)), "{f}");
     }
 }
@@ -559,7 +563,11 @@ fn a_large_run_on_two_threads_writes_the_colony_series_unless_asked_for_each_rob
         String::from_utf8_lossy(&o.stdout).to_string()
     };
     let said = run(&[], &d.join("colony"));
-    assert!(said.contains("10001 robots: each one's figures are in summary.json"), "{said}");
+    assert!(said.contains("10001 robots: each one's figures are in robot_summary.csv\n"), "{said}");
+    // A row for each robot in the table, and no record of each in summary.json.
+    assert_eq!(text(&d.join("colony/robot_summary.csv")).lines().count(), 1 + 10_001);
+    let summary: serde_json::Value = serde_json::from_str(&text(&d.join("colony/summary.json"))).unwrap();
+    assert!(summary.get("robots").is_none() && summary["duration_s"] == 2.0, "{summary}");
     assert!(said.contains("--robot-series") && !said.contains("Mind1 "), "{said}");
     assert_eq!(text(&d.join("colony/robot_timeseries.csv")), "time_s,robot,state,p_leave\n");
     assert!(!text(&d.join("colony/timeseries.csv")).contains("pl_Mind1"));

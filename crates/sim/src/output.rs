@@ -14,8 +14,120 @@ use std::io::Write;
 use std::path::Path;
 
 /// The files of a run directory, in the order they are written.
-pub const RUN_FILES: [&str; 5] =
-    ["events.csv", "timeseries.csv", "robot_timeseries.csv", "summary.json", "manifest.json"];
+pub const RUN_FILES: [&str; 6] =
+    ["events.csv", "timeseries.csv", "robot_timeseries.csv", "robot_summary.csv", "summary.json", "manifest.json"];
+
+/// Robots above which `summary.json` holds no `robots` array: each robot's figures are
+/// then in `robot_summary.csv` alone (a million robots' records in JSON are over a
+/// gigabyte, and take longer to write than the run to simulate).
+pub const SUMMARY_ROBOTS_LIMIT: usize = 10_000;
+
+/// The columns of `robot_summary.csv`, one row per robot.
+pub const ROBOT_SUMMARY_COLUMNS: [&str; 29] = [
+    "robot",
+    "pool_id",
+    "final_state",
+    "final_p_leave",
+    "reached_p_min_s",
+    "exits",
+    "retrievals",
+    "timeouts",
+    "duty_time_s",
+    "log_dropped",
+    "distance_m",
+    "upload_whole",
+    "upload_lost_reason",
+    "upload_packets",
+    "upload_packets_sent",
+    "upload_time_s",
+    "upload_robot_delivered",
+    "b_t",
+    "p_t",
+    "n_t",
+    "front_sd",
+    "back_sd",
+    "front_gain",
+    "front_offset",
+    "front_noise",
+    "back_gain",
+    "back_noise",
+    "speed",
+    "grip_loss",
+];
+
+/// Writes `robot_summary.csv` to `out` a row at a time: each robot's figures of
+/// `summary.json`'s `robots` (all but its upload's header, whose constants are the
+/// configuration's), flat, in [`ROBOT_SUMMARY_COLUMNS`]. Each value is the text
+/// `summary.json` gives it, and a missing one (JSON's null: a lost log's counts, an upload
+/// with the link off) is an empty field, which pandas reads as NaN and R as NA.
+pub fn write_robot_summary_csv(result: &RunResult, out: &mut dyn Write) -> std::io::Result<()> {
+    let mut w = crate::timeseries::csv_writer(out);
+    w.write_record(ROBOT_SUMMARY_COLUMNS)?;
+    for r in &result.robots {
+        let u = r.upload.as_ref();
+        let (t, k) = (&r.traits, &r.thresholds);
+        let count = |v: Option<u32>| v.map_or(Field::Empty, Field::Int);
+        let fields: [Field; ROBOT_SUMMARY_COLUMNS.len()] = [
+            Field::Text(&r.name),
+            Field::Int(r.pool_id),
+            Field::Text(r.final_state),
+            Field::Float(r.final_p_leave),
+            r.reached_p_min_s.map_or(Field::Empty, Field::Float),
+            count(r.exits),
+            count(r.retrievals),
+            count(r.timeouts),
+            r.duty_time_s.map_or(Field::Empty, Field::Float),
+            Field::Int(r.log_dropped),
+            Field::Float(r.distance_m),
+            u.map_or(Field::Empty, |u| Field::Bool(u.whole)),
+            u.and_then(|u| u.lost_reason.as_deref()).map_or(Field::Empty, Field::Text),
+            count(u.map(|u| u.packets)),
+            count(u.map(|u| u.packets_sent)),
+            u.map_or(Field::Empty, |u| Field::Float(u.time_s)),
+            u.map_or(Field::Empty, |u| Field::Bool(u.robot_delivered)),
+            Field::Int(k.b_t.into()),
+            Field::Int(k.p_t.into()),
+            Field::Int(k.n_t.into()),
+            Field::Float(k.front_sd),
+            Field::Float(k.back_sd),
+            Field::Float(t.front_gain),
+            Field::Float(t.front_offset),
+            Field::Float(t.front_noise),
+            Field::Float(t.back_gain),
+            Field::Float(t.back_noise),
+            Field::Float(t.speed),
+            Field::Float(t.grip_loss),
+        ];
+        for f in fields {
+            f.write(&mut w)?;
+        }
+        w.write_record(None::<&[u8]>)?;
+    }
+    w.flush()
+}
+
+/// One field of a CSV table that repeats `summary.json`'s figures, written as serde_json
+/// writes the value: integers and booleans plainly, a float as the shortest text that
+/// reads back as it (JSON's null for one not finite, as for a missing value: empty).
+enum Field<'a> {
+    Text(&'a str),
+    Int(u32),
+    Float(f64),
+    Bool(bool),
+    Empty,
+}
+
+impl Field<'_> {
+    fn write<W: Write>(self, w: &mut csv::Writer<W>) -> csv::Result<()> {
+        match self {
+            Field::Text(s) => w.write_field(s),
+            Field::Int(v) => w.write_field(itoa::Buffer::new().format(v)),
+            Field::Float(v) if v.is_finite() => w.write_field(zmij::Buffer::new().format_finite(v)),
+            Field::Bool(b) => w.write_field(if b { "true" } else { "false" }),
+            Field::Float(_) | Field::Empty => w.write_field(""),
+        }
+    }
+}
 
 /// `events.csv`: one row per logged event.
 pub fn events_csv(result: &RunResult) -> String {
@@ -41,10 +153,13 @@ pub(crate) fn event_time(cycle: u32) -> String {
     format!("{}.{}", cycle / CYCLES_PER_S, cycle % CYCLES_PER_S)
 }
 
-/// `summary.json`: totals and per-robot results.
+/// `summary.json`: totals and per-robot results (those up to [`SUMMARY_ROBOTS_LIMIT`]
+/// robots; a larger colony's are in `robot_summary.csv` alone).
 pub fn summary_json(result: &RunResult) -> serde_json::Value {
     let mut summary = totals_json(result);
-    summary["robots"] = json!(result.robots);
+    if result.robots.len() <= SUMMARY_ROBOTS_LIMIT {
+        summary["robots"] = json!(result.robots);
+    }
     summary
 }
 
@@ -108,6 +223,10 @@ pub fn write_summary_json(result: &RunResult, out: &mut dyn Write) -> std::io::R
         }
     }
     let serde_json::Value::Object(totals) = totals_json(result) else { unreachable!("json! made an object") };
+    if result.robots.len() > SUMMARY_ROBOTS_LIMIT {
+        serde_json::to_writer_pretty(&mut *out, &totals)?;
+        return out.write_all(b"\n");
+    }
     serde_json::to_writer_pretty(&mut *out, &Summary(totals, &result.robots))?;
     out.write_all(b"\n")
 }
@@ -164,16 +283,17 @@ pub fn write_run(dir: &Path, existing: Existing<'_>, loaded: &Loaded, result: &R
     finish_run(staging, loaded, result)
 }
 
-/// Writes the rest of a run directory whose time series are in place: `events.csv` and
-/// `summary.json` streamed from the result, `trajectory.bin` when the run was recorded,
+/// Writes the rest of a run directory whose time series are in place: `events.csv`,
+/// `robot_summary.csv` and `summary.json` streamed from the result, `trajectory.bin` when the run was recorded,
 /// `manifest.json` last; then swaps it into place.
 fn finish_run(staging: crate::outdir::Staging, loaded: &Loaded, result: &RunResult) -> Result<(), OutDirError> {
     staging.stream(RUN_FILES[0], &mut |w| write_events_csv(result, w))?;
-    staging.stream(RUN_FILES[3], &mut |w| write_summary_json(result, w))?;
+    staging.stream(RUN_FILES[3], &mut |w| write_robot_summary_csv(result, w))?;
+    staging.stream(RUN_FILES[4], &mut |w| write_summary_json(result, w))?;
     if let Some(t) = &result.trajectory {
         staging.write([("trajectory.bin", t.as_slice())])?;
     }
-    staging.write([(RUN_FILES[4], pretty(&manifest_json(loaded, result.seed)).as_slice())])?;
+    staging.write([(RUN_FILES[5], pretty(&manifest_json(loaded, result.seed)).as_slice())])?;
     staging.commit()
 }
 
@@ -277,4 +397,41 @@ pub fn run_into(
 pub fn same_run(loaded: &Loaded, seed: u64) -> impl Fn(&serde_json::Value) -> bool {
     let hash = config_hash(loaded);
     move |m| m["config_hash"].as_str() == Some(hash.as_str()) && m["seed"].as_u64() == Some(seed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_table_field_is_the_text_serde_json_gives_the_value() {
+        let json = |v: serde_json::Value| serde_json::to_string(&v).unwrap();
+        // The field's text in a row, as it is written among others.
+        let text = |f: Field| {
+            let mut w = crate::timeseries::csv_writer(Vec::new());
+            f.write(&mut w).unwrap();
+            w.write_record(["next"]).unwrap();
+            let row = String::from_utf8(w.into_inner().unwrap()).unwrap();
+            row.strip_suffix(",next\n").unwrap().to_string()
+        };
+        // Floats whose shortest text is not what `{}` prints, and others.
+        for v in [8.0, 0.0, -0.0, 1e-7, 1.5e300, 0.1 + 0.2, -0.8344573079463373, 3.48, f64::MIN_POSITIVE] {
+            assert_eq!(text(Field::Float(v)), json(v.into()), "{v:?}");
+            assert_eq!(text(Field::Float(v)).parse::<f64>().unwrap().to_bits(), v.to_bits(), "{v:?}");
+        }
+        // JSON has no NaN or infinity: null, an empty field.
+        for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert_eq!((json(v.into()).as_str(), text(Field::Float(v)).as_str()), ("null", ""));
+        }
+        for v in [0u32, 7, u32::MAX] {
+            assert_eq!(text(Field::Int(v)), json(v.into()));
+        }
+        assert_eq!((text(Field::Bool(true)), text(Field::Bool(false))), (json(true.into()), json(false.into())));
+        // Text a CSV reader gets back whole, commas and quotes included.
+        let reason = "upload incomplete after 3 packets (before the record count), \"lost\"";
+        let row = text(Field::Text(reason));
+        let mut r = csv::ReaderBuilder::new().has_headers(false).from_reader(row.as_bytes());
+        assert_eq!(&r.records().next().unwrap().unwrap()[0], reason);
+        assert_eq!(text(Field::Empty), "");
+    }
 }

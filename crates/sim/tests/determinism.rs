@@ -104,12 +104,20 @@ fn one_run_on_one_two_or_three_threads_writes_the_same_bytes() {
     let names: Vec<&str> = one.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(
         names,
-        ["events.csv", "manifest.json", "robot_timeseries.csv", "summary.json", "timeseries.csv", "trajectory.bin"]
+        [
+            "events.csv",
+            "manifest.json",
+            "robot_summary.csv",
+            "robot_timeseries.csv",
+            "summary.json",
+            "timeseries.csv",
+            "trajectory.bin"
+        ]
     );
     // The run did something worth comparing: exits of many robots, contacts, prey.
     let events = String::from_utf8(one[0].1.clone()).unwrap();
     assert!(events.lines().filter(|l| l.contains(",exit")).count() > 100, "{}", &events[..200]);
-    let summary: serde_json::Value = serde_json::from_slice(&one[3].1).unwrap();
+    let summary: serde_json::Value = serde_json::from_slice(&one[4].1).unwrap();
     assert!(summary["blocked_s"].as_f64().unwrap() > 0.0, "{}", summary["blocked_s"]);
     for threads in [2, 3] {
         let other = crowd_files(&loaded, options(threads), &tmp(&format!("crowd-{threads}")));

@@ -318,14 +318,20 @@ fn a_lost_log_is_named_and_left_out_of_the_analysis() {
     assert!((arrived - r.duty_time_s).abs() < 1e-6);
 }
 
-#[test]
-fn summary_and_events_written_a_record_at_a_time_are_the_files_built_whole() {
-    // Lost logs (no counts, an upload's lost reason), a log that overflowed, and whole ones.
+/// A run with lost logs (no counts, an upload's lost reason), a log that overflowed, and
+/// whole ones: every kind of robot record.
+fn lossy_run() -> preyswarm_sim::RunResult {
     let sets: Vec<String> =
         ["uplink.loss=0.1", "uplink.tries=2", "controller.log_capacity=10"].into_iter().map(String::from).collect();
     let l = Loaded::preset("thesis-efficiency", &sets).unwrap();
     let r = run(&l.config, 5, RunOptions::default()).unwrap();
     assert!(!r.logs_lost().is_empty() && r.robots.iter().any(|x| x.log_dropped > 0));
+    r
+}
+
+#[test]
+fn summary_and_events_written_a_record_at_a_time_are_the_files_built_whole() {
+    let r = lossy_run();
     let mut streamed = Vec::new();
     output::write_summary_json(&r, &mut streamed).unwrap();
     let whole = serde_json::to_string_pretty(&output::summary_json(&r)).unwrap() + "\n";
@@ -339,6 +345,55 @@ fn summary_and_events_written_a_record_at_a_time_are_the_files_built_whole() {
     }
     assert!(rows.lines().count() > 5);
     assert_eq!(String::from_utf8(streamed).unwrap(), rows);
+}
+
+#[test]
+fn the_robot_summary_table_holds_each_robot_s_figures_of_summary_json() {
+    let r = lossy_run();
+    let mut bytes = Vec::new();
+    output::write_robot_summary_csv(&r, &mut bytes).unwrap();
+    let mut table = csv::Reader::from_reader(bytes.as_slice());
+    let columns: Vec<String> = table.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(columns, output::ROBOT_SUMMARY_COLUMNS);
+    let summary = output::summary_json(&r);
+    let robots = summary["robots"].as_array().unwrap();
+    let rows: Vec<csv::StringRecord> = table.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), robots.len());
+    // Where each column's value sits in the robot's record of summary.json.
+    let pointer = |c: &str| match c {
+        "robot" => "/name".to_string(),
+        "b_t" | "p_t" | "n_t" | "front_sd" | "back_sd" => format!("/thresholds/{c}"),
+        "front_gain" | "front_offset" | "front_noise" | "back_gain" | "back_noise" | "speed" | "grip_loss" => {
+            format!("/traits/{c}")
+        }
+        _ => match c.strip_prefix("upload_") {
+            Some(k) => format!("/upload/{k}"),
+            None => format!("/{c}"),
+        },
+    };
+    let mut empty = 0;
+    for (row, robot) in rows.iter().zip(robots) {
+        for (c, field) in columns.iter().zip(row) {
+            // Absent from the JSON when 0 (log_dropped), or null: an empty field.
+            let v = robot.pointer(&pointer(c)).cloned().unwrap_or(if c == "log_dropped" {
+                serde_json::json!(0)
+            } else {
+                serde_json::Value::Null
+            });
+            match &v {
+                serde_json::Value::Null => {
+                    assert_eq!(field, "", "{c}");
+                    empty += 1;
+                }
+                serde_json::Value::String(s) => assert_eq!(field, s, "{c}"),
+                serde_json::Value::Bool(b) => assert_eq!(field, b.to_string(), "{c}"),
+                // The same number, in the same text.
+                serde_json::Value::Number(n) => assert_eq!(field, n.to_string(), "{c}"),
+                other => panic!("{c}: {other}"),
+            }
+        }
+    }
+    assert!(empty > 0, "a lost log's counts are empty fields");
 }
 
 #[test]
