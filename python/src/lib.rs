@@ -37,9 +37,7 @@ fn run(
     let events = output::events_csv(&result);
     let names = result.robots.iter().map(|r| r.name.as_str());
     let (timeseries, robots) = preyswarm_sim::timeseries::timeseries_csvs(&result.timeseries, names);
-    let mut table = Vec::new();
-    output::write_robot_summary_csv(&result, &mut table).expect("writing to memory cannot fail");
-    let table = String::from_utf8(table).expect("every field is UTF-8");
+    let table = output::robot_summary_csv(&result);
     let summary = serde_json::to_string_pretty(&output::summary_json(&result)).expect("JSON serialises");
     Ok((events, timeseries, robots, table, summary))
 }

@@ -708,9 +708,8 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
                 .unwrap_or_else(|| "undefined".into())
         );
         if result.robots.len() > PRINT_ROBOTS_LIMIT {
-            let n = result.robots.len();
-            let json = if n <= output::SUMMARY_ROBOTS_LIMIT { " and summary.json" } else { "" };
-            out!("{n} robots: each one's figures are in robot_summary.csv{json}");
+            let json = if output::summary_holds_robots(&result) { " and summary.json" } else { "" };
+            out!("{} robots: each one's figures are in robot_summary.csv{json}", result.robots.len());
         }
         if !robot_series {
             out!(

@@ -22,6 +22,11 @@ pub const RUN_FILES: [&str; 6] =
 /// gigabyte, and take longer to write than the run to simulate).
 pub const SUMMARY_ROBOTS_LIMIT: usize = 10_000;
 
+/// Whether `summary.json` holds each robot's record: up to [`SUMMARY_ROBOTS_LIMIT`] robots.
+pub fn summary_holds_robots(result: &RunResult) -> bool {
+    result.robots.len() <= SUMMARY_ROBOTS_LIMIT
+}
+
 /// The columns of `robot_summary.csv`, one row per robot.
 pub const ROBOT_SUMMARY_COLUMNS: [&str; 29] = [
     "robot",
@@ -54,6 +59,18 @@ pub const ROBOT_SUMMARY_COLUMNS: [&str; 29] = [
     "speed",
     "grip_loss",
 ];
+
+/// `robot_summary.csv` ([`write_robot_summary_csv`]) as text.
+pub fn robot_summary_csv(result: &RunResult) -> String {
+    text_of(|w| write_robot_summary_csv(result, w))
+}
+
+/// What `write` writes, as text: writing to memory cannot fail, and every field is UTF-8.
+fn text_of(write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> String {
+    let mut bytes = Vec::new();
+    write(&mut bytes).expect("writing to memory cannot fail");
+    String::from_utf8(bytes).expect("every field is UTF-8")
+}
 
 /// Writes `robot_summary.csv` to `out` a row at a time: each robot's figures of
 /// `summary.json`'s `robots` (all but its upload's header, whose constants are the
@@ -131,9 +148,7 @@ impl Field<'_> {
 
 /// `events.csv`: one row per logged event.
 pub fn events_csv(result: &RunResult) -> String {
-    let mut bytes = Vec::new();
-    write_events_csv(result, &mut bytes).expect("writing to memory cannot fail");
-    String::from_utf8(bytes).expect("every field is UTF-8")
+    text_of(|w| write_events_csv(result, w))
 }
 
 /// Writes `events.csv` ([`events_csv`]) to `out` row by row, so that a large colony's
@@ -157,7 +172,7 @@ pub(crate) fn event_time(cycle: u32) -> String {
 /// robots; a larger colony's are in `robot_summary.csv` alone).
 pub fn summary_json(result: &RunResult) -> serde_json::Value {
     let mut summary = totals_json(result);
-    if result.robots.len() <= SUMMARY_ROBOTS_LIMIT {
+    if summary_holds_robots(result) {
         summary["robots"] = json!(result.robots);
     }
     summary
@@ -186,8 +201,9 @@ fn totals_json(result: &RunResult) -> serde_json::Value {
 /// Writes `summary.json` (the bytes [`summary_json`] pretty-printed gives) to `out`, one
 /// robot's record at a time: a million robots' records are never one JSON tree in memory.
 pub fn write_summary_json(result: &RunResult, out: &mut dyn Write) -> std::io::Result<()> {
-    /// The totals with `robots` among them, in the key order of a JSON object (sorted).
-    struct Summary<'a>(serde_json::Map<String, serde_json::Value>, &'a [crate::run::RobotRecord]);
+    /// The totals with `robots` among them if given, in the key order of a JSON object
+    /// (sorted).
+    struct Summary<'a>(serde_json::Map<String, serde_json::Value>, Option<&'a [crate::run::RobotRecord]>);
     /// A robot's record, made a JSON value as it is written (so that its keys sort as they
     /// do in [`summary_json`]).
     struct Robot<'a>(&'a crate::run::RobotRecord);
@@ -206,8 +222,8 @@ pub fn write_summary_json(result: &RunResult, out: &mut dyn Write) -> std::io::R
     impl serde::Serialize for Summary<'_> {
         fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
             use serde::ser::SerializeMap as _;
-            let mut map = s.serialize_map(Some(self.0.len() + 1))?;
-            let mut robots = Some(Robots(self.1));
+            let mut map = s.serialize_map(Some(self.0.len() + usize::from(self.1.is_some())))?;
+            let mut robots = self.1.map(Robots);
             for (k, v) in &self.0 {
                 if k.as_str() > "robots"
                     && let Some(r) = robots.take()
@@ -223,11 +239,8 @@ pub fn write_summary_json(result: &RunResult, out: &mut dyn Write) -> std::io::R
         }
     }
     let serde_json::Value::Object(totals) = totals_json(result) else { unreachable!("json! made an object") };
-    if result.robots.len() > SUMMARY_ROBOTS_LIMIT {
-        serde_json::to_writer_pretty(&mut *out, &totals)?;
-        return out.write_all(b"\n");
-    }
-    serde_json::to_writer_pretty(&mut *out, &Summary(totals, &result.robots))?;
+    let robots = summary_holds_robots(result).then_some(&result.robots[..]);
+    serde_json::to_writer_pretty(&mut *out, &Summary(totals, robots))?;
     out.write_all(b"\n")
 }
 
@@ -284,8 +297,8 @@ pub fn write_run(dir: &Path, existing: Existing<'_>, loaded: &Loaded, result: &R
 }
 
 /// Writes the rest of a run directory whose time series are in place: `events.csv`,
-/// `robot_summary.csv` and `summary.json` streamed from the result, `trajectory.bin` when the run was recorded,
-/// `manifest.json` last; then swaps it into place.
+/// `robot_summary.csv` and `summary.json` streamed from the result, `trajectory.bin` when
+/// the run was recorded, `manifest.json` last; then swaps it into place.
 fn finish_run(staging: crate::outdir::Staging, loaded: &Loaded, result: &RunResult) -> Result<(), OutDirError> {
     staging.stream(RUN_FILES[0], &mut |w| write_events_csv(result, w))?;
     staging.stream(RUN_FILES[3], &mut |w| write_robot_summary_csv(result, w))?;
