@@ -734,7 +734,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         if !lost.is_empty() {
             out!("the outputs lack the logs of {}", lost.join(", "));
         }
-        out!("outputs in {}/ ({})", out.display(), output::RUN_FILES.join(", "));
+        out!("outputs in {}/ ({})", out.display(), output::run_files(result.trajectory.is_some()).join(", "));
     }
     for r in result.robots.iter().filter(|r| r.log_dropped > 0) {
         eprintln!(

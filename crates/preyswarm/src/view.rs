@@ -542,8 +542,8 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     let Some(manifest) = read_regular(dir, "manifest.json", 1 << 24)? else {
         anyhow::bail!("{}: not a complete run directory (no manifest.json)", dir.display());
     };
-    let tpath = dir.join("trajectory.bin");
-    let trajectory = read_regular(dir, "trajectory.bin", MAX_REPLAY_FILE)?
+    let tpath = dir.join(preyswarm_sim::output::TRAJECTORY_FILE);
+    let trajectory = read_regular(dir, preyswarm_sim::output::TRAJECTORY_FILE, MAX_REPLAY_FILE)?
         .with_context(|| format!("{}: no recording here (make one with `preyswarm run --record`)", tpath.display()))?;
     let recording =
         preyswarm_sim::record::decode(&trajectory).map_err(|e| anyhow::anyhow!("{}: {e}", tpath.display()))?;

@@ -62,6 +62,42 @@ fn default_run_directories_are_named_by_configuration_and_replaced_only_by_the_s
     assert_eq!(listing(&d), ["mine", "runs"]);
 }
 
+/// The files `manifest.json` names in `dir`, sorted.
+fn manifest_files(dir: &Path) -> Vec<String> {
+    let manifest = json(&dir.join("manifest.json"));
+    let mut f: Vec<String> = manifest["files"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().into()).collect();
+    f.sort();
+    f
+}
+
+#[test]
+fn a_run_s_manifest_and_terminal_name_every_file_its_directory_holds() {
+    let out = tmp("named").join("rec");
+    let args = |record: bool| {
+        let mut a = vec!["run", "--preset", "thesis-efficiency", "--set", "run.duration=30", "--force"];
+        a.extend(record.then_some("--record"));
+        a.extend(["--out", out.to_str().unwrap()]);
+        a
+    };
+    // Recorded: the recording among them, before the manifest, which is written last.
+    let o = preyswarm_in(&std::env::temp_dir(), &args(true));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let held = listing(&out);
+    assert!(held.contains(&"trajectory.bin".to_string()), "{held:?}");
+    assert_eq!(manifest_files(&out), held);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let line = stdout.lines().find(|l| l.starts_with("outputs in")).unwrap_or_else(|| panic!("{stdout}"));
+    let written = json(&out.join("manifest.json"))["files"].clone();
+    let written: Vec<&str> = written.as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    assert_eq!(written.last(), Some(&"manifest.json"));
+    assert!(line.ends_with(&format!("({})", written.join(", "))), "{line} against {written:?}");
+    // Not recorded, into the same directory: no recording, and none named.
+    let o = preyswarm_in(&std::env::temp_dir(), &args(false));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!listing(&out).contains(&"trajectory.bin".to_string()));
+    assert_eq!(manifest_files(&out), listing(&out));
+}
+
 #[test]
 fn a_full_standard_output_fails_the_command_but_its_files_land() {
     let d = tmp("full");

@@ -13,9 +13,21 @@ use serde_json::json;
 use std::io::Write;
 use std::path::Path;
 
-/// The files of a run directory, in the order they are written.
+/// The files of every run directory, in the order they are written ([`TRAJECTORY_FILE`]
+/// comes before `manifest.json` in a recorded run's: [`run_files`]).
 pub const RUN_FILES: [&str; 6] =
     ["events.csv", "timeseries.csv", "robot_timeseries.csv", "robot_summary.csv", "summary.json", "manifest.json"];
+
+/// The recording a run made with `--record` adds to its directory, for `preyswarm view
+/// --replay` (its layout: [`crate::record`]).
+pub const TRAJECTORY_FILE: &str = "trajectory.bin";
+
+/// The files of a run directory, in the order they are written: [`RUN_FILES`], with
+/// [`TRAJECTORY_FILE`] before `manifest.json` if the run was `recorded`.
+pub fn run_files(recorded: bool) -> Vec<&'static str> {
+    let (manifest, data) = RUN_FILES.split_last().expect("RUN_FILES ends with manifest.json");
+    data.iter().copied().chain(recorded.then_some(TRAJECTORY_FILE)).chain([*manifest]).collect()
+}
 
 /// Robots above which `summary.json` holds no `robots` array: each robot's figures are
 /// then in `robot_summary.csv` alone (a million robots' records in JSON are over a
@@ -256,8 +268,9 @@ pub fn config_hash(loaded: &Loaded) -> String {
     format!("{:016x}", fnv1a(loaded.config.to_toml().as_bytes()))[..8].to_string()
 }
 
-/// `manifest.json`: what produced the directory.
-pub fn manifest_json(loaded: &Loaded, seed: u64) -> serde_json::Value {
+/// `manifest.json`: what produced the directory, and its files ([`run_files`], with the
+/// recording if the run was `recorded`).
+pub fn manifest_json(loaded: &Loaded, seed: u64, recorded: bool) -> serde_json::Value {
     json!({
         "provenance": crate::provenance::block(),
         "seed": seed,
@@ -265,7 +278,7 @@ pub fn manifest_json(loaded: &Loaded, seed: u64) -> serde_json::Value {
         "source": loaded.source,
         "overrides": loaded.overrides,
         "config": loaded.config,
-        "files": RUN_FILES,
+        "files": run_files(recorded),
     })
 }
 
@@ -304,9 +317,10 @@ fn finish_run(staging: crate::outdir::Staging, loaded: &Loaded, result: &RunResu
     staging.stream(RUN_FILES[3], &mut |w| write_robot_summary_csv(result, w))?;
     staging.stream(RUN_FILES[4], &mut |w| write_summary_json(result, w))?;
     if let Some(t) = &result.trajectory {
-        staging.write([("trajectory.bin", t.as_slice())])?;
+        staging.write([(TRAJECTORY_FILE, t.as_slice())])?;
     }
-    staging.write([(RUN_FILES[5], pretty(&manifest_json(loaded, result.seed)).as_slice())])?;
+    let manifest = manifest_json(loaded, result.seed, result.trajectory.is_some());
+    staging.write([(RUN_FILES[5], pretty(&manifest).as_slice())])?;
     staging.commit()
 }
 
