@@ -7,6 +7,7 @@ target/browser-test/, and reports the frame rate at 100 robots. With --readme-sc
 README's docs/viewer.png and docs/viewer-heat.png.
 """
 import base64
+import csv
 import json
 import math
 import re
@@ -379,15 +380,17 @@ def searching_in_recording(path, second):
 
 
 def large_replay_test(b):
-    """A recording of 5,000 robots plays back as a heat map, each frame read when shown."""
+    """A recording of 12,000 robots plays back as a heat map, each frame read when shown;
+    its summary.json lists no robots (above 10,000), so a robot's traits come from
+    robot_summary.csv."""
     d = tempfile.mkdtemp(prefix="preyswarm-replay-large-")
-    subprocess.run([BIN, "run", "--preset", "thesis-efficiency", "--thesis-density", "5000", "--set", "run.duration=60",
+    subprocess.run([BIN, "run", "--preset", "thesis-efficiency", "--thesis-density", "12000", "--set", "run.duration=60",
                     "--record", "-q", "--threads", "2", "--out", d], check=True)
     v = Viewer("--replay", d)
     try:
         b.get(v.url)
-        n = wait_for(lambda: ps(b, "heatRobots") == 5000 and 5000, timeout=30)
-        check("replay: a recording of 5,000 robots is drawn as a heat map of all of them", n == 5000 and ps(b, "robotsDrawn") == 0)
+        n = wait_for(lambda: ps(b, "heatRobots") == 12000 and 12000, timeout=30)
+        check("replay: a recording of 12,000 robots is drawn as a heat map of all of them", n == 12000 and ps(b, "robotsDrawn") == 0)
         b.click("#play")
         b.js("var t = document.getElementById('timeline'); t.value = 100; t.dispatchEvent(new Event('input'));")
         t = ps(b, "time")
@@ -395,10 +398,18 @@ def large_replay_test(b):
         shown = b.js("return history.find(r => r[0] === 50);")
         expect = searching_in_recording(os.path.join(d, "trajectory.bin"), 50.0)
         check("replay: scrubbing a large recording jumps there, and the chart counts its searchers",
-              abs(t - 50.0) < 1e-6 and shown[1:] == list(expect) and 0 < expect[0] < 5000, f"t {t}, {shown} against {expect}")
+              abs(t - 50.0) < 1e-6 and shown[1:] == list(expect) and 0 < expect[0] < 12000, f"t {t}, {shown} against {expect}")
         b.js("window.preyswarm.clickAt(0, 0);")
         dd = wait_for(lambda: b.js("return document.getElementById('details').textContent;") or None)
         check("replay: clicking a large recording shows the nearest robot's log so far", dd and "event log so far" in dd, (dd or "")[:60])
+        # Its traits, as robot_summary.csv gives them, once the server has looked them up.
+        name = dd.split(":")[0]
+        with open(os.path.join(d, "robot_summary.csv")) as f:
+            row = next(r for r in csv.DictReader(f) if r["robot"] == name)
+        want = f"front gain {float(row['front_gain']):.3f}, offset {float(row['front_offset']):.1f}"
+        dd = wait_for(lambda: (lambda t: t if "traits:" in t else None)(b.js("return document.getElementById('details').textContent;")))
+        check("replay: clicking a robot of a recording above 10,000 robots shows its traits from robot_summary.csv",
+              dd and want in dd, f"{(dd or '')[:160]} against {want}")
     finally:
         v.stop()
 

@@ -1,6 +1,6 @@
 //! `analyse`'s readers against arbitrary run directories: the input is cut at NUL bytes
-//! into `events.csv`, `manifest.json`, `summary.json`, `timeseries.csv` and an E0 trials
-//! file. Whatever they hold, reading gives a run or an error, never a panic; a run that
+//! into `events.csv`, `manifest.json`, `summary.json`, `timeseries.csv`, an E0 trials file
+//! and `robot_summary.csv`. Whatever they hold, reading gives a run or an error, never a panic; a run that
 //! reads is analysed (as a pair with itself) and its figures (as SVG) and tables
 //! rendered, again without a panic.
 #![no_main]
@@ -14,13 +14,14 @@ fuzz_target!(|data: &[u8]| {
     let text = String::from_utf8_lossy(data);
     let mut parts = text.split('\0').map(str::to_string);
     let events = parts.next().unwrap_or_default();
-    let texts = RunTexts { events, manifest: parts.next(), summary: parts.next(), timeseries: parts.next() };
+    let (manifest, summary, timeseries) = (parts.next(), parts.next(), parts.next());
     if let Some(trials) = parts.next()
         && let Ok(t) = parse_trials(&trials, "trials.csv")
     {
         let file = "trials.csv".to_string();
         let _ = analysis::e0::e0_of(&t, &analysis::e0::Trials::Measured { file });
     }
+    let texts = RunTexts { events, manifest, summary, timeseries, robot_summary: parts.next() };
     let Ok(run) = RunLogs::from_texts(Path::new("run"), &texts) else { return };
     assert!(run.duration_s > 0.0 && run.duration_s.is_finite());
     for r in &run.robots {

@@ -5,7 +5,8 @@
 //! holds up the simulation, and any number of pages can watch. The simulation works in
 //! slices of about 20 ms, so no request waits longer for the lock. Every asset is compiled
 //! into the binary; the only files ever read are the replay directory's `manifest.json`,
-//! `trajectory.bin`, `events.csv` and `summary.json`, under fixed names, regular files only.
+//! `trajectory.bin`, `events.csv`, `summary.json` and `robot_summary.csv`, under fixed
+//! names, regular files only.
 //!
 //! Only its own page and its own user may use it: a request whose `Host` is not the
 //! loopback address it serves is refused (DNS rebinding), and a control must be JSON, come
@@ -19,9 +20,10 @@ use preyswarm_sim::config::{Checked, Config, Loaded};
 use preyswarm_sim::record::Recording;
 use preyswarm_sim::tally::Trips;
 use preyswarm_sim::{Sim, robot_name};
-use preyswarm_study::logs::{RobotLog, parse_events};
+use preyswarm_study::logs::{RobotLog, parse_events, robot_traits};
 use preyswarm_world::Threads;
 use serde_json::{Value, json};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, RwLock};
 use std::time::{Duration, Instant};
@@ -393,6 +395,9 @@ enum Mode {
         trajectory: Arc<Vec<u8>>,
         events: Arc<String>,
         summary: Arc<String>,
+        /// Each robot's traits from `robot_summary.csv`, where `summary.json` does not list
+        /// the robots (above 10,000; empty otherwise).
+        traits: Arc<HashMap<String, preyswarm_world::Traits>>,
         name: String,
         /// ν at each frame of the recording, prey per robot-hour, from the logs.
         nu: Arc<Vec<Option<f64>>>,
@@ -459,6 +464,13 @@ fn handle(mode: &Mode, page: &str, req: &Request) -> Response {
         ("GET", "/replay/summary.json", Mode::Replay { summary, .. }) => {
             Response::new(200, "application/json", summary.as_bytes())
         }
+        ("GET", "/replay/traits", Mode::Replay { traits, .. }) => match req.query("robot") {
+            Some(name) => match traits.get(name) {
+                Some(t) => json_response(200, &json!(t)),
+                None => Response::error(404, "no such robot in robot_summary.csv"),
+            },
+            None => Response::error(400, "give the robot as ?robot=NAME"),
+        },
         ("GET" | "POST", _, _) => Response::error(404, "no such resource"),
         _ => Response::error(405, "method not allowed"),
     }
@@ -557,10 +569,19 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     let events = text(read_regular(dir, "events.csv", MAX_REPLAY_FILE)?, &epath, "time_s,robot,event\n")?;
     let logs = parse_events(&events, &epath.display().to_string())?;
     let summary = text(read_regular(dir, "summary.json", MAX_REPLAY_FILE)?, &dir.join("summary.json"), "{}")?;
+    // Above 10,000 robots summary.json lists none: their traits are robot_summary.csv's,
+    // looked up one robot at a time as the page asks.
+    let listed = serde_json::from_str::<Value>(&summary).is_ok_and(|v| v["robots"].is_array());
+    let tpath = dir.join("robot_summary.csv");
+    let traits = match read_regular(dir, "robot_summary.csv", MAX_REPLAY_FILE)? {
+        Some(b) if !listed => robot_traits(&text(Some(b), &tpath, "")?, &tpath.display().to_string())?,
+        _ => HashMap::new(),
+    };
     Ok(Mode::Replay {
         trajectory: Arc::new(trajectory),
         events: Arc::new(events),
         summary: Arc::new(summary),
+        traits: Arc::new(traits),
         name: dir.display().to_string(),
         nu: Arc::new(nu_at_frames(&recording, &logs)),
         prey: Arc::new(prey_at_frames(&recording, &manifest)),
@@ -590,9 +611,13 @@ fn prey_at_frames(recording: &Recording, manifest: &[u8]) -> Value {
 /// ν at each frame of a recording, from the logs of its robots (a robot of the logs that
 /// the recording does not name is left out), through the one tally of the run itself.
 fn nu_at_frames(recording: &Recording, logs: &[RobotLog]) -> Vec<Option<f64>> {
+    let mut by_name: HashMap<&str, Vec<&RobotLog>> = HashMap::new();
+    for log in logs {
+        by_name.entry(&log.name).or_default().push(log);
+    }
     let mut events: Vec<(u32, usize, EventKind)> = Vec::new();
     for (i, name) in recording.names.iter().enumerate() {
-        for log in logs.iter().filter(|l| &l.name == name) {
+        for log in by_name.get(name.as_str()).into_iter().flatten() {
             events.extend(log.events.iter().map(|e| (e.cycle, i, e.kind)));
         }
     }

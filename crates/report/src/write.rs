@@ -141,6 +141,11 @@ impl Report {
     }
 }
 
+/// Rows of a table not shown in full above which `index.html` does not hold them at all
+/// (under "Show all rows") but points to the CSV, as `report.md` does: a large colony's
+/// per-robot tables would make the page tens of megabytes.
+pub const SHOWN_ROWS_LIMIT: usize = 2000;
+
 fn write_report(report: &Report) -> Vec<OutFile> {
     let mut files = Vec::new();
     let mut md = format!("# {}\n\n", report.title);
@@ -196,12 +201,16 @@ fn write_report(report: &Report) -> Vec<OutFile> {
                 let _ = writeln!(html, "{}", table_html(t));
             } else {
                 let _ = writeln!(md, "({} rows: see the CSV.)\n", t.rows.len());
-                let _ = writeln!(
-                    html,
-                    "<details><summary>Show all {} rows</summary>{}</details>",
-                    t.rows.len(),
-                    table_html(t)
-                );
+                if t.rows.len() <= SHOWN_ROWS_LIMIT {
+                    let _ = writeln!(
+                        html,
+                        "<details><summary>Show all {} rows</summary>{}</details>",
+                        t.rows.len(),
+                        table_html(t)
+                    );
+                } else {
+                    let _ = writeln!(html, "<p>({} rows: see the CSV.)</p>", t.rows.len());
+                }
             }
         }
     }
@@ -217,6 +226,7 @@ fn write_report(report: &Report) -> Vec<OutFile> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Section;
 
     #[test]
     fn inline_markup_renders_bold_emphasis_and_code_and_plain_text_drops_it() {
@@ -226,5 +236,41 @@ mod tests {
             "The <em>thesis</em> set <strong>T_L = 228 s</strong>; P* = 3; see <code>a*b</code> &amp; &lt;this&gt;."
         );
         assert_eq!(plain(p), "The thesis set T_L = 228 s; P* = 3; see a*b & <this>.");
+    }
+
+    #[test]
+    fn a_long_table_is_left_to_its_csv_but_a_shorter_one_can_be_shown_whole() {
+        let table = |rows: usize| {
+            let mut t = Table::new("t", "A table.", &["k"], false);
+            for k in 0..rows {
+                t.push(vec![format!("row{k}")]);
+            }
+            t
+        };
+        let page = |rows: usize| {
+            let section = Section {
+                id: "s".into(),
+                title: "S".into(),
+                paragraphs: vec![],
+                tables: vec![table(rows)],
+                figures: vec![],
+            };
+            let report =
+                Report { title: "R".into(), intro: vec![], sections: vec![section], manifest: serde_json::json!({}) };
+            let files = write_report(&report);
+            let text =
+                |name: &str| String::from_utf8(files.iter().find(|f| f.path == name).unwrap().bytes.clone()).unwrap();
+            let csv = text("tables/t.csv");
+            (text("index.html"), text("report.md"), csv.lines().count())
+        };
+        let (html, md, csv) = page(SHOWN_ROWS_LIMIT);
+        assert!(html.contains(&format!("Show all {SHOWN_ROWS_LIMIT} rows")) && html.contains("row1999"));
+        assert!(md.contains(&format!("({SHOWN_ROWS_LIMIT} rows: see the CSV.)")) && !md.contains("row1"));
+        assert_eq!(csv, SHOWN_ROWS_LIMIT + 1);
+        let n = SHOWN_ROWS_LIMIT + 1;
+        let (html, md, csv) = page(n);
+        assert!(html.contains(&format!("({n} rows: see the CSV.)")) && !html.contains("row1"), "{html}");
+        assert!(md.contains(&format!("({n} rows: see the CSV.)")));
+        assert_eq!(csv, n + 1, "the CSV holds every row");
     }
 }

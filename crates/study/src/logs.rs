@@ -12,6 +12,8 @@ use preyswarm_robot::uplink::UploadHeader;
 use preyswarm_robot::{CYCLES_PER_S, ControllerParams, Event, EventKind, cycles};
 use preyswarm_sim::RunResult;
 use preyswarm_sim::config::MAX_DURATION_S;
+use preyswarm_world::Traits;
+use std::collections::{HashMap, HashSet};
 use std::fmt;
 use std::path::Path;
 
@@ -97,6 +99,9 @@ pub struct RunTexts {
     pub summary: Option<String>,
     /// `timeseries.csv`, if there is one.
     pub timeseries: Option<String>,
+    /// `robot_summary.csv`, if there is one: the robots that took part, where `summary.json`
+    /// does not list them (above 10,000 robots).
+    pub robot_summary: Option<String>,
 }
 
 impl RunLogs {
@@ -164,6 +169,7 @@ impl RunLogs {
             manifest: optional("manifest.json"),
             summary: optional("summary.json"),
             timeseries: optional("timeseries.csv"),
+            robot_summary: optional("robot_summary.csv"),
         };
         RunLogs::from_texts(dir, &texts)
     }
@@ -213,6 +219,8 @@ impl RunLogs {
             r.t_l_cycles = t_l_cycles;
         }
         let mut lost = Vec::new();
+        // Whether summary.json lists the robots that took part.
+        let mut listed = false;
         let mut prey_appeared = None;
         let mut first_grasp_s = None;
         if let Some(s) = &texts.summary {
@@ -238,10 +246,15 @@ impl RunLogs {
                 })?),
             };
             first_grasp_s = v["first_grasp_s"].as_f64();
+            listed = v["robots"].is_array();
+            let is_lost: HashSet<&str> = lost.iter().map(String::as_str).collect();
+            let mut place: HashMap<String, usize> =
+                robots.iter().enumerate().map(|(k, r)| (r.name.clone(), k)).collect();
             for r in v["robots"].as_array().into_iter().flatten() {
                 let Some(name) = r["name"].as_str() else { continue };
                 // Robots that took part but logged nothing still count as attending.
-                if !lost.iter().any(|l| l == name) && !robots.iter().any(|x| x.name == name) {
+                if !is_lost.contains(name) && !place.contains_key(name) {
+                    place.insert(name.to_string(), robots.len());
                     robots.push(RobotLog { leaving, t_l_cycles, ..RobotLog::new(name, Vec::new()) });
                 }
                 // Each robot's own constants, where its upload's header is recorded.
@@ -252,15 +265,23 @@ impl RunLogs {
                         message: format!("robots[].header of {name}: {e}"),
                     })?;
                     checked_leaving(&header.leaving(), &format!("robots[].header of {name}"), &file)?;
-                    if let Some(log) = robots.iter_mut().find(|x| x.name == name) {
-                        log.leaving = header.leaving();
-                        log.t_l_cycles = header.t_l_cycles;
+                    if let Some(&k) = place.get(name) {
+                        robots[k].leaving = header.leaving();
+                        robots[k].t_l_cycles = header.t_l_cycles;
                     }
                 }
             }
         }
+        // Where summary.json does not list them (a colony above 10,000 robots), the robots
+        // that took part are robot_summary.csv's rows: those that logged nothing attend too.
+        if let (false, Some(table)) = (listed, &texts.robot_summary) {
+            let file = dir.join("robot_summary.csv").display().to_string();
+            let template = RobotLog { leaving, t_l_cycles, ..RobotLog::new("", Vec::new()) };
+            attend(&mut robots, table_robots(table, &file)?, &lost, &template);
+        }
         // A robot named lost whose log is here contradicts itself.
-        if let Some(name) = lost.iter().find(|l| robots.iter().any(|r| &r.name == *l && !r.events.is_empty())) {
+        let logged: HashSet<&str> = robots.iter().filter(|r| !r.events.is_empty()).map(|r| r.name.as_str()).collect();
+        if let Some(name) = lost.iter().find(|l| logged.contains(l.as_str())) {
             return Err(LogError {
                 file: dir.join("summary.json").display().to_string(),
                 line: None,
@@ -408,6 +429,89 @@ fn checked_leaving(l: &LeavingParams, what: &str, file: &str) -> Result<(), LogE
     })
 }
 
+/// Why `name` cannot be a robot's name, if it cannot.
+fn bad_name(name: &str) -> Option<&'static str> {
+    if name.is_empty() {
+        Some("empty robot name")
+    } else if name.chars().any(|c| c.is_control()) || name.len() > 64 {
+        Some("a robot name must be at most 64 characters, none of them a control character")
+    } else {
+        None
+    }
+}
+
+/// Adds to `robots`, as `template` with its name, each of `names` that is neither among
+/// them nor `lost`: robots that took part, whether or not they logged anything.
+fn attend(robots: &mut Vec<RobotLog>, names: Vec<String>, lost: &[String], template: &RobotLog) {
+    let is_lost: HashSet<&str> = lost.iter().map(String::as_str).collect();
+    let mut known: HashSet<String> = robots.iter().map(|r| r.name.clone()).collect();
+    for name in names {
+        if !is_lost.contains(name.as_str()) && known.insert(name.clone()) {
+            robots.push(RobotLog { name, ..template.clone() });
+        }
+    }
+}
+
+/// Each robot's traits in `robot_summary.csv`, by name: what `preyswarm view --replay`
+/// shows of a robot where `summary.json` does not list the robots (above 10,000). Read
+/// row by row, a million robots' table is never held as cells.
+pub fn robot_traits(text: &str, file: &str) -> Result<HashMap<String, Traits>, LogError> {
+    let err = |line: Option<usize>, message: String| LogError { file: file.to_string(), line, message };
+    let not_csv = |e: csv::Error| err(e.position().map(|p| p.line() as usize), format!("not CSV: {e}"));
+    let mut reader = csv::ReaderBuilder::new().from_reader(text.as_bytes());
+    let header = reader.headers().map_err(not_csv)?.clone();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| err(Some(1), format!("no `{name}` column: expected robot_summary.csv's header")))
+    };
+    let names = ["front_gain", "front_offset", "front_noise", "back_gain", "back_noise", "speed", "grip_loss"];
+    let (robot, cols) = (col("robot")?, names.map(col));
+    let cols: Vec<usize> = cols.into_iter().collect::<Result<_, _>>()?;
+    let mut out = HashMap::new();
+    let mut rec = csv::StringRecord::new();
+    while reader.read_record(&mut rec).map_err(not_csv)? {
+        let line = rec.position().map(|p| p.line() as usize);
+        let name = rec.get(robot).unwrap_or_default();
+        if let Some(why) = bad_name(name) {
+            return Err(err(line, why.into()));
+        }
+        let mut v = [0.0; 7];
+        for (x, (&c, trait_name)) in v.iter_mut().zip(cols.iter().zip(names)) {
+            *x = rec
+                .get(c)
+                .and_then(|t| t.parse::<f64>().ok())
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| err(line, format!("{name}'s {trait_name} is not a number")))?;
+        }
+        let [front_gain, front_offset, front_noise, back_gain, back_noise, speed, grip_loss] = v;
+        let traits = Traits { front_gain, front_offset, front_noise, back_gain, back_noise, speed, grip_loss };
+        if out.insert(name.to_string(), traits).is_some() {
+            return Err(err(line, format!("{name} has a second row")));
+        }
+    }
+    Ok(out)
+}
+
+/// The robots of `robot_summary.csv` (its `robot` column), in its order.
+fn table_robots(text: &str, file: &str) -> Result<Vec<String>, LogError> {
+    let err = |line: Option<usize>, message: String| LogError { file: file.to_string(), line, message };
+    let (header, rows) = csv_rows(text, file)?;
+    let Some(col) = header.iter().position(|h| h == "robot") else {
+        return Err(err(Some(1), "no `robot` column: expected robot_summary.csv's header".into()));
+    };
+    rows.into_iter()
+        .map(|(line, mut cells)| {
+            let name = if col < cells.len() { cells.swap_remove(col) } else { String::new() };
+            match bad_name(&name) {
+                Some(why) => Err(err(Some(line), why.into())),
+                None => Ok(name),
+            }
+        })
+        .collect()
+}
+
 /// Parses `events.csv`.
 pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
     let err = |line: usize, message: String| LogError { file: file.to_string(), line: Some(line), message };
@@ -418,6 +522,8 @@ pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
         h => return Err(err(1, format!("expected the header `time_s,robot,event`, found `{h}`"))),
     }
     let mut robots: Vec<RobotLog> = Vec::new();
+    // Where each robot's log is in `robots`, in the order the robots first appear.
+    let mut place: HashMap<String, usize> = HashMap::new();
     for (n, f) in rows {
         if f.len() != 3 {
             return Err(err(n, format!("expected 3 fields (time_s,robot,event), found {}", f.len())));
@@ -426,23 +532,18 @@ pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
         if !t.is_finite() || !(0.0..=MAX_DURATION_S).contains(&t) {
             return Err(err(n, format!("time {t} is outside [0, {}] s", MAX_DURATION_S)));
         }
-        if f[1].is_empty() {
-            return Err(err(n, "empty robot name".into()));
-        }
-        if f[1].chars().any(|c| c.is_control()) || f[1].len() > 64 {
-            return Err(err(n, "a robot name must be at most 64 characters, none of them a control character".into()));
+        if let Some(why) = bad_name(&f[1]) {
+            return Err(err(n, why.into()));
         }
         let kind = EventKind::from_name(&f[2]).ok_or_else(|| {
             err(n, format!("unknown event `{}`: expected one of {}", f[2], EventKind::ALL.map(|k| k.name()).join(", ")))
         })?;
         let cycle = (t * CYCLES_PER_S as f64).round() as u32;
-        let robot = match robots.iter_mut().position(|r| r.name == f[1]) {
-            Some(k) => &mut robots[k],
-            None => {
-                robots.push(RobotLog::new(&f[1], Vec::new()));
-                robots.last_mut().expect("just pushed")
-            }
-        };
+        let k = *place.entry(f[1].clone()).or_insert_with(|| {
+            robots.push(RobotLog::new(&f[1], Vec::new()));
+            robots.len() - 1
+        });
+        let robot = &mut robots[k];
         if robot.events.last().is_some_and(|e| e.cycle > cycle) {
             return Err(err(n, format!("{}'s events go back in time (to {t} s)", f[1])));
         }
@@ -498,6 +599,65 @@ mod tests {
         assert!(e.to_string().contains("expected 3 fields"));
         let e = parse_events("time_s,robot,event\n-1,Mind1,exit\n", "e.csv").unwrap_err();
         assert!(e.to_string().contains("outside"));
+    }
+
+    #[test]
+    fn robots_that_took_part_are_robot_summary_csv_s_where_summary_json_lists_none() {
+        let events = "time_s,robot,event\n1.0,R1,exit\n2.0,R2,exit\n".to_string();
+        let table = "robot,pool_id,final_state\nR1,1,rest\nR2,2,rest\nR3,3,rest\nR4,4,rest\n".to_string();
+        let totals = r#"{"duration_s": 10.0, "logs_lost": ["R3"], "prey_appeared": 0}"#.to_string();
+        let texts =
+            RunTexts { events, summary: Some(totals), robot_summary: Some(table.clone()), ..Default::default() };
+        let read = |t: &RunTexts| RunLogs::from_texts(Path::new("run"), t);
+        let run = read(&texts).unwrap();
+        let names: Vec<&str> = run.robots.iter().map(|r| r.name.as_str()).collect();
+        // R4 logged nothing but took part; R3's log was lost.
+        assert_eq!(names, ["R1", "R2", "R4"]);
+        assert!(run.robots[2].events.is_empty());
+        assert_eq!(run.lost, ["R3"]);
+        // Where summary.json lists the robots, it alone says who took part.
+        let listed = r#"{"duration_s": 10.0, "logs_lost": [], "robots": [{"name": "R1"}, {"name": "R5"}]}"#;
+        let run = read(&RunTexts { summary: Some(listed.into()), ..texts.clone() }).unwrap();
+        let names: Vec<&str> = run.robots.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(names, ["R1", "R2", "R5"]);
+        // A table without its robot column, or with an empty name, is refused by line.
+        let e = read(&RunTexts { robot_summary: Some("name\nR1\n".into()), ..texts.clone() }).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "{}:1: no `robot` column: expected robot_summary.csv's header",
+                Path::new("run").join("robot_summary.csv").display()
+            )
+        );
+        let e = read(&RunTexts { robot_summary: Some("robot,pool_id\nR1,1\n,2\n".into()), ..texts }).unwrap_err();
+        assert!(e.to_string().ends_with("robot_summary.csv:3: empty robot name"), "{e}");
+    }
+
+    #[test]
+    fn each_robot_s_traits_read_back_from_robot_summary_csv_are_the_run_s() {
+        let sets = ["colony.robots=12".to_string(), "colony.members=[]".into(), "run.duration=20".into()];
+        let config = preyswarm_sim::Loaded::preset("thesis-efficiency", &sets).unwrap().config;
+        let result = preyswarm_sim::run::run(&config, 5, Default::default()).unwrap();
+        let table = preyswarm_sim::output::robot_summary_csv(&result);
+        let traits = robot_traits(&table, "robot_summary.csv").unwrap();
+        assert_eq!(traits.len(), 12);
+        for r in &result.robots {
+            assert_eq!(traits[&r.name], r.traits, "{}", r.name);
+        }
+        // A table without a trait's column, or with a trait that is not a number, or a robot
+        // twice, is refused, naming the line.
+        let header = table.lines().next().unwrap();
+        let first = table.lines().nth(1).unwrap();
+        let without = table.replacen("grip_loss", "grip", 1);
+        assert_eq!(
+            robot_traits(&without, "t.csv").unwrap_err().to_string(),
+            "t.csv:1: no `grip_loss` column: expected robot_summary.csv's header"
+        );
+        let bad = format!("{header}\n{}x\n", first);
+        let e = robot_traits(&bad, "t.csv").unwrap_err().to_string();
+        assert_eq!(e, format!("t.csv:2: {}'s grip_loss is not a number", result.robots[0].name));
+        let twice = format!("{header}\n{first}\n{first}\n");
+        assert!(robot_traits(&twice, "t.csv").unwrap_err().to_string().starts_with("t.csv:3: "));
     }
 
     #[test]

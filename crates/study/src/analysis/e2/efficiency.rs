@@ -91,12 +91,12 @@ pub fn efficiency(e: &E2<'_>, seed: u64) -> (Section, Efficiency) {
         true,
     );
     for (i, p) in pairs.iter().enumerate() {
-        let team: Vec<&str> = p.base.robots.iter().map(|r| r.name.as_str()).collect();
+        let team = team_label(p.base.robots.iter().map(|r| r.name.as_str()));
         let ratio = match (final_b[i], final_c[i]) {
             (Some(a), Some(b)) if b > 0.0 => f(a / b, 3),
             _ => String::new(),
         };
-        final_table.push(vec![(i + 1).to_string(), team.join(" "), opt(final_b[i], 3), opt(final_c[i], 3), ratio]);
+        final_table.push(vec![(i + 1).to_string(), team, opt(final_b[i], 3), opt(final_c[i], 3), ratio]);
     }
     final_table.push(vec!["mean".into(), String::new(), f(mfb, 3), f(mfc, 3), f(mfb / mfc, 3)]);
     let (ci, ci_table) = final_intervals(&final_b, &final_c, (mfb, mfc), duration, seed);
@@ -125,7 +125,7 @@ pub fn efficiency(e: &E2<'_>, seed: u64) -> (Section, Efficiency) {
         .with(line("p-value", pvals.iter().filter(|x| x.2 > 0).map(|x| (x.0, x.1)).collect(), PALETTE[2]))
         .with(Item::HLine { label: Some("0.05".into()), y: 0.05, color: PALETTE[7].into() });
     let mut eff_par = vec![format!(
-        "{n} pairs of runs of {duration:.0} s. In each pair the base run uses VDR and the control run a constant P_l = 1; both have the same four robots of the pool and replay exactly the same prey (common random numbers). ν is computed from the logs: prey retrieved by t over the colony duty time by t (the sum over robots of the time from each exit to the next retrieval or timeout, a trip under way counted up to t)."
+        "{n} pairs of runs of {duration:.0} s. In each pair the base run uses VDR and the control run a constant P_l = 1; both have the same robots of the pool and replay exactly the same prey (common random numbers). ν is computed from the logs: prey retrieved by t over the colony duty time by t (the sum over robots of the time from each exit to the next retrieval or timeout, a trip under way counted up to t)."
     )];
     eff_par.push(format!(
         "At {duration:.0} s: mean ν {mfb:.3}{} (base) against {mfc:.3}{} (control) prey per robot-hour, a ratio of {:.3}{}; base higher in {} pairs, control in {}, {} ties; one-sided sign test p = {:.4}. {}",
@@ -197,4 +197,36 @@ fn final_intervals(
         ]);
     }
     (ci, table)
+}
+
+/// Names of a team above which its cell in `e2_nu_final` gives its size and its first and
+/// last names instead of every name.
+const TEAM_NAMES_LIMIT: usize = 10;
+
+/// A base run's team as `e2_nu_final` shows it: its robots' names, or, above
+/// [`TEAM_NAMES_LIMIT`] robots, how many they are and the first and last of them.
+fn team_label<'a>(names: impl ExactSizeIterator<Item = &'a str> + Clone) -> String {
+    let n = names.len();
+    if n <= TEAM_NAMES_LIMIT {
+        return names.collect::<Vec<_>>().join(" ");
+    }
+    let (first, last) = (names.clone().next().unwrap_or_default(), names.last().unwrap_or_default());
+    format!("{n} robots ({first} … {last})")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_large_team_is_named_by_its_size_and_its_ends() {
+        let names: Vec<String> = (1..=TEAM_NAMES_LIMIT + 1).map(|k| format!("Mind{k}")).collect();
+        let label = |k: usize| team_label(names[..k].iter().map(String::as_str));
+        assert_eq!(label(3), "Mind1 Mind2 Mind3");
+        assert_eq!(label(TEAM_NAMES_LIMIT).split(' ').count(), TEAM_NAMES_LIMIT);
+        assert_eq!(
+            label(TEAM_NAMES_LIMIT + 1),
+            format!("{} robots (Mind1 … Mind{})", TEAM_NAMES_LIMIT + 1, TEAM_NAMES_LIMIT + 1)
+        );
+    }
 }
