@@ -452,13 +452,18 @@ fn attend(robots: &mut Vec<RobotLog>, names: Vec<String>, lost: &[String], templ
     }
 }
 
-/// Each robot's traits in `robot_summary.csv`, by name: what `preyswarm view --replay`
-/// shows of a robot where `summary.json` does not list the robots (above 10,000). Read
-/// row by row, a million robots' table is never held as cells.
-pub fn robot_traits(text: &str, file: &str) -> Result<HashMap<String, Traits>, LogError> {
+/// Reads `robot_summary.csv` (`file` in errors) row by row, never holding the table as
+/// cells (a million robots' is 246 MB): the positions of the `columns` in its header, then
+/// `row(line, robot, record, positions)` for each row, the robot's name checked first.
+fn robot_rows(
+    text: &str,
+    file: &str,
+    columns: &[&str],
+    mut row: impl FnMut(Option<usize>, &str, &csv::StringRecord, &[usize]) -> Result<(), LogError>,
+) -> Result<(), LogError> {
     let err = |line: Option<usize>, message: String| LogError { file: file.to_string(), line, message };
     let not_csv = |e: csv::Error| err(e.position().map(|p| p.line() as usize), format!("not CSV: {e}"));
-    let mut reader = csv::ReaderBuilder::new().from_reader(text.as_bytes());
+    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
     let header = reader.headers().map_err(not_csv)?.clone();
     let col = |name: &str| {
         header
@@ -466,10 +471,8 @@ pub fn robot_traits(text: &str, file: &str) -> Result<HashMap<String, Traits>, L
             .position(|h| h == name)
             .ok_or_else(|| err(Some(1), format!("no `{name}` column: expected robot_summary.csv's header")))
     };
-    let names = ["front_gain", "front_offset", "front_noise", "back_gain", "back_noise", "speed", "grip_loss"];
-    let (robot, cols) = (col("robot")?, names.map(col));
-    let cols: Vec<usize> = cols.into_iter().collect::<Result<_, _>>()?;
-    let mut out = HashMap::new();
+    let robot = col("robot")?;
+    let cols: Vec<usize> = columns.iter().map(|c| col(c)).collect::<Result<_, _>>()?;
     let mut rec = csv::StringRecord::new();
     while reader.read_record(&mut rec).map_err(not_csv)? {
         let line = rec.position().map(|p| p.line() as usize);
@@ -477,6 +480,18 @@ pub fn robot_traits(text: &str, file: &str) -> Result<HashMap<String, Traits>, L
         if let Some(why) = bad_name(name) {
             return Err(err(line, why.into()));
         }
+        row(line, name, &rec, &cols)?;
+    }
+    Ok(())
+}
+
+/// Each robot's traits in `robot_summary.csv`, by name: what `preyswarm view --replay`
+/// shows of a robot where `summary.json` does not list the robots (above 10,000).
+pub fn robot_traits(text: &str, file: &str) -> Result<HashMap<String, Traits>, LogError> {
+    let err = |line: Option<usize>, message: String| LogError { file: file.to_string(), line, message };
+    let names = ["front_gain", "front_offset", "front_noise", "back_gain", "back_noise", "speed", "grip_loss"];
+    let mut out = HashMap::new();
+    robot_rows(text, file, &names, |line, name, rec, cols| {
         let mut v = [0.0; 7];
         for (x, (&c, trait_name)) in v.iter_mut().zip(cols.iter().zip(names)) {
             *x = rec
@@ -487,29 +502,22 @@ pub fn robot_traits(text: &str, file: &str) -> Result<HashMap<String, Traits>, L
         }
         let [front_gain, front_offset, front_noise, back_gain, back_noise, speed, grip_loss] = v;
         let traits = Traits { front_gain, front_offset, front_noise, back_gain, back_noise, speed, grip_loss };
-        if out.insert(name.to_string(), traits).is_some() {
-            return Err(err(line, format!("{name} has a second row")));
+        match out.insert(name.to_string(), traits) {
+            Some(_) => Err(err(line, format!("{name} has a second row"))),
+            None => Ok(()),
         }
-    }
+    })?;
     Ok(out)
 }
 
 /// The robots of `robot_summary.csv` (its `robot` column), in its order.
 fn table_robots(text: &str, file: &str) -> Result<Vec<String>, LogError> {
-    let err = |line: Option<usize>, message: String| LogError { file: file.to_string(), line, message };
-    let (header, rows) = csv_rows(text, file)?;
-    let Some(col) = header.iter().position(|h| h == "robot") else {
-        return Err(err(Some(1), "no `robot` column: expected robot_summary.csv's header".into()));
-    };
-    rows.into_iter()
-        .map(|(line, mut cells)| {
-            let name = if col < cells.len() { cells.swap_remove(col) } else { String::new() };
-            match bad_name(&name) {
-                Some(why) => Err(err(Some(line), why.into())),
-                None => Ok(name),
-            }
-        })
-        .collect()
+    let mut out = Vec::new();
+    robot_rows(text, file, &[], |_, name, _, _| {
+        out.push(name.to_string());
+        Ok(())
+    })?;
+    Ok(out)
 }
 
 /// Parses `events.csv`.
