@@ -573,9 +573,10 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     // looked up one robot at a time as the page asks.
     let listed = serde_json::from_str::<Value>(&summary).is_ok_and(|v| v["robots"].is_array());
     let tpath = dir.join("robot_summary.csv");
-    let traits = match read_regular(dir, "robot_summary.csv", MAX_REPLAY_FILE)? {
-        Some(b) if !listed => robot_traits(&text(Some(b), &tpath, "")?, &tpath.display().to_string())?,
-        _ => HashMap::new(),
+    let table = if listed { None } else { read_regular(dir, "robot_summary.csv", MAX_REPLAY_FILE)? };
+    let traits = match table {
+        Some(b) => robot_traits(&text(Some(b), &tpath, "")?, &tpath.display().to_string())?,
+        None => HashMap::new(),
     };
     Ok(Mode::Replay {
         trajectory: Arc::new(trajectory),

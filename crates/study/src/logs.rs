@@ -219,6 +219,8 @@ impl RunLogs {
             r.t_l_cycles = t_l_cycles;
         }
         let mut lost = Vec::new();
+        // A robot that took part, before its name and own constants are known.
+        let template = RobotLog { leaving, t_l_cycles, ..RobotLog::new("", Vec::new()) };
         // Whether summary.json lists the robots that took part.
         let mut listed = false;
         let mut prey_appeared = None;
@@ -247,36 +249,32 @@ impl RunLogs {
             };
             first_grasp_s = v["first_grasp_s"].as_f64();
             listed = v["robots"].is_array();
-            let is_lost: HashSet<&str> = lost.iter().map(String::as_str).collect();
-            let mut place: HashMap<String, usize> =
-                robots.iter().enumerate().map(|(k, r)| (r.name.clone(), k)).collect();
-            for r in v["robots"].as_array().into_iter().flatten() {
-                let Some(name) = r["name"].as_str() else { continue };
-                // Robots that took part but logged nothing still count as attending.
-                if !is_lost.contains(name) && !place.contains_key(name) {
-                    place.insert(name.to_string(), robots.len());
-                    robots.push(RobotLog { leaving, t_l_cycles, ..RobotLog::new(name, Vec::new()) });
-                }
+            let listed_robots = v["robots"].as_array().map(Vec::as_slice).unwrap_or_default();
+            let name = |r: &serde_json::Value| r["name"].as_str().map(str::to_string);
+            // Robots that took part but logged nothing still count as attending.
+            attend(&mut robots, listed_robots.iter().filter_map(name).collect(), &lost, &template);
+            let place: HashMap<&str, usize> = robots.iter().enumerate().map(|(k, r)| (r.name.as_str(), k)).collect();
+            let mut headers = Vec::new();
+            for r in listed_robots {
                 // Each robot's own constants, where its upload's header is recorded.
-                if let Some(h) = r.get("header") {
-                    let header: UploadHeader = serde_json::from_value(h.clone()).map_err(|e| LogError {
-                        file: file.clone(),
-                        line: None,
-                        message: format!("robots[].header of {name}: {e}"),
-                    })?;
-                    checked_leaving(&header.leaving(), &format!("robots[].header of {name}"), &file)?;
-                    if let Some(&k) = place.get(name) {
-                        robots[k].leaving = header.leaving();
-                        robots[k].t_l_cycles = header.t_l_cycles;
-                    }
-                }
+                let (Some(name), Some(h)) = (r["name"].as_str(), r.get("header")) else { continue };
+                let header: UploadHeader = serde_json::from_value(h.clone()).map_err(|e| LogError {
+                    file: file.clone(),
+                    line: None,
+                    message: format!("robots[].header of {name}: {e}"),
+                })?;
+                checked_leaving(&header.leaving(), &format!("robots[].header of {name}"), &file)?;
+                headers.extend(place.get(name).map(|&k| (k, header)));
+            }
+            for (k, header) in headers {
+                robots[k].leaving = header.leaving();
+                robots[k].t_l_cycles = header.t_l_cycles;
             }
         }
         // Where summary.json does not list them (a colony above 10,000 robots), the robots
         // that took part are robot_summary.csv's rows: those that logged nothing attend too.
         if let (false, Some(table)) = (listed, &texts.robot_summary) {
             let file = dir.join("robot_summary.csv").display().to_string();
-            let template = RobotLog { leaving, t_l_cycles, ..RobotLog::new("", Vec::new()) };
             attend(&mut robots, table_robots(table, &file)?, &lost, &template);
         }
         // A robot named lost whose log is here contradicts itself.
