@@ -401,6 +401,7 @@ def large_replay_test(b):
               abs(t - 50.0) < 1e-6 and shown[1:] == list(expect) and 0 < expect[0] < 12000, f"t {t}, {shown} against {expect}")
         b.js("window.preyswarm.clickAt(0, 0);")
         dd = wait_for(lambda: b.js("return document.getElementById('details').textContent;") or None)
+        dd = wait_for(lambda: (lambda t: t if "event log so far" in t else None)(b.js("return document.getElementById('details').textContent;")))
         check("replay: clicking a large recording shows the nearest robot's log so far", dd and "event log so far" in dd, (dd or "")[:60])
         # Its traits, as robot_summary.csv gives them, once the server has looked them up.
         name = dd.split(":")[0]
@@ -451,10 +452,19 @@ def replay_tests(b):
         shown = b.js("return document.getElementById('nu').textContent;")
         check("replay: ν at that moment is the logs' retrievals over duty time", shown == expect, f"{shown} vs {expect}")
         b.js("window.preyswarm.clickRobot(0);")
-        dd = wait_for(lambda: b.js("return document.getElementById('details').textContent;") or None)
-        check("replay: clicking a robot shows its traits and log so far", dd and "Mind1" in dd and "event log so far" in dd)
+        dd = wait_for(lambda: (lambda t: t if "event log so far" in t else None)(b.js("return document.getElementById('details').textContent;")))
+        check("replay: clicking a robot shows its traits and log so far", dd and "Mind1" in dd and "traits:" in dd, (dd or "")[:80])
+        # The log shown is Mind1's rows of events.csv up to the moment shown, which the page
+        # asked the server for alone.
+        with open(os.path.join(d, "events.csv")) as f:
+            rows = [l.split(",") for l in f.read().splitlines()[1:]]
+        want = [f"{float(t):.1f} s  {e}" for t, r, e in rows if r == "Mind1" and float(t) <= t4]
+        shown = (dd or "").split("event log so far")[-1].split("\n")[1:]
+        check("replay: a clicked robot's log is its rows of events.csv so far", shown == want and len(want) > 0, f"{shown[:3]} against {want[:3]}")
         b.screenshot("replay.png")
         check("replay: no file outside the recording is served", http("GET", v.url + "replay/../events.csv")[0] == 404 and http("GET", v.url + "api/state")[0] == 404)
+        asked = b.js("return performance.getEntriesByType('resource').map(e => new URL(e.name).pathname);")
+        check("replay: the page never asks for the whole events.csv", asked and "/replay/events" in asked and not any(a.endswith(".csv") for a in asked), str(asked))
     finally:
         v.stop()
 

@@ -48,11 +48,42 @@ impl Request {
         self.target.split('?').next().unwrap_or("")
     }
 
-    /// The value of `key` in the query, if given.
-    pub fn query(&self, key: &str) -> Option<&str> {
+    /// The value of `key` in the query, if given, both decoded as a browser's
+    /// `URLSearchParams` encodes them: `+` is a space and `%XX` the byte XX, the bytes then
+    /// read as UTF-8 (a sequence that is not UTF-8 becomes U+FFFD, and a `%` not followed by
+    /// two hexadecimal digits stays as it is). So `?robot=r%C3%A9+1` gives `ré 1`.
+    pub fn query(&self, key: &str) -> Option<String> {
         let q = self.target.split_once('?')?.1;
-        q.split('&').filter_map(|kv| kv.split_once('=')).find(|(k, _)| *k == key).map(|(_, v)| v)
+        q.split('&')
+            .filter_map(|kv| kv.split_once('='))
+            .find(|(k, _)| form_decode(k) == key)
+            .map(|(_, v)| form_decode(v))
     }
+}
+
+/// One name or value of a query, decoded as [`Request::query`] says.
+fn form_decode(text: &str) -> String {
+    let hex = |b: u8| (b as char).to_digit(16).map(|d| d as u8);
+    let bytes = text.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut k = 0;
+    while k < bytes.len() {
+        match (bytes[k], bytes.get(k + 1).copied().and_then(hex), bytes.get(k + 2).copied().and_then(hex)) {
+            (b'%', Some(hi), Some(lo)) => {
+                out.push(hi << 4 | lo);
+                k += 3;
+            }
+            (b'+', _, _) => {
+                out.push(b' ');
+                k += 1;
+            }
+            (b, _, _) => {
+                out.push(b);
+                k += 1;
+            }
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
 }
 
 /// A response.
@@ -338,12 +369,31 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(
-            (r.method.as_str(), r.path(), r.query("y"), r.query("z")),
+            (r.method.as_str(), r.path(), r.query("y").as_deref(), r.query("z")),
             ("POST", "/api/control", Some("2"), None)
         );
         assert_eq!(r.header("host"), Some("127.0.0.1:8"));
         assert_eq!(r.body, b"abcd");
         assert_eq!(read(b"").unwrap(), None);
+    }
+
+    #[test]
+    fn a_query_s_names_and_values_are_decoded_as_a_browser_encodes_them() {
+        let q = |target: &str, key: &str| {
+            Request { method: "GET".into(), target: target.into(), headers: vec![], body: vec![] }.query(key)
+        };
+        // What encodeURIComponent makes of a space, a plus, a comma and an accented letter.
+        assert_eq!(q("/t?robot=r%201%2B2%2Cx%C3%A9", "robot").as_deref(), Some("r 1+2,xé"));
+        assert_eq!(q("/t?robot=a+b", "robot").as_deref(), Some("a b"));
+        // A name is decoded before it is compared.
+        assert_eq!(q("/t?x=1&ro%62ot=Mind3", "robot").as_deref(), Some("Mind3"));
+        // A `%` without two hexadecimal digits after it stays; bytes that are not UTF-8
+        // become U+FFFD; the upper and lower case digits read the same.
+        assert_eq!(q("/t?robot=%zz%4", "robot").as_deref(), Some("%zz%4"));
+        assert_eq!(q("/t?robot=%FFa%2f%2F", "robot").as_deref(), Some("\u{FFFD}a//"));
+        assert_eq!(q("/t?robot=", "robot").as_deref(), Some(""));
+        assert_eq!(q("/t?robots=1", "robot"), None);
+        assert_eq!(q("/t", "robot"), None);
     }
 
     #[test]

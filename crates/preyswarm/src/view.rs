@@ -14,13 +14,13 @@
 
 use anyhow::{Context, Result};
 use preyswarm_http::{self as http, Guard, Request, Response};
-use preyswarm_robot::EventKind;
 use preyswarm_robot::{CYCLES_PER_S, RuleKind, State, seconds};
+use preyswarm_robot::{Event, EventKind};
 use preyswarm_sim::config::{Checked, Config, Loaded};
 use preyswarm_sim::record::Recording;
 use preyswarm_sim::tally::Trips;
 use preyswarm_sim::{Sim, robot_name};
-use preyswarm_study::logs::{RobotLog, parse_events, robot_traits};
+use preyswarm_study::logs::{RobotLog, parse_events, robot_traits, summary_lists_robots};
 use preyswarm_world::Threads;
 use serde_json::{Value, json};
 use std::collections::HashMap;
@@ -393,7 +393,9 @@ enum Mode {
     Live(Arc<Shared>),
     Replay {
         trajectory: Arc<Vec<u8>>,
-        events: Arc<String>,
+        /// Each robot's events from `events.csv`, by name, in time order: the page asks for
+        /// a clicked robot's alone, never for the whole file.
+        events: Arc<HashMap<String, Vec<Event>>>,
         summary: Arc<String>,
         /// Each robot's traits from `robot_summary.csv`, where `summary.json` does not list
         /// the robots (above 10,000; empty otherwise).
@@ -460,12 +462,19 @@ fn handle(mode: &Mode, page: &str, req: &Request) -> Response {
         ("GET", "/replay/trajectory.bin", Mode::Replay { trajectory, .. }) => {
             Response::new(200, "application/octet-stream", trajectory.as_slice())
         }
-        ("GET", "/replay/events.csv", Mode::Replay { events, .. }) => Response::new(200, "text/csv", events.as_bytes()),
+        ("GET", "/replay/events", Mode::Replay { events, .. }) => match req.query("robot") {
+            // A robot that logged nothing has no events: an empty list, not an error.
+            Some(name) => json_response(
+                200,
+                &json!(events.get(&name).into_iter().flatten().map(|e| (e.time_s(), e.kind)).collect::<Vec<_>>()),
+            ),
+            None => Response::error(400, "give the robot as ?robot=NAME"),
+        },
         ("GET", "/replay/summary.json", Mode::Replay { summary, .. }) => {
             Response::new(200, "application/json", summary.as_bytes())
         }
         ("GET", "/replay/traits", Mode::Replay { traits, .. }) => match req.query("robot") {
-            Some(name) => match traits.get(name) {
+            Some(name) => match traits.get(&name) {
                 Some(t) => json_response(200, &json!(t)),
                 None => Response::error(404, "no such robot in robot_summary.csv"),
             },
@@ -518,6 +527,20 @@ pub const MAX_REPLAY_FILE: u64 = 1 << 30;
 /// symbolic link; `Ok(None)` if it is absent.
 fn read_regular(dir: &Path, name: &str, limit: u64) -> Result<Option<Vec<u8>>> {
     use std::io::Read as _;
+    let Some((mut file, len)) = open_regular(dir, name, limit)? else { return Ok(None) };
+    let path = dir.join(name);
+    let mut bytes = Vec::with_capacity(len as usize);
+    file.read_to_end(&mut bytes).with_context(|| path.display().to_string())?;
+    if bytes.len() as u64 > limit {
+        anyhow::bail!("{}: refused: it grew beyond the {limit} bytes a replay file may have", path.display());
+    }
+    Ok(Some(bytes))
+}
+
+/// Opens `dir/name` as [`read_regular`] reads it, to be read as a stream: the file, which
+/// yields at most one byte more than `limit`, and its length when opened.
+fn open_regular(dir: &Path, name: &str, limit: u64) -> Result<Option<(std::io::Take<std::fs::File>, u64)>> {
+    use std::io::Read as _;
     let path = dir.join(name);
     let mut open = std::fs::OpenOptions::new();
     open.read(true);
@@ -542,12 +565,7 @@ fn read_regular(dir: &Path, name: &str, limit: u64) -> Result<Option<Vec<u8>>> {
             meta.len()
         );
     }
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    file.take(limit + 1).read_to_end(&mut bytes).with_context(|| path.display().to_string())?;
-    if bytes.len() as u64 > limit {
-        anyhow::bail!("{}: refused: it grew beyond the {limit} bytes a replay file may have", path.display());
-    }
-    Ok(Some(bytes))
+    Ok(Some((file.take(limit + 1), meta.len())))
 }
 
 fn load_replay(dir: &Path) -> Result<Mode> {
@@ -571,16 +589,23 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     let summary = text(read_regular(dir, "summary.json", MAX_REPLAY_FILE)?, &dir.join("summary.json"), "{}")?;
     // Above 10,000 robots summary.json lists none: their traits are robot_summary.csv's,
     // looked up one robot at a time as the page asks.
-    let listed = serde_json::from_str::<Value>(&summary).is_ok_and(|v| v["robots"].is_array());
-    let tpath = dir.join("robot_summary.csv");
-    let table = if listed { None } else { read_regular(dir, "robot_summary.csv", MAX_REPLAY_FILE)? };
+    let listed = summary_lists_robots(&summary);
+    // A million robots' table is 246 MB: it is read as a stream, a row at a time.
+    let table = if listed { None } else { open_regular(dir, "robot_summary.csv", MAX_REPLAY_FILE)? };
     let traits = match table {
-        Some(b) => robot_traits(&text(Some(b), &tpath, "")?, &tpath.display().to_string())?,
+        Some((file, _)) => robot_traits(file, &dir.join("robot_summary.csv").display().to_string())?,
         None => HashMap::new(),
     };
+    let mut by_robot: HashMap<String, Vec<Event>> = HashMap::with_capacity(logs.len());
+    for log in &logs {
+        by_robot.entry(log.name.clone()).or_default().extend(&log.events);
+    }
+    for events in by_robot.values_mut() {
+        events.sort_by_key(|e| e.cycle);
+    }
     Ok(Mode::Replay {
         trajectory: Arc::new(trajectory),
-        events: Arc::new(events),
+        events: Arc::new(by_robot),
         summary: Arc::new(summary),
         traits: Arc::new(traits),
         name: dir.display().to_string(),
@@ -718,6 +743,49 @@ mod tests {
         let decoded =
             base64::engine::general_purpose::STANDARD.decode(snap["heat"]["counts"].as_str().unwrap()).unwrap();
         assert_eq!(decoded, bytes);
+    }
+
+    #[test]
+    fn a_replay_serves_each_robot_s_events_alone_as_events_csv_has_them() {
+        let d = std::env::temp_dir().join(format!("preyswarm-view-events-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        let loaded = Loaded::preset("thesis-efficiency", &["run.duration=600".into()]).unwrap();
+        let options = preyswarm_sim::RunOptions { trajectory_every: 5, ..Default::default() };
+        let r = preyswarm_sim::run(&loaded.config, 3, options).unwrap();
+        preyswarm_sim::output::write_run(&d, preyswarm_sim::output::Existing::Refuse, &loaded, &r).unwrap();
+        let get = |mode: &Mode, target: &str| {
+            let req = Request { method: "GET".into(), target: target.into(), headers: vec![], body: vec![] };
+            let res = handle(mode, "", &req);
+            (res.status, serde_json::from_slice::<Value>(&res.body).unwrap_or(Value::Null))
+        };
+        // Each robot's rows of events.csv, read here line by line.
+        let csv = std::fs::read_to_string(d.join("events.csv")).unwrap();
+        let rows = |robot: &str| -> Vec<(f64, String)> {
+            let cells = csv.lines().skip(1).map(|l| l.split(',').collect::<Vec<_>>());
+            cells.filter(|c| c[1] == robot).map(|c| (c[0].parse().unwrap(), c[2].to_string())).collect()
+        };
+        let mode = load_replay(&d).unwrap();
+        let mut seen = 0;
+        for robot in ["Mind1", "Mind2", "Mind3", "Mind4"] {
+            let (status, v) = get(&mode, &format!("/replay/events?robot={robot}"));
+            let served: Vec<(f64, String)> = serde_json::from_value(v).unwrap();
+            assert_eq!((status, &served), (200, &rows(robot)), "{robot}");
+            seen += served.len();
+        }
+        assert!(seen > 8, "{seen} events in all");
+        // A robot that logged nothing has none; a request without a robot is refused; and
+        // the whole file is not served.
+        assert_eq!(get(&mode, "/replay/events?robot=Mind9"), (200, json!([])));
+        assert_eq!(get(&mode, "/replay/events").0, 400);
+        assert_eq!(get(&mode, "/replay/events.csv").0, 404);
+        // A name a browser must encode (a space, a comma, an ampersand, an accent) is found
+        // as the page asks for it, with encodeURIComponent.
+        std::fs::write(d.join("events.csv"), "time_s,robot,event\n1.0,\"r 1,é&x\",exit\n2.5,\"r 1,é&x\",timeout\n")
+            .unwrap();
+        let mode = load_replay(&d).unwrap();
+        let (status, v) = get(&mode, "/replay/events?robot=r%201%2C%C3%A9%26x");
+        assert_eq!((status, v), (200, json!([[1.0, "exit"], [2.5, "timeout"]])));
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]

@@ -164,12 +164,15 @@ impl RunLogs {
             message: format!("cannot read: {e}"),
         })?;
         let optional = |name: &str| std::fs::read_to_string(dir.join(name)).ok();
+        let summary = optional("summary.json");
+        // robot_summary.csv is read only where summary.json does not list the robots.
+        let listed = summary.as_deref().is_some_and(summary_lists_robots);
         let texts = RunTexts {
             events,
             manifest: optional("manifest.json"),
-            summary: optional("summary.json"),
             timeseries: optional("timeseries.csv"),
-            robot_summary: optional("robot_summary.csv"),
+            robot_summary: if listed { None } else { optional("robot_summary.csv") },
+            summary,
         };
         RunLogs::from_texts(dir, &texts)
     }
@@ -248,7 +251,7 @@ impl RunLogs {
                 })?),
             };
             first_grasp_s = v["first_grasp_s"].as_f64();
-            listed = v["robots"].is_array();
+            listed = lists_robots(&v);
             let listed_robots = v["robots"].as_array().map(Vec::as_slice).unwrap_or_default();
             let name = |r: &serde_json::Value| r["name"].as_str().map(str::to_string);
             // Robots that took part but logged nothing still count as attending.
@@ -438,6 +441,17 @@ fn bad_name(name: &str) -> Option<&'static str> {
     }
 }
 
+/// Whether a parsed `summary.json` lists the robots that took part (up to 10,000 robots).
+fn lists_robots(summary: &serde_json::Value) -> bool {
+    summary["robots"].is_array()
+}
+
+/// Whether the text of a `summary.json` lists the robots that took part ([`lists_robots`];
+/// not if it does not parse, which [`RunLogs::from_texts`] then reports).
+pub fn summary_lists_robots(text: &str) -> bool {
+    serde_json::from_str::<serde_json::Value>(text).is_ok_and(|v| lists_robots(&v))
+}
+
 /// Adds to `robots`, as `template` with its name, each of `names` that is neither among
 /// them nor `lost`: robots that took part, whether or not they logged anything.
 fn attend(robots: &mut Vec<RobotLog>, names: Vec<String>, lost: &[String], template: &RobotLog) {
@@ -450,18 +464,19 @@ fn attend(robots: &mut Vec<RobotLog>, names: Vec<String>, lost: &[String], templ
     }
 }
 
-/// Reads `robot_summary.csv` (`file` in errors) row by row, never holding the table as
-/// cells (a million robots' is 246 MB): the positions of the `columns` in its header, then
-/// `row(line, robot, record, positions)` for each row, the robot's name checked first.
+/// Reads `robot_summary.csv` (`file` in errors) row by row from `table` (its text, or the
+/// file itself), never holding it as cells (a million robots' is 246 MB): the positions of
+/// the `columns` in its header, then `row(line, robot, record, positions)` for each row, the
+/// robot's name checked first.
 fn robot_rows(
-    text: &str,
+    table: impl std::io::Read,
     file: &str,
     columns: &[&str],
     mut row: impl FnMut(Option<usize>, &str, &csv::StringRecord, &[usize]) -> Result<(), LogError>,
 ) -> Result<(), LogError> {
     let err = |line: Option<usize>, message: String| LogError { file: file.to_string(), line, message };
     let not_csv = |e: csv::Error| err(e.position().map(|p| p.line() as usize), format!("not CSV: {e}"));
-    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
+    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(table);
     let header = reader.headers().map_err(not_csv)?.clone();
     let col = |name: &str| {
         header
@@ -483,13 +498,14 @@ fn robot_rows(
     Ok(())
 }
 
-/// Each robot's traits in `robot_summary.csv`, by name: what `preyswarm view --replay`
+/// Each robot's traits in `robot_summary.csv` (`table`: its text as bytes, or the file,
+/// read as a stream; `file` names it in errors), by name: what `preyswarm view --replay`
 /// shows of a robot where `summary.json` does not list the robots (above 10,000).
-pub fn robot_traits(text: &str, file: &str) -> Result<HashMap<String, Traits>, LogError> {
+pub fn robot_traits(table: impl std::io::Read, file: &str) -> Result<HashMap<String, Traits>, LogError> {
     let err = |line: Option<usize>, message: String| LogError { file: file.to_string(), line, message };
     let names = ["front_gain", "front_offset", "front_noise", "back_gain", "back_noise", "speed", "grip_loss"];
     let mut out = HashMap::new();
-    robot_rows(text, file, &names, |line, name, rec, cols| {
+    robot_rows(table, file, &names, |line, name, rec, cols| {
         let mut v = [0.0; 7];
         for (x, (&c, trait_name)) in v.iter_mut().zip(cols.iter().zip(names)) {
             *x = rec
@@ -511,7 +527,7 @@ pub fn robot_traits(text: &str, file: &str) -> Result<HashMap<String, Traits>, L
 /// The robots of `robot_summary.csv` (its `robot` column), in its order.
 fn table_robots(text: &str, file: &str) -> Result<Vec<String>, LogError> {
     let mut out = Vec::new();
-    robot_rows(text, file, &[], |_, name, _, _| {
+    robot_rows(text.as_bytes(), file, &[], |_, name, _, _| {
         out.push(name.to_string());
         Ok(())
     })?;
@@ -645,7 +661,7 @@ mod tests {
         let config = preyswarm_sim::Loaded::preset("thesis-efficiency", &sets).unwrap().config;
         let result = preyswarm_sim::run::run(&config, 5, Default::default()).unwrap();
         let table = preyswarm_sim::output::robot_summary_csv(&result);
-        let traits = robot_traits(&table, "robot_summary.csv").unwrap();
+        let traits = robot_traits(table.as_bytes(), "robot_summary.csv").unwrap();
         assert_eq!(traits.len(), 12);
         for r in &result.robots {
             assert_eq!(traits[&r.name], r.traits, "{}", r.name);
@@ -656,14 +672,14 @@ mod tests {
         let first = table.lines().nth(1).unwrap();
         let without = table.replacen("grip_loss", "grip", 1);
         assert_eq!(
-            robot_traits(&without, "t.csv").unwrap_err().to_string(),
+            robot_traits(without.as_bytes(), "t.csv").unwrap_err().to_string(),
             "t.csv:1: no `grip_loss` column: expected robot_summary.csv's header"
         );
         let bad = format!("{header}\n{}x\n", first);
-        let e = robot_traits(&bad, "t.csv").unwrap_err().to_string();
+        let e = robot_traits(bad.as_bytes(), "t.csv").unwrap_err().to_string();
         assert_eq!(e, format!("t.csv:2: {}'s grip_loss is not a number", result.robots[0].name));
         let twice = format!("{header}\n{first}\n{first}\n");
-        assert!(robot_traits(&twice, "t.csv").unwrap_err().to_string().starts_with("t.csv:3: "));
+        assert!(robot_traits(twice.as_bytes(), "t.csv").unwrap_err().to_string().starts_with("t.csv:3: "));
     }
 
     #[test]
