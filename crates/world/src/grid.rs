@@ -328,15 +328,31 @@ impl Grid {
     /// at most the grid's `drift` between rebuilds.
     #[inline]
     pub fn set_pos(&mut self, i: usize, p: Vec2) {
-        if let Some(&s) = self.slot.get(i)
-            && s != NO_SLOT
-        {
+        if let Some(&s) = self.slot.get(i) {
+            self.set_pos_at(s, p);
+        }
+    }
+
+    /// Where item `i` stands in the grid's order, as [`Grid::set_pos_at`] takes it: the
+    /// place, or a value no place has if the item is not indexed. It holds until the next
+    /// rebuild.
+    #[inline]
+    pub fn place_of(&self, i: usize) -> u32 {
+        self.slot.get(i).copied().unwrap_or(NO_SLOT)
+    }
+
+    /// [`Grid::set_pos`] of the item at `place` ([`Grid::place_of`]), read before: the
+    /// same change, without reading where the item stands.
+    #[inline]
+    pub fn set_pos_at(&mut self, place: u32, p: Vec2) {
+        if place != NO_SLOT {
+            let s = place as usize;
             if self.track {
                 // Until an item leaves its cell, where it was is in the cell it was put in.
-                let was = self.items[s as usize].pos;
+                let was = self.items[s].pos;
                 self.moved_out |= self.cell_of(was) != self.cell_of(p);
             }
-            self.items[s as usize].pos = p;
+            self.items[s].pos = p;
         }
     }
 

@@ -191,10 +191,21 @@ struct Order {
     /// Each slot's runs of the robot grid and the prey grid that its move's sweep reads,
     /// looked up in slot order after the grids' rebuild ([`World::look_up_runs`]), when
     /// `runs_valid`.
-    runs: Vec<[Runs; 2]>,
+    runs: Vec<MoveRuns>,
     /// Whether this step's `runs` were looked up: not when a grid is sparse, the moves
     /// could reach beyond the 3×3 cells, or the runs are not used.
     runs_valid: bool,
+}
+
+/// What a slot's move reads of the grids, looked up in slot order before the moves
+/// ([`World::look_up_runs`]): the runs of the robot grid and the prey grid around it, and its
+/// own place in the robot grid, which the move updates. One cache line each, so that a move
+/// in index order waits for one line of them, not for two or three.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(align(64))]
+struct MoveRuns {
+    grids: [Runs; 2],
+    place: u32,
 }
 
 /// The fewest robots whose bodies are re-sorted into space order: below, they all fit in
@@ -401,7 +412,7 @@ impl World {
 
     /// Every slot's runs looked up for this step's moves, if they were.
     #[inline]
-    fn looked_up_runs(&self) -> Option<&[[Runs; 2]]> {
+    fn looked_up_runs(&self) -> Option<&[MoveRuns]> {
         self.order.as_ref().filter(|o| o.runs_valid).map(|o| &o.runs[..])
     }
 
@@ -599,7 +610,7 @@ impl World {
                 && !idle(ahead)
                 && let Some(runs) = self.looked_up_runs()
             {
-                let [robots, prey] = &runs[o.slot_of[id + ITEMS_AHEAD] as usize];
+                let [robots, prey] = &runs[o.slot_of[id + ITEMS_AHEAD] as usize].grids;
                 self.robot_grid.prefetch_runs(robots);
                 self.prey_grid.prefetch_runs(prey);
             }
@@ -649,9 +660,10 @@ impl World {
         crate::threads::prefetch(&self.robots[slot]);
         crate::threads::prefetch(&self.pos[slot]);
         crate::threads::prefetch(&self.dir[slot]);
-        self.robot_grid.prefetch_place(slot);
-        if let Some(runs) = self.looked_up_runs() {
-            crate::threads::prefetch(&runs[slot]);
+        match self.looked_up_runs() {
+            // The slot's place in the robot grid is with its runs.
+            Some(runs) => crate::threads::prefetch(&runs[slot]),
+            None => self.robot_grid.prefetch_place(slot),
         }
     }
 
@@ -680,10 +692,11 @@ impl World {
         // Every slot's, a robot told to stop included: skipping those reads the commands
         // scattered over memory, which measured slower than looking their runs up. Each is
         // written where it is kept (a copy of them in between cost more than the look-up).
-        self.threads.for_each(&mut o.runs, |slot, [robots, prey]| {
+        self.threads.for_each(&mut o.runs, |slot, MoveRuns { grids: [robots, prey], place }| {
             let p = pos[slot];
             robot_grid.dense_runs_near_into(p, robots);
             prey_grid.dense_runs_near_into(p, prey);
+            *place = robot_grid.place_of(slot);
         });
     }
 
@@ -1038,7 +1051,7 @@ impl World {
         let d = self.dir[i] * (v * DT);
         let len = d.norm();
         if len > 0.0 {
-            let runs = self.looked_up_runs().map(|runs| &runs[i]);
+            let runs = self.looked_up_runs().map(|runs| &runs[i].grids);
             let mut t = self.sweep_through(p, d, r, i, own, runs);
             if let Some(k) = held {
                 t = t.min(self.sweep(self.prey[k].pos, d, pr, i, k));
@@ -1073,7 +1086,13 @@ impl World {
                 }
             }
             self.pos[i] = end;
-            self.robot_grid.set_pos(i, self.pos[i]);
+            match self.looked_up_runs() {
+                Some(runs) => {
+                    let place = runs[i].place;
+                    self.robot_grid.set_pos_at(place, end);
+                }
+                None => self.robot_grid.set_pos(i, end),
+            }
             let b = &mut self.robots[i];
             b.distance += travelled;
             if let Some(k) = held {

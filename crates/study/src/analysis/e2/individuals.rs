@@ -36,6 +36,8 @@ pub fn individuals(per_robot: &BTreeMap<(String, u64), [u64; 3]>) -> (Section, s
         }
     }
     let names: Vec<String> = pool.keys().map(|k| k.0.clone() + &k.1.to_string()).collect();
+    // Up to BARS_LIMIT robots a bar and a label each; above, the shares' distribution only.
+    let bars_each = pool.len() <= BARS_LIMIT;
     let mut labels = Vec::new();
     let mut rows = Vec::new();
     let (mut bars, mut intervals) = (Vec::new(), Vec::new());
@@ -56,14 +58,16 @@ pub fn individuals(per_robot: &BTreeMap<(String, u64), [u64; 3]>) -> (Section, s
             (Some(v), Some((lo, hi))) => {
                 rows.push([c[1], c[2]]);
                 bars.push((x - 0.4, x + 0.4, v));
-                intervals.push((x, lo, hi));
-                labels.push(format!("{name} (n {})", c[0]));
+                if bars_each {
+                    intervals.push((x, lo, hi));
+                    labels.push(format!("{name} (n {})", c[0]));
+                }
             }
-            _ => labels.push(format!("{name} (no data)")),
+            _ if bars_each => labels.push(format!("{name} (no data)")),
+            _ => {}
         }
     }
     let chi = stats::chi_square_homogeneity(&rows);
-    let bars_each = pool.len() <= BARS_LIMIT;
     ind.inline = bars_each;
     let mut chi_t = Table::new(
         "e2_individuals_test",
