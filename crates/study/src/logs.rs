@@ -446,8 +446,9 @@ fn lists_robots(summary: &serde_json::Value) -> bool {
     summary["robots"].is_array()
 }
 
-/// Whether the text of a `summary.json` lists the robots that took part ([`lists_robots`];
-/// not if it does not parse, which [`RunLogs::from_texts`] then reports).
+/// Whether the text of a `summary.json` lists the robots that took part, as it does up to
+/// 10,000 robots (its `robots` array; not if it does not parse, which
+/// [`RunLogs::from_texts`] then reports).
 pub fn summary_lists_robots(text: &str) -> bool {
     serde_json::from_str::<serde_json::Value>(text).is_ok_and(|v| lists_robots(&v))
 }
