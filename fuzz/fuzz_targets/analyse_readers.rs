@@ -1,8 +1,8 @@
 //! `analyse`'s readers against arbitrary run directories: the input is cut at NUL bytes
 //! into `events.csv`, `manifest.json`, `summary.json`, `timeseries.csv`, an E0 trials file
-//! and `robot_summary.csv`. Whatever they hold, reading gives a run or an error, never a panic; a run that
-//! reads is analysed (as a pair with itself) and its figures (as SVG) and tables
-//! rendered, again without a panic.
+//! and `robot_summary.csv`. Whatever they hold, reading gives a run or an error, never a
+//! panic; a run that reads is analysed (as a pair with itself) and its figures (as SVG) and
+//! tables rendered, again without a panic.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;

@@ -20,7 +20,7 @@ use preyswarm_sim::config::{Checked, Config, Loaded};
 use preyswarm_sim::record::Recording;
 use preyswarm_sim::tally::Trips;
 use preyswarm_sim::{Sim, robot_name};
-use preyswarm_study::logs::{RobotLog, parse_events, robot_traits, summary_lists_robots};
+use preyswarm_study::logs::{parse_events, robot_traits, summary_lists_robots};
 use preyswarm_world::Threads;
 use serde_json::{Value, json};
 use std::collections::HashMap;
@@ -596,20 +596,16 @@ fn load_replay(dir: &Path) -> Result<Mode> {
         Some((file, _)) => robot_traits(file, &dir.join("robot_summary.csv").display().to_string())?,
         None => HashMap::new(),
     };
-    let mut by_robot: HashMap<String, Vec<Event>> = HashMap::with_capacity(logs.len());
-    for log in &logs {
-        by_robot.entry(log.name.clone()).or_default().extend(&log.events);
-    }
-    for events in by_robot.values_mut() {
-        events.sort_by_key(|e| e.cycle);
-    }
+    // parse_events gives each robot one log, in time order.
+    let by_robot: HashMap<String, Vec<Event>> = logs.into_iter().map(|log| (log.name, log.events)).collect();
+    let nu = nu_at_frames(&recording, &by_robot);
     Ok(Mode::Replay {
         trajectory: Arc::new(trajectory),
         events: Arc::new(by_robot),
         summary: Arc::new(summary),
         traits: Arc::new(traits),
         name: dir.display().to_string(),
-        nu: Arc::new(nu_at_frames(&recording, &logs)),
+        nu: Arc::new(nu),
         prey: Arc::new(prey_at_frames(&recording, &manifest)),
     })
 }
@@ -634,18 +630,13 @@ fn prey_at_frames(recording: &Recording, manifest: &[u8]) -> Value {
     json!({ "rate": rate, "patch": patch })
 }
 
-/// ν at each frame of a recording, from the logs of its robots (a robot of the logs that
-/// the recording does not name is left out), through the one tally of the run itself.
-fn nu_at_frames(recording: &Recording, logs: &[RobotLog]) -> Vec<Option<f64>> {
-    let mut by_name: HashMap<&str, Vec<&RobotLog>> = HashMap::new();
-    for log in logs {
-        by_name.entry(&log.name).or_default().push(log);
-    }
+/// ν at each frame of a recording, from the events of its robots by name (a robot of the
+/// logs that the recording does not name is left out), through the one tally of the run
+/// itself.
+fn nu_at_frames(recording: &Recording, logs: &HashMap<String, Vec<Event>>) -> Vec<Option<f64>> {
     let mut events: Vec<(u32, usize, EventKind)> = Vec::new();
     for (i, name) in recording.names.iter().enumerate() {
-        for log in by_name.get(name.as_str()).into_iter().flatten() {
-            events.extend(log.events.iter().map(|e| (e.cycle, i, e.kind)));
-        }
+        events.extend(logs.get(name).into_iter().flatten().map(|e| (e.cycle, i, e.kind)));
     }
     events.sort();
     let mut trips = Trips::new(recording.names.len());

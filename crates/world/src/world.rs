@@ -1086,13 +1086,9 @@ impl World {
                 }
             }
             self.pos[i] = end;
-            match self.looked_up_runs() {
-                Some(runs) => {
-                    let place = runs[i].place;
-                    self.robot_grid.set_pos_at(place, end);
-                }
-                None => self.robot_grid.set_pos(i, end),
-            }
+            // Its place in the robot grid, looked up with its runs where they were.
+            let place = self.looked_up_runs().map_or_else(|| self.robot_grid.place_of(i), |runs| runs[i].place);
+            self.robot_grid.set_pos_at(place, end);
             let b = &mut self.robots[i];
             b.distance += travelled;
             if let Some(k) = held {
