@@ -360,9 +360,9 @@ def large_colony_test(b):
         v.stop()
 
 
-def searching_in_recording(path, second):
-    """(robots searching, retrieving or depositing; prey) in the frame of a trajectory.bin at
-    this second, read here from the bytes as crates/sim/src/record.rs lays them out."""
+def recording_frames(path):
+    """Each frame of a trajectory.bin, read here from the bytes as crates/sim/src/record.rs
+    lays them out: (cycle, robots' (x, y, state), prey's (x, y))."""
     import struct
     with open(path, "rb") as f:
         buf = f.read()
@@ -373,9 +373,27 @@ def searching_in_recording(path, second):
     for _ in range(count):
         cycle, _app, _ret, p = struct.unpack_from("<3IH", buf, at)
         at += 14
+        robots = [list(struct.unpack_from("<ff", buf, at + 14 * i)) + [buf[at + 14 * i + 10]] for i in range(n)]
+        at += 14 * n
+        prey = [list(struct.unpack_from("<ff", buf, at + 8 * q)) for q in range(p)]
+        at += 8 * p
+        yield cycle, robots, prey
+
+
+def searching_in_recording(path, second):
+    """(robots searching, retrieving or depositing; prey) in the frame of a trajectory.bin at
+    this second."""
+    for cycle, robots, prey in recording_frames(path):
         if cycle == round(second * 10):
-            return sum(1 <= buf[at + 14 * i + 10] <= 3 for i in range(n)), p
-        at += 14 * n + 8 * p
+            return sum(1 <= r[2] <= 3 for r in robots), len(prey)
+    return None
+
+
+def frame_in_recording(path, k):
+    """Frame k of a trajectory.bin: its robots' (x, y, state) and its prey's (x, y)."""
+    for j, (_cycle, robots, prey) in enumerate(recording_frames(path)):
+        if j == k:
+            return robots, prey
     return None
 
 
@@ -394,6 +412,9 @@ def large_replay_test(b):
         b.click("#play")
         b.js("var t = document.getElementById('timeline'); t.value = 100; t.dispatchEvent(new Event('input'));")
         t = ps(b, "time")
+        # Frame 100's robots, asked for alone, drawn as a heat map of all of them.
+        shown = wait_for(lambda: ps(b, "frameShown") == 100 and ps(b, "heatRobots"), timeout=20)
+        check("replay: a large recording's frame is fetched alone when shown, and drawn whole", shown == 12000, str(shown))
         # The searching robots shown at 50 s against the recording itself.
         shown = b.js("return history.find(r => r[0] === 50);")
         expect = searching_in_recording(os.path.join(d, "trajectory.bin"), 50.0)
@@ -434,6 +455,12 @@ def replay_tests(b):
         b.js("var t = document.getElementById('timeline'); t.value = 400; t.dispatchEvent(new Event('input'));")
         t4 = ps(b, "time")
         check("replay: scrubbing the timeline jumps to that moment", abs(t4 - 200.0) < 1e-6, f"time {t4}")
+        # Its robots and prey come when the page has fetched that frame alone: those of
+        # trajectory.bin's frame 400, read here from the file.
+        wait_for(lambda: ps(b, "frameShown") == 400)
+        drawn = b.js("return [state.robots.map(r => [r.x, r.y, r.s]), state.prey];")
+        want = frame_in_recording(os.path.join(d, "trajectory.bin"), 400)
+        check("replay: the frame shown is the recording's, fetched alone", drawn == list(want) and len(want[0]) == 4, f"{drawn[0][:1]} against {want[0][:1]}")
         # ν shown is the logs' retrievals over duty time by then, computed here from events.csv.
         ret, duty, open_at = 0, 0.0, {}
         with open(os.path.join(d, "events.csv")) as f:
@@ -465,6 +492,8 @@ def replay_tests(b):
         check("replay: no file outside the recording is served", http("GET", v.url + "replay/../events.csv")[0] == 404 and http("GET", v.url + "api/state")[0] == 404)
         asked = b.js("return performance.getEntriesByType('resource').map(e => new URL(e.name).pathname);")
         check("replay: the page never asks for the whole events.csv", asked and "/replay/events" in asked and not any(a.endswith(".csv") for a in asked), str(asked))
+        check("replay: the page asks for frames one at a time, never for the whole trajectory.bin",
+              "/replay/frame" in asked and not any(a.endswith(".bin") for a in asked) and http("GET", v.url + "replay/trajectory.bin")[0] == 404, str(asked))
     finally:
         v.stop()
 

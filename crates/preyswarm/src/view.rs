@@ -17,7 +17,7 @@ use preyswarm_http::{self as http, Guard, Request, Response};
 use preyswarm_robot::{CYCLES_PER_S, RuleKind, State, seconds};
 use preyswarm_robot::{Event, EventKind};
 use preyswarm_sim::config::{Checked, Config, Loaded};
-use preyswarm_sim::record::Recording;
+use preyswarm_sim::record::RecordingIndex;
 use preyswarm_sim::tally::Trips;
 use preyswarm_sim::{Sim, robot_name};
 use preyswarm_study::logs::{parse_events, robot_traits, summary_lists_robots};
@@ -392,7 +392,13 @@ fn control(shared: &Shared, body: &Value) -> Result<Value, String> {
 enum Mode {
     Live(Arc<Shared>),
     Replay {
+        /// `trajectory.bin`, whose frames the page asks for one at a time.
         trajectory: Arc<Vec<u8>>,
+        /// Where each frame lies in it.
+        index: Arc<RecordingIndex>,
+        /// `/replay/recording.json`: the recording's header and each frame's own fields
+        /// ([`recording_json`]).
+        recording: Arc<String>,
         /// Each robot's events from `events.csv`, by name, in time order: the page asks for
         /// a clicked robot's alone, never for the whole file.
         events: Arc<HashMap<String, Vec<Event>>>,
@@ -459,8 +465,19 @@ fn handle(mode: &Mode, page: &str, req: &Request) -> Response {
             },
             Err(e) => Response::error(400, &format!("body is not JSON: {e}")),
         },
-        ("GET", "/replay/trajectory.bin", Mode::Replay { trajectory, .. }) => {
-            Response::new(200, "application/octet-stream", trajectory.as_slice())
+        ("GET", "/replay/recording.json", Mode::Replay { recording, .. }) => {
+            Response::new(200, "application/json", recording.as_bytes())
+        }
+        // One frame's bytes as trajectory.bin has them: the page never asks for the whole
+        // file, which a large colony's recording makes up to a gigabyte.
+        ("GET", "/replay/frame", Mode::Replay { trajectory, index, .. }) => {
+            match req.query("k").map(|k| k.parse::<usize>().map(|k| index.frames.get(k))) {
+                Some(Ok(Some(f))) => Response::new(200, "application/octet-stream", &trajectory[f.bytes.clone()]),
+                Some(Ok(None)) => {
+                    Response::error(404, &format!("no such frame: the recording has {}", index.frames.len()))
+                }
+                _ => Response::error(400, "give the frame as ?k=NUMBER, from 0"),
+            }
         }
         ("GET", "/replay/events", Mode::Replay { events, .. }) => match req.query("robot") {
             // A robot that logged nothing has no events: an empty list, not an error.
@@ -576,7 +593,7 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     let trajectory = read_regular(dir, preyswarm_sim::output::TRAJECTORY_FILE, MAX_REPLAY_FILE)?
         .with_context(|| format!("{}: no recording here (make one with `preyswarm run --record`)", tpath.display()))?;
     let recording =
-        preyswarm_sim::record::decode(&trajectory).map_err(|e| anyhow::anyhow!("{}: {e}", tpath.display()))?;
+        preyswarm_sim::record::index(&trajectory).map_err(|e| anyhow::anyhow!("{}: {e}", tpath.display()))?;
     let epath = dir.join("events.csv");
     let text = |b: Option<Vec<u8>>, path: &Path, empty: &str| -> Result<String> {
         match b {
@@ -600,19 +617,47 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     let by_robot: HashMap<String, Vec<Event>> = logs.into_iter().map(|log| (log.name, log.events)).collect();
     let nu = nu_at_frames(&recording, &by_robot);
     Ok(Mode::Replay {
+        recording: Arc::new(recording_json(&recording, &trajectory).to_string()),
         trajectory: Arc::new(trajectory),
+        prey: Arc::new(prey_at_frames(&recording, &manifest)),
+        index: Arc::new(recording),
         events: Arc::new(by_robot),
         summary: Arc::new(summary),
         traits: Arc::new(traits),
         name: dir.display().to_string(),
         nu: Arc::new(nu),
-        prey: Arc::new(prey_at_frames(&recording, &manifest)),
+    })
+}
+
+/// What the replay page needs of a recording before any frame: its robots' names, the
+/// arena's dimensions, and each frame's cycle, prey appeared, retrieved and lying, and
+/// robots searching, retrieving or depositing (the chart's line), counted here from the
+/// frame's robots.
+fn recording_json(recording: &RecordingIndex, trajectory: &[u8]) -> Value {
+    use preyswarm_sim::record::{FRAME_HEAD_BYTES, ROBOT_BYTES};
+    let n = recording.names.len();
+    let frames: Vec<Value> = recording
+        .frames
+        .iter()
+        .map(|f| {
+            let robots = &trajectory[f.bytes.start + FRAME_HEAD_BYTES..][..n * ROBOT_BYTES];
+            let searching = robots.chunks_exact(ROBOT_BYTES).filter(|r| (1..=3).contains(&r[10])).count();
+            json!([f.cycle, f.appeared, f.retrieved, f.prey, searching])
+        })
+        .collect();
+    let [radius, nest, body, prey, inner, outer] = recording.dimensions;
+    json!({
+        "robots": n,
+        "cycles_per_frame": recording.cycles_per_frame,
+        "arena": { "radius": radius, "nest": nest, "body": body, "prey": prey, "inner": inner, "outer": outer },
+        "names": recording.names,
+        "frames": frames,
     })
 }
 
 /// The prey rate and the richer sector (from, to, weight; degrees) at each frame of a
 /// recording, from its run's configuration in `manifest`; nulls if that does not parse.
-fn prey_at_frames(recording: &Recording, manifest: &[u8]) -> Value {
+fn prey_at_frames(recording: &RecordingIndex, manifest: &[u8]) -> Value {
     let prey = serde_json::from_slice::<Value>(manifest)
         .ok()
         .and_then(|m| serde_json::from_value::<preyswarm_world::params::PreyParams>(m["config"]["prey"].clone()).ok());
@@ -633,7 +678,7 @@ fn prey_at_frames(recording: &Recording, manifest: &[u8]) -> Value {
 /// ν at each frame of a recording, from the events of its robots by name (a robot of the
 /// logs that the recording does not name is left out), through the one tally of the run
 /// itself.
-fn nu_at_frames(recording: &Recording, logs: &HashMap<String, Vec<Event>>) -> Vec<Option<f64>> {
+fn nu_at_frames(recording: &RecordingIndex, logs: &HashMap<String, Vec<Event>>) -> Vec<Option<f64>> {
     let mut events: Vec<(u32, usize, EventKind)> = Vec::new();
     for (i, name) in recording.names.iter().enumerate() {
         events.extend(logs.get(name).into_iter().flatten().map(|e| (e.cycle, i, e.kind)));
@@ -736,14 +781,22 @@ mod tests {
         assert_eq!(decoded, bytes);
     }
 
-    #[test]
-    fn a_replay_serves_each_robot_s_events_alone_as_events_csv_has_them() {
-        let d = std::env::temp_dir().join(format!("preyswarm-view-events-{}", std::process::id()));
+    /// The run directory `preyswarm-view-NAME-PID` in the system's temporary directory,
+    /// written afresh: 600 s of the thesis-efficiency preset, seed 3, recorded every
+    /// `every` cycles.
+    fn recorded_run(name: &str, every: u32) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("preyswarm-view-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         let loaded = Loaded::preset("thesis-efficiency", &["run.duration=600".into()]).unwrap();
-        let options = preyswarm_sim::RunOptions { trajectory_every: 5, ..Default::default() };
+        let options = preyswarm_sim::RunOptions { trajectory_every: every, ..Default::default() };
         let r = preyswarm_sim::run(&loaded.config, 3, options).unwrap();
         preyswarm_sim::output::write_run(&d, preyswarm_sim::output::Existing::Refuse, &loaded, &r).unwrap();
+        d
+    }
+
+    #[test]
+    fn a_replay_serves_each_robot_s_events_alone_as_events_csv_has_them() {
+        let d = recorded_run("events", 5);
         let get = |mode: &Mode, target: &str| {
             let req = Request { method: "GET".into(), target: target.into(), headers: vec![], body: vec![] };
             let res = handle(mode, "", &req);
@@ -776,6 +829,55 @@ mod tests {
         let mode = load_replay(&d).unwrap();
         let (status, v) = get(&mode, "/replay/events?robot=r%201%2C%C3%A9%26x");
         assert_eq!((status, v), (200, json!([[1.0, "exit"], [2.5, "timeout"]])));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_replay_serves_its_recording_s_frames_one_at_a_time_as_trajectory_bin_has_them() {
+        let d = recorded_run("frames", 50);
+        let file = std::fs::read(d.join("trajectory.bin")).unwrap();
+        let whole = preyswarm_sim::record::decode(&file).unwrap();
+        let mode = load_replay(&d).unwrap();
+        let get = |target: &str| {
+            let req = Request { method: "GET".into(), target: target.into(), headers: vec![], body: vec![] };
+            let res = handle(&mode, "", &req);
+            (res.status, res.body)
+        };
+        let (status, body) = get("/replay/recording.json");
+        assert_eq!(status, 200);
+        let rec: Value = serde_json::from_slice(&body).unwrap();
+        assert_eq!((rec["robots"].as_u64(), rec["cycles_per_frame"].as_u64()), (Some(4), Some(50)));
+        assert_eq!(rec["names"], json!(whole.names));
+        assert_eq!(rec["arena"]["radius"].as_f64(), Some(whole.dimensions[0] as f64));
+        // Each frame's own fields, and its robots searching, retrieving or depositing.
+        let fields: Vec<Value> = whole
+            .frames
+            .iter()
+            .map(|f| {
+                let busy = f.robots.iter().filter(|r| (1..=3).contains(&r.state)).count();
+                json!([f.cycle, f.appeared, f.retrieved, f.prey.len(), busy])
+            })
+            .collect();
+        assert_eq!(rec["frames"], json!(fields));
+        assert!(fields.iter().any(|f| f[4] != 0) && fields.iter().any(|f| f[3] != 0));
+        // The frames one after the other, after the header (magic, three counts, six
+        // dimensions, the names), are the file; each opens with its cycle and holds its
+        // robots and prey.
+        let header = 8 + 12 + 24 + whole.names.iter().map(|n| 1 + n.len()).sum::<usize>();
+        let mut rebuilt = file[..header].to_vec();
+        for (k, f) in whole.frames.iter().enumerate() {
+            let (status, bytes) = get(&format!("/replay/frame?k={k}"));
+            assert_eq!(status, 200, "frame {k}");
+            assert_eq!(bytes[..4], f.cycle.to_le_bytes(), "frame {k}");
+            assert_eq!(bytes.len(), 14 + 14 * 4 + 8 * f.prey.len(), "frame {k}");
+            rebuilt.extend_from_slice(&bytes);
+        }
+        assert_eq!(rebuilt, file);
+        // A frame beyond the last, or none named, is refused; the whole file is not served.
+        assert_eq!(get(&format!("/replay/frame?k={}", whole.frames.len())).0, 404);
+        for bad in ["/replay/frame", "/replay/frame?k=-1", "/replay/frame?k=x", "/replay/trajectory.bin"] {
+            assert_eq!(get(bad).0, if bad.ends_with(".bin") { 404 } else { 400 }, "{bad}");
+        }
         let _ = std::fs::remove_dir_all(&d);
     }
 

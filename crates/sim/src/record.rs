@@ -224,59 +224,125 @@ pub struct Recording {
     pub frames: Vec<Frame>,
 }
 
-/// Decodes a recording, or says what is wrong with it.
-pub fn decode(b: &[u8]) -> Result<Recording, DecodeError> {
-    let mut at = 0usize;
-    let mut take = |n: usize| -> Result<&[u8], DecodeError> {
-        let s = b.get(at..at + n).ok_or(DecodeError::Truncated { at })?;
-        at += n;
-        Ok(s)
-    };
-    if take(8)? != MAGIC {
+/// The bytes of one robot in a frame: x, y (f32), heading (u16), state, flags (u8), P_l
+/// (u16).
+pub const ROBOT_BYTES: usize = 14;
+/// The bytes of a frame's own fields (cycle, prey appeared and retrieved, prey in the
+/// arena), before its robots.
+pub const FRAME_HEAD_BYTES: usize = 14;
+
+/// Where one frame lies in a recording, and its own fields, found without decoding its
+/// robots.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FrameSpan {
+    /// Control cycle of the frame.
+    pub cycle: u32,
+    /// Prey appeared so far.
+    pub appeared: u32,
+    /// Prey retrieved so far.
+    pub retrieved: u32,
+    /// Prey lying in the arena (the frame's prey records).
+    pub prey: u16,
+    /// The frame's bytes in the recording: its own fields, its robots, its prey.
+    pub bytes: std::ops::Range<usize>,
+}
+
+/// A recording's header and where each of its frames lies: what the viewer's server keeps
+/// to serve the frames one at a time (a recording may take a gigabyte, and decoded into
+/// [`Frame`]s more than twice that).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordingIndex {
+    /// The robots' names, in the order of every frame.
+    pub names: Vec<String>,
+    /// Control cycles between frames.
+    pub cycles_per_frame: u32,
+    /// As [`Recording::dimensions`].
+    pub dimensions: [f32; 6],
+    /// The frames, in order.
+    pub frames: Vec<FrameSpan>,
+}
+
+/// Reads a recording's header and finds where each frame lies, checking that every frame
+/// is whole, or says what is wrong with it (the same as [`decode`] would).
+pub fn index(b: &[u8]) -> Result<RecordingIndex, DecodeError> {
+    let mut c = Cursor { b, at: 0 };
+    if c.take(8)? != MAGIC {
         return Err(DecodeError::BadMagic);
     }
     let u32_ = |s: &[u8]| u32::from_le_bytes([s[0], s[1], s[2], s[3]]);
-    let n = u32_(take(4)?);
-    let frames = u32_(take(4)?);
-    let per = u32_(take(4)?);
-    let d = take(24)?;
+    let n = u32_(c.take(4)?) as usize;
+    let count = u32_(c.take(4)?);
+    let per = u32_(c.take(4)?);
+    let d = c.take(24)?;
     let mut dimensions = [0f32; 6];
     for (k, v) in dimensions.iter_mut().enumerate() {
         *v = f32::from_le_bytes([d[4 * k], d[4 * k + 1], d[4 * k + 2], d[4 * k + 3]]);
     }
-    let mut names = Vec::new();
+    let mut names = Vec::with_capacity(n.min(b.len()));
     for _ in 0..n {
-        let len = take(1)?[0] as usize;
-        names.push(String::from_utf8_lossy(take(len)?).into_owned());
+        let len = c.take(1)?[0] as usize;
+        names.push(String::from_utf8_lossy(c.take(len)?).into_owned());
     }
+    let mut frames = Vec::with_capacity((count as usize).min(b.len() / FRAME_HEAD_BYTES));
+    for _ in 0..count {
+        let from = c.at;
+        let (cycle, appeared, retrieved) = (u32_(c.take(4)?), u32_(c.take(4)?), u32_(c.take(4)?));
+        let prey = c.take(2)?;
+        let prey = u16::from_le_bytes([prey[0], prey[1]]);
+        // Every robot's record, then every prey's, must be there: a record cut short is
+        // reported where it starts.
+        for (records, size) in [(n, ROBOT_BYTES), (prey as usize, 8)] {
+            let whole = ((b.len() - c.at) / size).min(records);
+            c.take(whole * size)?;
+            if whole < records {
+                c.take(size)?;
+            }
+        }
+        frames.push(FrameSpan { cycle, appeared, retrieved, prey, bytes: from..c.at });
+    }
+    Ok(RecordingIndex { names, cycles_per_frame: per, dimensions, frames })
+}
+
+/// Bytes read one field after another.
+struct Cursor<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Cursor<'a> {
+    /// The next `n` bytes, or where the field they would be starts if the bytes end first.
+    fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
+        let s = self.b.get(self.at..self.at + n).ok_or(DecodeError::Truncated { at: self.at })?;
+        self.at += n;
+        Ok(s)
+    }
+}
+
+/// Decodes a recording, or says what is wrong with it.
+pub fn decode(b: &[u8]) -> Result<Recording, DecodeError> {
+    let RecordingIndex { names, cycles_per_frame, dimensions, frames } = index(b)?;
     let f32_ = |s: &[u8]| f32::from_le_bytes([s[0], s[1], s[2], s[3]]);
-    let mut out = Vec::new();
-    for _ in 0..frames {
-        let cycle = u32_(take(4)?);
-        let appeared = u32_(take(4)?);
-        let retrieved = u32_(take(4)?);
-        let p = take(2)?;
-        let p = u16::from_le_bytes([p[0], p[1]]) as usize;
-        let mut robots = Vec::new();
-        for _ in 0..n {
-            let r = take(14)?;
-            robots.push(FrameRobot {
-                x: f32_(&r[0..4]),
-                y: f32_(&r[4..8]),
-                heading: u16::from_le_bytes([r[8], r[9]]) as f64 / 65535.0 * std::f64::consts::TAU,
-                state: r[10],
-                holding: r[11] & 1 == 1,
-                p_leave: u16::from_le_bytes([r[12], r[13]]) as f64 / 65535.0,
-            });
-        }
-        let mut prey = Vec::new();
-        for _ in 0..p {
-            let q = take(8)?;
-            prey.push(FramePrey { x: f32_(&q[0..4]), y: f32_(&q[4..8]) });
-        }
-        out.push(Frame { cycle, appeared, retrieved, robots, prey });
-    }
-    Ok(Recording { names, cycles_per_frame: per, dimensions, frames: out })
+    let frames = frames
+        .into_iter()
+        .map(|span| {
+            let body = &b[span.bytes.start + FRAME_HEAD_BYTES..span.bytes.end];
+            let (robots, prey) = body.split_at(names.len() * ROBOT_BYTES);
+            let robots = robots
+                .chunks_exact(ROBOT_BYTES)
+                .map(|r| FrameRobot {
+                    x: f32_(&r[0..4]),
+                    y: f32_(&r[4..8]),
+                    heading: u16::from_le_bytes([r[8], r[9]]) as f64 / 65535.0 * std::f64::consts::TAU,
+                    state: r[10],
+                    holding: r[11] & 1 == 1,
+                    p_leave: u16::from_le_bytes([r[12], r[13]]) as f64 / 65535.0,
+                })
+                .collect();
+            let prey = prey.chunks_exact(8).map(|q| FramePrey { x: f32_(&q[0..4]), y: f32_(&q[4..8]) }).collect();
+            Frame { cycle: span.cycle, appeared: span.appeared, retrieved: span.retrieved, robots, prey }
+        })
+        .collect();
+    Ok(Recording { names, cycles_per_frame, dimensions, frames })
 }
 
 #[cfg(test)]
@@ -320,6 +386,86 @@ mod tests {
             matches!(decode(&r.trajectory.as_ref().unwrap()[..100]), Err(DecodeError::Truncated { at }) if at < 100)
         );
         assert_eq!(decode(b"not a recording"), Err(DecodeError::BadMagic));
+    }
+
+    /// A recording decoded field by field, as its layout reads (the module's table): the
+    /// reference [`index`] and [`decode`] are checked against.
+    fn decoded_field_by_field(b: &[u8]) -> Result<(Recording, Vec<std::ops::Range<usize>>), DecodeError> {
+        let mut at = 0usize;
+        let mut take = |n: usize| -> Result<Vec<u8>, DecodeError> {
+            let s = b.get(at..at + n).ok_or(DecodeError::Truncated { at })?.to_vec();
+            at += n;
+            Ok(s)
+        };
+        let u32_ = |s: Vec<u8>| u32::from_le_bytes(s.try_into().unwrap());
+        let f32_ = |s: &[u8]| f32::from_le_bytes(s.try_into().unwrap());
+        let u16_ = |s: &[u8]| u16::from_le_bytes(s.try_into().unwrap());
+        if take(8)? != MAGIC {
+            return Err(DecodeError::BadMagic);
+        }
+        let (n, count, per) = (u32_(take(4)?), u32_(take(4)?), u32_(take(4)?));
+        let d = take(24)?;
+        let dimensions = std::array::from_fn(|k| f32_(&d[4 * k..4 * k + 4]));
+        let mut names = vec![];
+        for _ in 0..n {
+            let len = take(1)?[0] as usize;
+            names.push(String::from_utf8_lossy(&take(len)?).into_owned());
+        }
+        let (mut frames, mut spans) = (vec![], vec![]);
+        let mut from = 8 + 12 + 24 + names.iter().map(|s| 1 + s.len()).sum::<usize>();
+        for _ in 0..count {
+            let (cycle, appeared, retrieved) = (u32_(take(4)?), u32_(take(4)?), u32_(take(4)?));
+            let p = u16_(&take(2)?);
+            let mut robots = vec![];
+            for _ in 0..n {
+                let r = take(14)?;
+                robots.push(FrameRobot {
+                    x: f32_(&r[0..4]),
+                    y: f32_(&r[4..8]),
+                    heading: u16_(&r[8..10]) as f64 / 65535.0 * std::f64::consts::TAU,
+                    state: r[10],
+                    holding: r[11] & 1 == 1,
+                    p_leave: u16_(&r[12..14]) as f64 / 65535.0,
+                });
+            }
+            let mut prey = vec![];
+            for _ in 0..p {
+                let q = take(8)?;
+                prey.push(FramePrey { x: f32_(&q[0..4]), y: f32_(&q[4..8]) });
+            }
+            let to = from + 14 + 14 * n as usize + 8 * p as usize;
+            spans.push(from..to);
+            from = to;
+            frames.push(Frame { cycle, appeared, retrieved, robots, prey });
+        }
+        Ok((Recording { names, cycles_per_frame: per, dimensions, frames }, spans))
+    }
+
+    #[test]
+    fn a_recording_is_indexed_and_decoded_as_read_field_by_field_and_refused_where_it_is_cut() {
+        let l = Loaded::preset("thesis-efficiency", &["run.duration=30".into(), "prey.rate=0.5".into()]).unwrap();
+        let r = run(&l.config, 3, RunOptions { trajectory_every: 50, ..RunOptions::default() }).unwrap();
+        let b = r.trajectory.unwrap();
+        let (whole, spans) = decoded_field_by_field(&b).unwrap();
+        assert!(whole.frames.iter().any(|f| !f.prey.is_empty()), "prey lie in some frames");
+        assert_eq!(decode(&b).unwrap(), whole);
+        let ix = index(&b).unwrap();
+        assert_eq!((&ix.names, ix.cycles_per_frame, ix.dimensions), (&whole.names, 50, whole.dimensions));
+        assert_eq!(ix.frames.iter().map(|f| f.bytes.clone()).collect::<Vec<_>>(), spans);
+        assert_eq!(spans.last().unwrap().end, b.len());
+        for (f, w) in ix.frames.iter().zip(&whole.frames) {
+            assert_eq!(
+                (f.cycle, f.appeared, f.retrieved, f.prey as usize),
+                (w.cycle, w.appeared, w.retrieved, w.prey.len())
+            );
+        }
+        // Cut anywhere, it is refused as reading it field by field refuses it.
+        for cut in 0..b.len() {
+            let want = decoded_field_by_field(&b[..cut]).map(|(r, _)| r);
+            assert!(want.is_err(), "cut at {cut}");
+            assert_eq!(decode(&b[..cut]), want, "cut at {cut}");
+            assert_eq!(index(&b[..cut]).err(), want.err(), "cut at {cut}");
+        }
     }
 
     #[test]
