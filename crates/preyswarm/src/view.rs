@@ -20,7 +20,7 @@ use preyswarm_sim::config::{Checked, Config, Loaded};
 use preyswarm_sim::record::RecordingIndex;
 use preyswarm_sim::tally::Trips;
 use preyswarm_sim::{Sim, robot_name};
-use preyswarm_study::logs::{parse_events, robot_traits, summary_lists_robots};
+use preyswarm_study::logs::{parse_events_from, robot_traits, summary_lists_robots};
 use preyswarm_world::Threads;
 use serde_json::{Value, json};
 use std::collections::HashMap;
@@ -601,8 +601,12 @@ fn load_replay(dir: &Path) -> Result<Mode> {
             None => Ok(empty.to_string()),
         }
     };
-    let events = text(read_regular(dir, "events.csv", MAX_REPLAY_FILE)?, &epath, "time_s,robot,event\n")?;
-    let logs = parse_events(&events, &epath.display().to_string())?;
+    // A large colony's long run makes events.csv hundreds of megabytes: it is read as a
+    // stream, a row at a time (none: no robot logged anything).
+    let logs = match open_regular(dir, "events.csv", MAX_REPLAY_FILE)? {
+        Some((file, _)) => parse_events_from(file, &epath.display().to_string())?,
+        None => Vec::new(),
+    };
     let summary = text(read_regular(dir, "summary.json", MAX_REPLAY_FILE)?, &dir.join("summary.json"), "{}")?;
     // Above 10,000 robots summary.json lists none: their traits are robot_summary.csv's,
     // looked up one robot at a time as the page asks.

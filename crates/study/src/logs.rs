@@ -104,6 +104,14 @@ pub struct RunTexts {
     pub robot_summary: Option<String>,
 }
 
+/// A run directory's files besides `events.csv` and `robot_summary.csv`, as text where
+/// there are.
+struct Others<'a> {
+    manifest: Option<&'a str>,
+    summary: Option<&'a str>,
+    timeseries: Option<&'a str>,
+}
+
 impl RunLogs {
     /// The logs of a run simulated here (those that reached the base), as
     /// [`RunLogs::read_dir`] reads them from its run directory.
@@ -157,24 +165,26 @@ impl RunLogs {
                     .into(),
             });
         }
-        let events_path = dir.join("events.csv");
-        let events = std::fs::read_to_string(&events_path).map_err(|e| LogError {
-            file: events_path.display().to_string(),
-            line: None,
-            message: format!("cannot read: {e}"),
-        })?;
+        // events.csv and robot_summary.csv, which a large colony's long run makes hundreds
+        // of megabytes, are read a row at a time.
+        let file = dir.join("events.csv").display().to_string();
+        let cannot_read =
+            |e: std::io::Error| LogError { file: file.clone(), line: None, message: format!("cannot read: {e}") };
+        let events = std::fs::File::open(dir.join("events.csv")).map_err(cannot_read)?;
+        if events.metadata().map_err(cannot_read)?.is_dir() {
+            return Err(cannot_read(std::io::ErrorKind::IsADirectory.into()));
+        }
+        let robots = parse_events_from(events, &file)?;
         let optional = |name: &str| std::fs::read_to_string(dir.join(name)).ok();
-        let summary = optional("summary.json");
-        // robot_summary.csv is read only where summary.json does not list the robots.
-        let listed = summary.as_deref().is_some_and(summary_lists_robots);
-        let texts = RunTexts {
-            events,
-            manifest: optional("manifest.json"),
-            timeseries: optional("timeseries.csv"),
-            robot_summary: if listed { None } else { optional("robot_summary.csv") },
-            summary,
+        let (manifest, summary, timeseries) =
+            (optional("manifest.json"), optional("summary.json"), optional("timeseries.csv"));
+        let others =
+            Others { manifest: manifest.as_deref(), summary: summary.as_deref(), timeseries: timeseries.as_deref() };
+        let robot_summary = || {
+            let f = std::fs::File::open(dir.join("robot_summary.csv")).ok()?;
+            f.metadata().is_ok_and(|m| m.is_file()).then_some(f)
         };
-        RunLogs::from_texts(dir, &texts)
+        RunLogs::from_parsed(dir, robots, others, robot_summary)
     }
 
     /// A run from the texts of its files, as [`RunLogs::read_dir`] reads them from `dir`
@@ -182,13 +192,27 @@ impl RunLogs {
     /// names, the manifest's leaving constants, the summary's counts and lost logs
     /// against the events, and the duration against the last event.
     pub fn from_texts(dir: &Path, texts: &RunTexts) -> Result<RunLogs, LogError> {
-        let file = dir.join("events.csv").display().to_string();
-        let text = &texts.events;
-        let mut robots = parse_events(text, &file)?;
+        let robots = parse_events(&texts.events, &dir.join("events.csv").display().to_string())?;
+        let others = Others {
+            manifest: texts.manifest.as_deref(),
+            summary: texts.summary.as_deref(),
+            timeseries: texts.timeseries.as_deref(),
+        };
+        RunLogs::from_parsed(dir, robots, others, || texts.robot_summary.as_deref().map(str::as_bytes))
+    }
+
+    /// [`RunLogs::from_texts`] with `events.csv` parsed already (its `robots`), and
+    /// `robot_summary.csv` opened only where `summary.json` does not list the robots.
+    fn from_parsed<R: std::io::Read>(
+        dir: &Path,
+        mut robots: Vec<RobotLog>,
+        texts: Others<'_>,
+        robot_summary: impl FnOnce() -> Option<R>,
+    ) -> Result<RunLogs, LogError> {
         let mut duration_s = None;
         let mut leaving = LeavingParams::default();
         let mut t_l_cycles = default_t_l();
-        if let Some(m) = &texts.manifest {
+        if let Some(m) = texts.manifest {
             let file = dir.join("manifest.json").display().to_string();
             let v: serde_json::Value = serde_json::from_str(m).map_err(|e| LogError {
                 file: file.clone(),
@@ -228,7 +252,7 @@ impl RunLogs {
         let mut listed = false;
         let mut prey_appeared = None;
         let mut first_grasp_s = None;
-        if let Some(s) = &texts.summary {
+        if let Some(s) = texts.summary {
             let file = dir.join("summary.json").display().to_string();
             let v: serde_json::Value = serde_json::from_str(s).map_err(|e| LogError {
                 file: file.clone(),
@@ -276,7 +300,7 @@ impl RunLogs {
         }
         // Where summary.json does not list them (a colony above 10,000 robots), the robots
         // that took part are robot_summary.csv's rows: those that logged nothing attend too.
-        if let (false, Some(table)) = (listed, &texts.robot_summary) {
+        if !listed && let Some(table) = robot_summary() {
             let file = dir.join("robot_summary.csv").display().to_string();
             attend(&mut robots, table_robots(table, &file)?, &lost, &template);
         }
@@ -289,7 +313,7 @@ impl RunLogs {
                 message: format!("logs_lost names {name}, but events.csv has its events"),
             });
         }
-        let prey_in_arena = match &texts.timeseries {
+        let prey_in_arena = match texts.timeseries {
             Some(t) => prey_column(t, &dir.join("timeseries.csv").display().to_string())?,
             None => None,
         };
@@ -396,28 +420,77 @@ pub type CsvRow = (usize, Vec<String>);
 /// (quoted fields, CRLF line ends, a byte-order mark): the header's cells and each
 /// non-blank row's cells, trimmed, with the row's line number.
 pub fn csv_rows(text: &str, file: &str) -> Result<(Vec<String>, Vec<CsvRow>), LogError> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let mut r =
-        csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
-    let mut header = None;
-    let mut rows = Vec::new();
-    for rec in r.records() {
-        let rec = rec.map_err(|e| LogError {
+    let (mut header, mut rows) = (Vec::new(), Vec::new());
+    let cells = |rec: &csv::StringRecord| rec.iter().map(str::to_string).collect();
+    csv_each(
+        text.as_bytes(),
+        file,
+        |h| {
+            header = cells(h);
+            Ok(())
+        },
+        |line, rec| {
+            rows.push((line, cells(rec)));
+            Ok(())
+        },
+    )?;
+    Ok((header, rows))
+}
+
+/// Reads a CSV as [`csv_rows`] does, one row at a time, without holding its rows: gives
+/// its header (the first row whose cells are not all empty, or none if there is no such
+/// row) to `header`, then each later row with cells that are not all empty, and its line,
+/// to `row`. The first error either returns, or a malformed row's, ends the reading.
+fn csv_each(
+    reader: impl std::io::Read,
+    file: &str,
+    header: impl FnOnce(&csv::StringRecord) -> Result<(), LogError>,
+    mut row: impl FnMut(usize, &csv::StringRecord) -> Result<(), LogError>,
+) -> Result<(), LogError> {
+    use std::io::Read as _;
+    let cannot_read =
+        |e: std::io::Error| LogError { file: file.to_string(), line: None, message: format!("cannot read: {e}") };
+    // A spreadsheet's byte-order mark is not part of the first column's name: the first
+    // three bytes are looked at (however few each read gives), and put back if not one.
+    let mut reader = reader;
+    let (mut first, mut got) = ([0u8; 3], 0);
+    while got < 3 {
+        match reader.read(&mut first[got..]) {
+            Ok(0) => break,
+            Ok(k) => got += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(cannot_read(e)),
+        }
+    }
+    let kept = if first[..got] == *"\u{feff}".as_bytes() { &[][..] } else { &first[..got] };
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(kept.chain(reader));
+    let mut header = Some(header);
+    let mut rec = csv::StringRecord::new();
+    loop {
+        let more = r.read_record(&mut rec).map_err(|e| LogError {
             file: file.to_string(),
             line: e.position().map(|p| p.line() as usize),
             message: format!("not CSV: {e}"),
         })?;
-        let line = rec.position().map_or(0, |p| p.line() as usize);
-        let cells: Vec<String> = rec.iter().map(str::to_string).collect();
-        if cells.iter().all(|c| c.is_empty()) {
+        if !more {
+            break;
+        }
+        if rec.iter().all(str::is_empty) {
             continue;
         }
-        match header {
-            None => header = Some(cells),
-            Some(_) => rows.push((line, cells)),
+        match header.take() {
+            Some(h) => h(&rec)?,
+            None => row(rec.position().map_or(0, |p| p.line() as usize), &rec)?,
         }
     }
-    Ok((header.unwrap_or_default(), rows))
+    match header {
+        Some(h) => h(&csv::StringRecord::new()),
+        None => Ok(()),
+    }
 }
 
 /// Checks leaving constants read from a manifest or a robot's header as a configuration's
@@ -526,9 +599,9 @@ pub fn robot_traits(table: impl std::io::Read, file: &str) -> Result<HashMap<Str
 }
 
 /// The robots of `robot_summary.csv` (its `robot` column), in its order.
-fn table_robots(text: &str, file: &str) -> Result<Vec<String>, LogError> {
+fn table_robots(table: impl std::io::Read, file: &str) -> Result<Vec<String>, LogError> {
     let mut out = Vec::new();
-    robot_rows(text.as_bytes(), file, &[], |_, name, _, _| {
+    robot_rows(table, file, &[], |_, name, _, _| {
         out.push(name.to_string());
         Ok(())
     })?;
@@ -537,44 +610,59 @@ fn table_robots(text: &str, file: &str) -> Result<Vec<String>, LogError> {
 
 /// Parses `events.csv`.
 pub fn parse_events(text: &str, file: &str) -> Result<Vec<RobotLog>, LogError> {
+    parse_events_from(text.as_bytes(), file)
+}
+
+/// Parses `events.csv` as [`parse_events`] does, read from `reader` a row at a time: a
+/// large colony's long run makes the file hundreds of megabytes, and its rows held as
+/// text several times that.
+pub fn parse_events_from(reader: impl std::io::Read, file: &str) -> Result<Vec<RobotLog>, LogError> {
     let err = |line: usize, message: String| LogError { file: file.to_string(), line: Some(line), message };
-    let (header, rows) = csv_rows(text, file)?;
-    match header.join(",").as_str() {
-        "time_s,robot,event" => {}
-        "" => return Err(err(1, "empty file: expected the header `time_s,robot,event`".into())),
-        h => return Err(err(1, format!("expected the header `time_s,robot,event`, found `{h}`"))),
-    }
+    let header = |h: &csv::StringRecord| match h.iter().collect::<Vec<_>>().join(",").as_str() {
+        "time_s,robot,event" => Ok(()),
+        "" => Err(err(1, "empty file: expected the header `time_s,robot,event`".into())),
+        h => Err(err(1, format!("expected the header `time_s,robot,event`, found `{h}`"))),
+    };
     let mut robots: Vec<RobotLog> = Vec::new();
     // Where each robot's log is in `robots`, in the order the robots first appear.
     let mut place: HashMap<String, usize> = HashMap::new();
-    for (n, f) in rows {
+    csv_each(reader, file, header, |n, f| {
         if f.len() != 3 {
             return Err(err(n, format!("expected 3 fields (time_s,robot,event), found {}", f.len())));
         }
-        let t: f64 = f[0].parse().map_err(|_| err(n, format!("time `{}` is not a number", f[0])))?;
+        let t: f64 = f[0].parse().map_err(|_| err(n, format!("time `{}` is not a number", &f[0])))?;
         if !t.is_finite() || !(0.0..=MAX_DURATION_S).contains(&t) {
             return Err(err(n, format!("time {t} is outside [0, {}] s", MAX_DURATION_S)));
         }
-        if let Some(why) = bad_name(&f[1]) {
+        let name = &f[1];
+        if let Some(why) = bad_name(name) {
             return Err(err(n, why.into()));
         }
         let kind = EventKind::from_name(&f[2]).ok_or_else(|| {
-            err(n, format!("unknown event `{}`: expected one of {}", f[2], EventKind::ALL.map(|k| k.name()).join(", ")))
+            err(
+                n,
+                format!("unknown event `{}`: expected one of {}", &f[2], EventKind::ALL.map(|k| k.name()).join(", ")),
+            )
         })?;
         let cycle = (t * CYCLES_PER_S as f64).round() as u32;
-        let k = *place.entry(f[1].clone()).or_insert_with(|| {
-            robots.push(RobotLog::new(&f[1], Vec::new()));
-            robots.len() - 1
-        });
+        let k = match place.get(name) {
+            Some(&k) => k,
+            None => {
+                robots.push(RobotLog::new(name, Vec::new()));
+                place.insert(name.to_string(), robots.len() - 1);
+                robots.len() - 1
+            }
+        };
         let robot = &mut robots[k];
         if robot.events.last().is_some_and(|e| e.cycle > cycle) {
-            return Err(err(n, format!("{}'s events go back in time (to {t} s)", f[1])));
+            return Err(err(n, format!("{name}'s events go back in time (to {t} s)")));
         }
         if robot.events.iter().rev().take_while(|e| e.cycle == cycle).any(|e| e.kind == kind) {
-            return Err(err(n, format!("a repeated row: {} logged {} at {t} s already", f[1], f[2])));
+            return Err(err(n, format!("a repeated row: {name} logged {} at {t} s already", &f[2])));
         }
         robot.events.push(Event { cycle, kind });
-    }
+        Ok(())
+    })?;
     Ok(robots)
 }
 
@@ -622,6 +710,91 @@ mod tests {
         assert!(e.to_string().contains("expected 3 fields"));
         let e = parse_events("time_s,robot,event\n-1,Mind1,exit\n", "e.csv").unwrap_err();
         assert!(e.to_string().contains("outside"));
+    }
+
+    /// Gives one byte a read, as a slow pipe may.
+    struct Trickle<'a>(&'a [u8]);
+
+    impl std::io::Read for Trickle<'_> {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            let Some((&b, rest)) = self.0.split_first().filter(|_| !buf.is_empty()) else { return Ok(0) };
+            (buf[0], self.0) = (b, rest);
+            Ok(1)
+        }
+    }
+
+    #[test]
+    fn events_read_a_row_at_a_time_from_any_reader_are_the_events_of_their_text() {
+        // A spreadsheet's save: a byte-order mark, CRLF line ends, quotes, spaces, a blank row.
+        let text = "\u{feff}time_s,robot,event\r\n0.5,\"Mind1\",exit\r\n\r\n1.0,Mind2,exit\r\n 3.2 ,Mind1,retrieval\r\n4.0,Mind2,timeout\r\n";
+        let plain = "time_s,robot,event\n0.5,Mind1,exit\n1.0,Mind2,exit\n3.2,Mind1,retrieval\n4.0,Mind2,timeout\n";
+        let whole = parse_events(plain, "e.csv").unwrap();
+        assert_eq!(
+            whole.iter().map(|r| (r.name.as_str(), r.events.len())).collect::<Vec<_>>(),
+            [("Mind1", 2), ("Mind2", 2)]
+        );
+        assert_eq!(parse_events(text, "e.csv").unwrap(), whole);
+        assert_eq!(parse_events_from(Trickle(text.as_bytes()), "e.csv").unwrap(), whole);
+        // The same errors, on the same lines, however the bytes come; a text shorter than
+        // a byte-order mark, or only one, is an empty file.
+        for bad in [
+            "\u{feff}time_s,robot,event\n0.5,Mind1,exit\n0.7,Mind1,fly\n",
+            "time,robot\n",
+            "",
+            "t",
+            "\u{feff}",
+            "\u{feff}\n\n",
+        ] {
+            let e = parse_events(bad, "e.csv").unwrap_err();
+            assert_eq!(parse_events_from(Trickle(bad.as_bytes()), "e.csv").unwrap_err(), e, "{bad:?}");
+            assert_eq!(parse_events_from(bad.as_bytes(), "e.csv").unwrap_err(), e, "{bad:?}");
+        }
+        assert_eq!(
+            parse_events("time_s,robot,event\n0.5,Mind1,exit\n0.7,Mind1,fly\n", "e.csv").unwrap_err().line,
+            Some(3)
+        );
+        assert!(parse_events("", "e.csv").unwrap_err().message.starts_with("empty file"));
+    }
+
+    #[test]
+    fn a_run_directory_read_a_row_at_a_time_is_the_run_its_files_texts_give() {
+        let d = std::env::temp_dir().join(format!("preyswarm-logs-streamed-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let events = "\u{feff}time_s,robot,event\r\n1.0,R1,exit\r\n2.0,R2,exit\r\n5.0,R1,retrieval\r\n";
+        let table = "robot,pool_id,final_state\nR1,1,rest\nR2,2,rest\nR3,3,rest\nR4,4,rest\n";
+        let totals = r#"{"duration_s": 10.0, "logs_lost": ["R3"], "prey_appeared": 0}"#;
+        let listed = r#"{"duration_s": 10.0, "logs_lost": [], "robots": [{"name": "R1"}, {"name": "R5"}]}"#;
+        let bad_table = "name\nR1\n";
+        for (summary, table, names) in [
+            (totals, table, Some(vec!["R1", "R2", "R4"])),
+            (listed, table, Some(vec!["R1", "R2", "R5"])),
+            // Where summary.json lists the robots, robot_summary.csv is not read.
+            (listed, bad_table, Some(vec!["R1", "R2", "R5"])),
+            (totals, bad_table, None),
+        ] {
+            std::fs::write(d.join("events.csv"), events).unwrap();
+            std::fs::write(d.join("summary.json"), summary).unwrap();
+            std::fs::write(d.join("robot_summary.csv"), table).unwrap();
+            std::fs::write(d.join("manifest.json"), "{}").unwrap();
+            let texts = RunTexts {
+                events: events.into(),
+                manifest: Some("{}".into()),
+                summary: Some(summary.into()),
+                robot_summary: Some(table.into()),
+                ..Default::default()
+            };
+            let (streamed, whole) = (RunLogs::read_dir(&d), RunLogs::from_texts(&d, &texts));
+            assert_eq!(streamed, whole, "{summary} {table}");
+            let got = streamed.as_ref().ok().map(|r| r.robots.iter().map(|r| r.name.as_str()).collect::<Vec<_>>());
+            assert_eq!(got, names, "{summary} {table}");
+        }
+        // A directory in place of events.csv cannot be read.
+        std::fs::remove_file(d.join("events.csv")).unwrap();
+        std::fs::create_dir(d.join("events.csv")).unwrap();
+        let e = RunLogs::read_dir(&d).unwrap_err();
+        assert!(e.file.ends_with("events.csv") && e.message.starts_with("cannot read"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
