@@ -392,8 +392,8 @@ fn control(shared: &Shared, body: &Value) -> Result<Value, String> {
 enum Mode {
     Live(Arc<Shared>),
     Replay {
-        /// `trajectory.bin`, whose frames the page asks for one at a time.
-        trajectory: Arc<Vec<u8>>,
+        /// `trajectory.bin`, open, whose frames the page asks for one at a time.
+        trajectory: Arc<std::sync::Mutex<std::fs::File>>,
         /// Where each frame lies in it.
         index: Arc<RecordingIndex>,
         /// `/replay/recording.json`: the recording's header and each frame's own fields
@@ -472,7 +472,10 @@ fn handle(mode: &Mode, page: &str, req: &Request) -> Response {
         // file, which a large colony's recording makes up to a gigabyte.
         ("GET", "/replay/frame", Mode::Replay { trajectory, index, .. }) => {
             match req.query("k").map(|k| k.parse::<usize>().map(|k| index.frames.get(k))) {
-                Some(Ok(Some(f))) => Response::new(200, "application/octet-stream", &trajectory[f.bytes.clone()]),
+                Some(Ok(Some(f))) => match read_span(&trajectory.lock().expect("recording lock"), f.bytes.clone()) {
+                    Ok(bytes) => Response::new(200, "application/octet-stream", bytes),
+                    Err(e) => Response::error(500, &format!("the recording cannot be read again: {e}")),
+                },
                 Some(Ok(None)) => {
                     Response::error(404, &format!("no such frame: the recording has {}", index.frames.len()))
                 }
@@ -543,6 +546,13 @@ pub const MAX_REPLAY_FILE: u64 = 1 << 30;
 /// Reads `dir/name` if it is a regular file of at most `limit` bytes, never through a
 /// symbolic link; `Ok(None)` if it is absent.
 fn read_regular(dir: &Path, name: &str, limit: u64) -> Result<Option<Vec<u8>>> {
+    Ok(read_regular_kept(dir, name, limit)?.map(|(bytes, _)| bytes))
+}
+
+/// [`read_regular`], and the file kept open: what it read can be read again from it,
+/// whatever becomes of the name (a run written again over the directory puts new files in
+/// place of the old, which the open file still is).
+fn read_regular_kept(dir: &Path, name: &str, limit: u64) -> Result<Option<(Vec<u8>, std::fs::File)>> {
     use std::io::Read as _;
     let Some((mut file, len)) = open_regular(dir, name, limit)? else { return Ok(None) };
     let path = dir.join(name);
@@ -551,7 +561,7 @@ fn read_regular(dir: &Path, name: &str, limit: u64) -> Result<Option<Vec<u8>>> {
     if bytes.len() as u64 > limit {
         anyhow::bail!("{}: refused: it grew beyond the {limit} bytes a replay file may have", path.display());
     }
-    Ok(Some(bytes))
+    Ok(Some((bytes, file.into_inner())))
 }
 
 /// Opens `dir/name` as [`read_regular`] reads it, to be read as a stream: the file, which
@@ -590,7 +600,7 @@ fn load_replay(dir: &Path) -> Result<Mode> {
         anyhow::bail!("{}: not a complete run directory (no manifest.json)", dir.display());
     };
     let tpath = dir.join(preyswarm_sim::output::TRAJECTORY_FILE);
-    let trajectory = read_regular(dir, preyswarm_sim::output::TRAJECTORY_FILE, MAX_REPLAY_FILE)?
+    let (trajectory, file) = read_regular_kept(dir, preyswarm_sim::output::TRAJECTORY_FILE, MAX_REPLAY_FILE)?
         .with_context(|| format!("{}: no recording here (make one with `preyswarm run --record`)", tpath.display()))?;
     let recording =
         preyswarm_sim::record::index(&trajectory).map_err(|e| anyhow::anyhow!("{}: {e}", tpath.display()))?;
@@ -622,7 +632,9 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     let nu = nu_at_frames(&recording, &by_robot);
     Ok(Mode::Replay {
         recording: Arc::new(recording_json(&recording, &trajectory).to_string()),
-        trajectory: Arc::new(trajectory),
+        // The frames are read again from the file as the page asks for them: a recording
+        // may take a gigabyte, which the server need not hold while the page plays it.
+        trajectory: Arc::new(std::sync::Mutex::new(file)),
         prey: Arc::new(prey_at_frames(&recording, &manifest)),
         index: Arc::new(recording),
         events: Arc::new(by_robot),
@@ -631,6 +643,15 @@ fn load_replay(dir: &Path) -> Result<Mode> {
         name: dir.display().to_string(),
         nu: Arc::new(nu),
     })
+}
+
+/// The bytes `span` of `file`.
+fn read_span(mut file: &std::fs::File, span: std::ops::Range<usize>) -> std::io::Result<Vec<u8>> {
+    use std::io::{Read as _, Seek as _};
+    file.seek(std::io::SeekFrom::Start(span.start as u64))?;
+    let mut bytes = vec![0; span.len()];
+    file.read_exact(&mut bytes)?;
+    Ok(bytes)
 }
 
 /// What the replay page needs of a recording before any frame: its robots' names, the
@@ -868,15 +889,22 @@ mod tests {
         // dimensions, the names), are the file; each opens with its cycle and holds its
         // robots and prey.
         let header = 8 + 12 + 24 + whole.names.iter().map(|n| 1 + n.len()).sum::<usize>();
-        let mut rebuilt = file[..header].to_vec();
+        let mut served = Vec::new();
         for (k, f) in whole.frames.iter().enumerate() {
             let (status, bytes) = get(&format!("/replay/frame?k={k}"));
             assert_eq!(status, 200, "frame {k}");
             assert_eq!(bytes[..4], f.cycle.to_le_bytes(), "frame {k}");
             assert_eq!(bytes.len(), 14 + 14 * 4 + 8 * f.prey.len(), "frame {k}");
-            rebuilt.extend_from_slice(&bytes);
+            served.push(bytes);
         }
-        assert_eq!(rebuilt, file);
+        assert_eq!([&file[..header], &served.concat()].concat(), file);
+        // A run written again over the directory puts a new trajectory.bin in place of the
+        // old: the replay still serves the recording it loaded.
+        std::fs::write(d.join("new.bin"), b"another recording").unwrap();
+        std::fs::rename(d.join("new.bin"), d.join("trajectory.bin")).unwrap();
+        for (k, bytes) in served.iter().enumerate() {
+            assert_eq!(&get(&format!("/replay/frame?k={k}")).1, bytes, "frame {k}");
+        }
         // A frame beyond the last, or none named, is refused; the whole file is not served.
         assert_eq!(get(&format!("/replay/frame?k={}", whole.frames.len())).0, 404);
         for bad in ["/replay/frame", "/replay/frame?k=-1", "/replay/frame?k=x", "/replay/trajectory.bin"] {
