@@ -546,13 +546,6 @@ pub const MAX_REPLAY_FILE: u64 = 1 << 30;
 /// Reads `dir/name` if it is a regular file of at most `limit` bytes, never through a
 /// symbolic link; `Ok(None)` if it is absent.
 fn read_regular(dir: &Path, name: &str, limit: u64) -> Result<Option<Vec<u8>>> {
-    Ok(read_regular_kept(dir, name, limit)?.map(|(bytes, _)| bytes))
-}
-
-/// [`read_regular`], and the file kept open: what it read can be read again from it,
-/// whatever becomes of the name (a run written again over the directory puts new files in
-/// place of the old, which the open file still is).
-fn read_regular_kept(dir: &Path, name: &str, limit: u64) -> Result<Option<(Vec<u8>, std::fs::File)>> {
     use std::io::Read as _;
     let Some((mut file, len)) = open_regular(dir, name, limit)? else { return Ok(None) };
     let path = dir.join(name);
@@ -561,7 +554,7 @@ fn read_regular_kept(dir: &Path, name: &str, limit: u64) -> Result<Option<(Vec<u
     if bytes.len() as u64 > limit {
         anyhow::bail!("{}: refused: it grew beyond the {limit} bytes a replay file may have", path.display());
     }
-    Ok(Some((bytes, file.into_inner())))
+    Ok(Some(bytes))
 }
 
 /// Opens `dir/name` as [`read_regular`] reads it, to be read as a stream: the file, which
@@ -600,10 +593,21 @@ fn load_replay(dir: &Path) -> Result<Mode> {
         anyhow::bail!("{}: not a complete run directory (no manifest.json)", dir.display());
     };
     let tpath = dir.join(preyswarm_sim::output::TRAJECTORY_FILE);
-    let (trajectory, file) = read_regular_kept(dir, preyswarm_sim::output::TRAJECTORY_FILE, MAX_REPLAY_FILE)?
+    let (file, _) = open_regular(dir, preyswarm_sim::output::TRAJECTORY_FILE, MAX_REPLAY_FILE)?
         .with_context(|| format!("{}: no recording here (make one with `preyswarm run --record`)", tpath.display()))?;
-    let recording =
-        preyswarm_sim::record::index(&trajectory).map_err(|e| anyhow::anyhow!("{}: {e}", tpath.display()))?;
+    // Read once as a stream, to check it, find where each frame lies and count each frame's
+    // robots searching, retrieving or depositing (the chart's line); never held whole.
+    let mut reader = std::io::BufReader::with_capacity(1 << 20, file);
+    let mut busy = Vec::new();
+    let recording = preyswarm_sim::record::index_from(&mut reader, |robots| busy.push(busy_robots(robots)))
+        .map_err(|e| anyhow::anyhow!("{}: {e}", tpath.display()))?;
+    if reader.get_ref().limit() == 0 {
+        anyhow::bail!(
+            "{}: refused: it grew beyond the {MAX_REPLAY_FILE} bytes a replay file may have",
+            tpath.display()
+        );
+    }
+    let file = reader.into_inner().into_inner();
     let epath = dir.join("events.csv");
     let text = |b: Option<Vec<u8>>, path: &Path, empty: &str| -> Result<String> {
         match b {
@@ -631,9 +635,10 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     let by_robot: HashMap<String, Vec<Event>> = logs.into_iter().map(|log| (log.name, log.events)).collect();
     let nu = nu_at_frames(&recording, &by_robot);
     Ok(Mode::Replay {
-        recording: Arc::new(recording_json(&recording, &trajectory).to_string()),
-        // The frames are read again from the file as the page asks for them: a recording
-        // may take a gigabyte, which the server need not hold while the page plays it.
+        recording: Arc::new(recording_json(&recording, &busy).to_string()),
+        // The frames are read from the file, kept open, as the page asks for them: a
+        // recording may take a gigabyte, which the server never holds (a run written again
+        // over the directory puts new files in place of the old, which the open file is).
         trajectory: Arc::new(std::sync::Mutex::new(file)),
         prey: Arc::new(prey_at_frames(&recording, &manifest)),
         index: Arc::new(recording),
@@ -654,22 +659,19 @@ fn read_span(mut file: &std::fs::File, span: std::ops::Range<usize>) -> std::io:
     Ok(bytes)
 }
 
+/// How many of a frame's robots' records ([`preyswarm_sim::record::ROBOT_BYTES`] each)
+/// are of robots searching, retrieving or depositing.
+fn busy_robots(robots: &[u8]) -> usize {
+    robots.chunks_exact(preyswarm_sim::record::ROBOT_BYTES).filter(|r| (1..=3).contains(&r[10])).count()
+}
+
 /// What the replay page needs of a recording before any frame: its robots' names, the
 /// arena's dimensions, and each frame's cycle, prey appeared, retrieved and lying, and
-/// robots searching, retrieving or depositing (the chart's line), counted here from the
-/// frame's robots.
-fn recording_json(recording: &RecordingIndex, trajectory: &[u8]) -> Value {
-    use preyswarm_sim::record::{FRAME_HEAD_BYTES, ROBOT_BYTES};
+/// robots searching, retrieving or depositing (`busy`, the chart's line).
+fn recording_json(recording: &RecordingIndex, busy: &[usize]) -> Value {
     let n = recording.names.len();
-    let frames: Vec<Value> = recording
-        .frames
-        .iter()
-        .map(|f| {
-            let robots = &trajectory[f.bytes.start + FRAME_HEAD_BYTES..][..n * ROBOT_BYTES];
-            let searching = robots.chunks_exact(ROBOT_BYTES).filter(|r| (1..=3).contains(&r[10])).count();
-            json!([f.cycle, f.appeared, f.retrieved, f.prey, searching])
-        })
-        .collect();
+    let frames: Vec<Value> =
+        recording.frames.iter().zip(busy).map(|(f, b)| json!([f.cycle, f.appeared, f.retrieved, f.prey, b])).collect();
     let [radius, nest, body, prey, inner, outer] = recording.dimensions;
     json!({
         "robots": n,

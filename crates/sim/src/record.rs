@@ -197,6 +197,8 @@ pub enum DecodeError {
         /// Offset of the field.
         at: usize,
     },
+    /// The file could not be read (from [`index_from`]'s source): why.
+    Unreadable(String),
 }
 
 impl std::fmt::Display for DecodeError {
@@ -204,6 +206,7 @@ impl std::fmt::Display for DecodeError {
         match self {
             DecodeError::BadMagic => write!(f, "not a preyswarm trajectory (bad magic)"),
             DecodeError::Truncated { at } => write!(f, "truncated at byte {at}"),
+            DecodeError::Unreadable(why) => write!(f, "cannot be read: {why}"),
         }
     }
 }
@@ -265,7 +268,15 @@ pub struct RecordingIndex {
 /// Reads a recording's header and finds where each frame lies, checking that every frame
 /// is whole, or says what is wrong with it (the same as [`decode`] would).
 pub fn index(b: &[u8]) -> Result<RecordingIndex, DecodeError> {
-    let mut c = Cursor { b, at: 0 };
+    index_from(b, |_| {})
+}
+
+/// [`index`] of a recording read from `source` as a stream, which need not be held whole
+/// (a recording may take a gigabyte): gives `each` every frame's robots' records
+/// ([`ROBOT_BYTES`] each, in recording order) as it goes. The same index, or the same
+/// error, as [`index`] of the bytes `source` yields.
+pub fn index_from(source: impl std::io::Read, mut each: impl FnMut(&[u8])) -> Result<RecordingIndex, DecodeError> {
+    let mut c = Source { source, at: 0, buf: Vec::new() };
     if c.take(8)? != MAGIC {
         return Err(DecodeError::BadMagic);
     }
@@ -278,43 +289,52 @@ pub fn index(b: &[u8]) -> Result<RecordingIndex, DecodeError> {
     for (k, v) in dimensions.iter_mut().enumerate() {
         *v = f32::from_le_bytes([d[4 * k], d[4 * k + 1], d[4 * k + 2], d[4 * k + 3]]);
     }
-    let mut names = Vec::with_capacity(n.min(b.len()));
+    // The counts are the file's word, to be believed only as far as its bytes go.
+    let mut names = Vec::with_capacity(n.min(1 << 16));
     for _ in 0..n {
         let len = c.take(1)?[0] as usize;
         names.push(String::from_utf8_lossy(c.take(len)?).into_owned());
     }
-    let mut frames = Vec::with_capacity((count as usize).min(b.len() / FRAME_HEAD_BYTES));
+    let mut frames = Vec::with_capacity((count as usize).min(1 << 16));
     for _ in 0..count {
         let from = c.at;
         let (cycle, appeared, retrieved) = (u32_(c.take(4)?), u32_(c.take(4)?), u32_(c.take(4)?));
         let prey = c.take(2)?;
         let prey = u16::from_le_bytes([prey[0], prey[1]]);
-        // Every robot's record, then every prey's, must be there: a record cut short is
-        // reported where it starts.
-        for (records, size) in [(n, ROBOT_BYTES), (prey as usize, 8)] {
-            let whole = ((b.len() - c.at) / size).min(records);
-            c.take(whole * size)?;
-            if whole < records {
-                c.take(size)?;
-            }
-        }
+        each(c.records(n, ROBOT_BYTES)?);
+        c.records(prey as usize, 8)?;
         frames.push(FrameSpan { cycle, appeared, retrieved, prey, bytes: from..c.at });
     }
     Ok(RecordingIndex { names, cycles_per_frame: per, dimensions, frames })
 }
 
-/// Bytes read one field after another.
-struct Cursor<'a> {
-    b: &'a [u8],
+/// A recording read one field after another.
+struct Source<R> {
+    source: R,
+    /// Bytes read so far.
     at: usize,
+    buf: Vec<u8>,
 }
 
-impl<'a> Cursor<'a> {
+impl<R: std::io::Read> Source<R> {
     /// The next `n` bytes, or where the field they would be starts if the bytes end first.
-    fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
-        let s = self.b.get(self.at..self.at + n).ok_or(DecodeError::Truncated { at: self.at })?;
-        self.at += n;
-        Ok(s)
+    fn take(&mut self, n: usize) -> Result<&[u8], DecodeError> {
+        self.records(1, n)
+    }
+
+    /// The next `n` records of `size` bytes, or where the first one cut short starts if the
+    /// bytes end first. Only the bytes there are are held, whatever `n` says.
+    fn records(&mut self, n: usize, size: usize) -> Result<&[u8], DecodeError> {
+        use std::io::Read as _;
+        let want = (n as u64).saturating_mul(size as u64);
+        self.buf.clear();
+        (&mut self.source).take(want).read_to_end(&mut self.buf).map_err(|e| DecodeError::Unreadable(e.to_string()))?;
+        let start = self.at;
+        self.at += self.buf.len();
+        if (self.buf.len() as u64) < want {
+            return Err(DecodeError::Truncated { at: start + self.buf.len() / size * size });
+        }
+        Ok(&self.buf)
     }
 }
 
@@ -388,6 +408,17 @@ mod tests {
         assert_eq!(decode(b"not a recording"), Err(DecodeError::BadMagic));
     }
 
+    /// Gives one byte a read, as a slow pipe may.
+    struct Trickle<'a>(&'a [u8]);
+
+    impl std::io::Read for Trickle<'_> {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            let Some((&b, rest)) = self.0.split_first().filter(|_| !buf.is_empty()) else { return Ok(0) };
+            (buf[0], self.0) = (b, rest);
+            Ok(1)
+        }
+    }
+
     /// A recording decoded field by field, as its layout reads (the module's table): the
     /// reference [`index`] and [`decode`] are checked against.
     fn decoded_field_by_field(b: &[u8]) -> Result<(Recording, Vec<std::ops::Range<usize>>), DecodeError> {
@@ -459,13 +490,27 @@ mod tests {
                 (w.cycle, w.appeared, w.retrieved, w.prey.len())
             );
         }
+        // Read as a stream that gives one byte a read, the same index, and each frame's
+        // robots' records as they come.
+        let mut robots = Vec::new();
+        assert_eq!(index_from(Trickle(&b), |r| robots.push(r.to_vec())).unwrap(), ix);
+        let want: Vec<&[u8]> = spans.iter().map(|s| &b[s.start + 14..s.start + 14 + 4 * 14]).collect();
+        assert_eq!(robots, want);
         // Cut anywhere, it is refused as reading it field by field refuses it.
         for cut in 0..b.len() {
             let want = decoded_field_by_field(&b[..cut]).map(|(r, _)| r);
             assert!(want.is_err(), "cut at {cut}");
             assert_eq!(decode(&b[..cut]), want, "cut at {cut}");
-            assert_eq!(index(&b[..cut]).err(), want.err(), "cut at {cut}");
+            assert_eq!(index(&b[..cut]).err(), want.clone().err(), "cut at {cut}");
+            assert_eq!(index_from(Trickle(&b[..cut]), |_| {}).err(), want.err(), "cut at {cut}");
         }
+        // A header that claims more robots or frames than there are bytes holds only the
+        // bytes there are, and says where they end.
+        let mut huge = b[..8].to_vec();
+        huge.extend_from_slice(&u32::MAX.to_le_bytes());
+        huge.extend_from_slice(&u32::MAX.to_le_bytes());
+        huge.extend_from_slice(&b[16..]);
+        assert!(matches!(index(&huge), Err(DecodeError::Truncated { .. })));
     }
 
     #[test]

@@ -712,15 +712,13 @@ mod tests {
         assert!(e.to_string().contains("outside"));
     }
 
-    /// Gives one byte a read, as a slow pipe may.
-    struct Trickle<'a>(&'a [u8]);
-
-    impl std::io::Read for Trickle<'_> {
-        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-            let Some((&b, rest)) = self.0.split_first().filter(|_| !buf.is_empty()) else { return Ok(0) };
-            (buf[0], self.0) = (b, rest);
-            Ok(1)
-        }
+    /// `text` given one byte a read for its first three bytes (a byte-order mark's), then
+    /// the rest at once, as a slow pipe may.
+    fn trickled(text: &str) -> impl std::io::Read + '_ {
+        use std::io::Read as _;
+        let b = text.as_bytes();
+        let at = |k: usize| k.min(b.len());
+        b[..at(1)].chain(&b[at(1)..at(2)]).chain(&b[at(2)..at(3)]).chain(&b[at(3)..])
     }
 
     #[test]
@@ -734,7 +732,7 @@ mod tests {
             [("Mind1", 2), ("Mind2", 2)]
         );
         assert_eq!(parse_events(text, "e.csv").unwrap(), whole);
-        assert_eq!(parse_events_from(Trickle(text.as_bytes()), "e.csv").unwrap(), whole);
+        assert_eq!(parse_events_from(trickled(text), "e.csv").unwrap(), whole);
         // The same errors, on the same lines, however the bytes come; a text shorter than
         // a byte-order mark, or only one, is an empty file.
         for bad in [
@@ -746,7 +744,7 @@ mod tests {
             "\u{feff}\n\n",
         ] {
             let e = parse_events(bad, "e.csv").unwrap_err();
-            assert_eq!(parse_events_from(Trickle(bad.as_bytes()), "e.csv").unwrap_err(), e, "{bad:?}");
+            assert_eq!(parse_events_from(trickled(bad), "e.csv").unwrap_err(), e, "{bad:?}");
             assert_eq!(parse_events_from(bad.as_bytes(), "e.csv").unwrap_err(), e, "{bad:?}");
         }
         assert_eq!(
