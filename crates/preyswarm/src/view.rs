@@ -609,19 +609,17 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     }
     let file = reader.into_inner().into_inner();
     let epath = dir.join("events.csv");
-    let text = |b: Option<Vec<u8>>, path: &Path, empty: &str| -> Result<String> {
-        match b {
-            Some(b) => String::from_utf8(b).map_err(|_| anyhow::anyhow!("{}: not UTF-8 text", path.display())),
-            None => Ok(empty.to_string()),
-        }
-    };
     // A large colony's long run makes events.csv hundreds of megabytes: it is read as a
     // stream, a row at a time (none: no robot logged anything).
     let logs = match open_regular(dir, "events.csv", MAX_REPLAY_FILE)? {
         Some((file, _)) => parse_events_from(file, &epath.display().to_string())?,
         None => Vec::new(),
     };
-    let summary = text(read_regular(dir, "summary.json", MAX_REPLAY_FILE)?, &dir.join("summary.json"), "{}")?;
+    let summary = match read_regular(dir, "summary.json", MAX_REPLAY_FILE)? {
+        Some(b) => String::from_utf8(b)
+            .map_err(|_| anyhow::anyhow!("{}: not UTF-8 text", dir.join("summary.json").display()))?,
+        None => "{}".to_string(),
+    };
     // Above 10,000 robots summary.json lists none: their traits are robot_summary.csv's,
     // looked up one robot at a time as the page asks.
     let listed = summary_lists_robots(&summary);

@@ -453,16 +453,9 @@ fn csv_each(
     // A spreadsheet's byte-order mark is not part of the first column's name: the first
     // three bytes are looked at (however few each read gives), and put back if not one.
     let mut reader = reader;
-    let (mut first, mut got) = ([0u8; 3], 0);
-    while got < 3 {
-        match reader.read(&mut first[got..]) {
-            Ok(0) => break,
-            Ok(k) => got += k,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(cannot_read(e)),
-        }
-    }
-    let kept = if first[..got] == *"\u{feff}".as_bytes() { &[][..] } else { &first[..got] };
+    let mut first = Vec::with_capacity(3);
+    (&mut reader).take(3).read_to_end(&mut first).map_err(cannot_read)?;
+    let kept = if first == "\u{feff}".as_bytes() { &[][..] } else { &first[..] };
     let mut r = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
