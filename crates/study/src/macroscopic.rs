@@ -571,7 +571,10 @@ fn figure(c: &Comparison) -> Figure {
                 color: PALETTE[0].into(),
             })
             .with(Item::Line {
-                label: Some(format!("simulation, mean of {} runs, 95 % band", c.runs)),
+                label: Some(format!(
+                    "simulation, mean of {}, 95 % band",
+                    crate::analysis::common::count(c.runs as u64, "run")
+                )),
                 points: sim.iter().enumerate().take(n).map(|(t, v)| (t as f64, v.0)).collect(),
                 color: PALETTE[0].into(),
                 dashed: false,

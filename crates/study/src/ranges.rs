@@ -79,8 +79,8 @@ pub fn ranges_with_first(
         id: "validation".into(),
         title: "How much a campaign varies".into(),
         paragraphs: vec![format!(
-            "The same campaign under {campaigns} master seeds: new prey, new teams and a new pool of robots each time. A study of {} pairs, as the thesis's, can give any value in these ranges. The thesis's measurements are shown for the calibration data only (E0 and the control colony); whatever the adaptive runs give is reported as it comes out.",
-            o.pairs
+            "The same campaign under {campaigns} master seeds: new prey, new teams and a new pool of robots each time. A study of {}, as the thesis's, can give any value in these ranges. The thesis's measurements are shown for the calibration data only (E0 and the control colony); whatever the adaptive runs give is reported as it comes out.",
+            crate::analysis::common::count(o.pairs as u64, "pair")
         )],
         tables: vec![t],
         figures: vec![Figure {

@@ -5,6 +5,7 @@
 //! from the robots' uploaded logs into a [`Report`]. [`analyse_dirs`] makes the E2 part of
 //! the same report from run directories that anything may have produced.
 
+use crate::analysis::common::count;
 use crate::analysis::{self, Pair};
 use crate::campaign::{ReproduceError, ReproduceOptions, run_campaign};
 use crate::logs::{LogError, RunLogs};
@@ -35,9 +36,9 @@ pub fn reproduce_and_measure(o: &ReproduceOptions) -> Result<(Report, Metrics), 
     sections.push(crate::model::ModelParams::default().section());
     let intro = vec![
         format!(
-            "A simulated campaign of the experiments of *Prey Retrieval by a Swarm of Robots*: E0 ({} trials), E1 (one VDR and one FDR run), E2 ({} pairs of base and control runs, teams of {} drawn from a pool of {} robots). Master seed {}; preyswarm {}. Every analysis is computed from the event logs the robots uploaded to the base{}.",
-            o.e0_trials,
-            o.pairs,
+            "A simulated campaign of the experiments of *Prey Retrieval by a Swarm of Robots*: E0 ({}), E1 (one VDR and one FDR run), E2 ({} of base and control runs, teams of {} drawn from a pool of {} robots). Master seed {}; preyswarm {}. Every analysis is computed from the event logs the robots uploaded to the base{}.",
+            count(o.e0_trials as u64, "trial"),
+            count(o.pairs as u64, "pair"),
             o.team,
             o.pool,
             o.seed,
@@ -130,8 +131,8 @@ pub fn analyse_dirs(base: &[PathBuf], control: &[PathBuf], seed: u64, quiet: boo
     let mut sections: Vec<Section> = e2;
     sections.push(analysis::hypotheses(&findings));
     let intro = vec![format!(
-        "The E2 analyses of {} pairs of run directories (base: {}; control: {}), computed from their `events.csv` logs.",
-        pairs.len(),
+        "The E2 analyses of {} of run directories (base: {}; control: {}), computed from their `events.csv` logs.",
+        count(pairs.len() as u64, "pair"),
         base.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
         control.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
     )];

@@ -9,6 +9,11 @@ pub(crate) fn f(v: f64, digits: usize) -> String {
     if v.is_finite() { format!("{v:.digits$}") } else { String::new() }
 }
 
+/// `n` and a noun, plural unless `n` is 1: "1 pair", "3 pairs".
+pub(crate) fn count(n: u64, noun: &str) -> String {
+    if n == 1 { format!("1 {noun}") } else { format!("{n} {noun}s") }
+}
+
 pub(crate) fn opt(v: Option<f64>, digits: usize) -> String {
     v.map(|x| f(x, digits)).unwrap_or_default()
 }
@@ -67,4 +72,14 @@ pub(crate) fn lost_note(runs: &[(&str, &RunLogs)]) -> Option<String> {
     (!lost.is_empty()).then(|| {
         format!("Logs lost on the way to the base, so left out of every analysis below: {}. Those robots' data are missing from the runs named.", lost.join("; "))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_count_of_one_is_singular_and_any_other_plural() {
+        assert_eq!(super::count(1, "pair"), "1 pair");
+        assert_eq!(super::count(0, "pair"), "0 pairs");
+        assert_eq!(super::count(12, "tie"), "12 ties");
+    }
 }

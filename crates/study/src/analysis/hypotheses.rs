@@ -1,5 +1,6 @@
 //! The three hypotheses of the study, judged on a campaign's E2 findings.
 
+use super::common::count;
 use super::e2::{E2Findings, FORAGER_BOUNDARY};
 use preyswarm_report::{Section, Table};
 
@@ -16,7 +17,14 @@ pub fn hypotheses(e: &E2Findings) -> Section {
     let h1 = e.final_sign.p < 0.05 && e.final_nu.0 > e.final_nu.1;
     t.push(vec![
         "Adapting P_l raises efficiency".into(),
-        format!("final ν {:.3} (base) vs {:.3} (control) prey per robot-hour; base higher in {} of {} pairs; sign test p = {:.4}", e.final_nu.0, e.final_nu.1, e.final_sign.positive, e.final_sign.positive + e.final_sign.negative + e.final_sign.ties, e.final_sign.p),
+        format!(
+            "final ν {:.3} (base) vs {:.3} (control) prey per robot-hour; base higher in {} of {}; sign test p = {:.4}",
+            e.final_nu.0,
+            e.final_nu.1,
+            e.final_sign.positive,
+            count((e.final_sign.positive + e.final_sign.negative + e.final_sign.ties) as u64, "pair"),
+            e.final_sign.p
+        ),
         "one-sided sign test on final ν, p < 0.05".into(),
         verdict(h1_data, h1, "no run with duty time in one of the setups"),
     ]);
@@ -54,9 +62,9 @@ pub const DIVISION_MIN_COLONIES: usize = 30;
 /// H2: a division of the colony into foragers and loafers, by the division test.
 fn h2_row(e: &E2Findings) -> Vec<String> {
     let share = format!(
-        "{} of {} pairs have both a forager and a loafer; {:.0} % of final P_l at or below {FORAGER_BOUNDARY}",
+        "{} of {} have both a forager and a loafer; {:.0} % of final P_l at or below {FORAGER_BOUNDARY}",
         e.split_pairs,
-        e.pairs,
+        count(e.pairs as u64, "pair"),
         100.0 * e.loafer_share
     );
     let criterion = format!(
@@ -110,10 +118,10 @@ fn headline(e: &E2Findings) -> Table {
     t.push(vec![
         "sign test, final ν base > control".into(),
         format!(
-            "base higher in {} of {} pairs ({} ties), p = {:.4}",
+            "base higher in {} of {} ({}), p = {:.4}",
             s.positive,
-            s.positive + s.negative + s.ties,
-            s.ties,
+            count((s.positive + s.negative + s.ties) as u64, "pair"),
+            count(s.ties as u64, "tie"),
             s.p
         ),
     ]);

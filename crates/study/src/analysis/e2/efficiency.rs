@@ -2,7 +2,7 @@
 //! with a sign test at each time.
 
 use super::{Bands, E2, at, band};
-use crate::analysis::common::{f, opt};
+use crate::analysis::common::{count, f, opt};
 use crate::stats;
 use preyswarm_report::{Figure, Item, PALETTE, Plot, Section, Table, dashed, line};
 
@@ -125,17 +125,18 @@ pub fn efficiency(e: &E2<'_>, seed: u64) -> (Section, Efficiency) {
         .with(line("p-value", pvals.iter().filter(|x| x.2 > 0).map(|x| (x.0, x.1)).collect(), PALETTE[2]))
         .with(Item::HLine { label: Some("0.05".into()), y: 0.05, color: PALETTE[7].into() });
     let mut eff_par = vec![format!(
-        "{n} pairs of runs of {duration:.0} s. In each pair the base run uses VDR and the control run a constant P_l = 1; both have the same robots of the pool and replay exactly the same prey (common random numbers). ν is computed from the logs: prey retrieved by t over the colony duty time by t (the sum over robots of the time from each exit to the next retrieval or timeout, a trip under way counted up to t)."
+        "{} of runs of {duration:.0} s. In each pair the base run uses VDR and the control run a constant P_l = 1; both have the same robots of the pool and replay exactly the same prey (common random numbers). ν is computed from the logs: prey retrieved by t over the colony duty time by t (the sum over robots of the time from each exit to the next retrieval or timeout, a trip under way counted up to t).",
+        count(n as u64, "pair")
     )];
     eff_par.push(format!(
-        "At {duration:.0} s: mean ν {mfb:.3}{} (base) against {mfc:.3}{} (control) prey per robot-hour, a ratio of {:.3}{}; base higher in {} pairs, control in {}, {} ties; one-sided sign test p = {:.4}. {}",
+        "At {duration:.0} s: mean ν {mfb:.3}{} (base) against {mfc:.3}{} (control) prey per robot-hour, a ratio of {:.3}{}; base higher in {}, control in {}, {}; one-sided sign test p = {:.4}. {}",
         interval(ci[0], 3),
         interval(ci[1], 3),
         mfb / mfc,
         interval(ci[2], 3),
-        final_sign.positive,
+        count(final_sign.positive as u64, "pair"),
         final_sign.negative,
-        final_sign.ties,
+        count(final_sign.ties as u64, "tie"),
         final_sign.p,
         match from {
             Some(t) => format!("The difference is significant at 95 % at every time from {t:.0} s on."),
