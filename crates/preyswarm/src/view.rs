@@ -551,10 +551,17 @@ fn read_regular(dir: &Path, name: &str, limit: u64) -> Result<Option<Vec<u8>>> {
     let path = dir.join(name);
     let mut bytes = Vec::with_capacity(len as usize);
     file.read_to_end(&mut bytes).with_context(|| path.display().to_string())?;
-    if bytes.len() as u64 > limit {
+    not_grown(&file, &path, limit)?;
+    Ok(Some(bytes))
+}
+
+/// Refuses a file [`open_regular`] opened, once read, if it gave more than the `limit` it
+/// was opened with: it grew while it was read.
+fn not_grown(file: &std::io::Take<std::fs::File>, path: &Path, limit: u64) -> Result<()> {
+    if file.limit() == 0 {
         anyhow::bail!("{}: refused: it grew beyond the {limit} bytes a replay file may have", path.display());
     }
-    Ok(Some(bytes))
+    Ok(())
 }
 
 /// Opens `dir/name` as [`read_regular`] reads it, to be read as a stream: the file, which
@@ -601,18 +608,17 @@ fn load_replay(dir: &Path) -> Result<Mode> {
     let mut busy = Vec::new();
     let recording = preyswarm_sim::record::index_from(&mut reader, |robots| busy.push(busy_robots(robots)))
         .map_err(|e| anyhow::anyhow!("{}: {e}", tpath.display()))?;
-    if reader.get_ref().limit() == 0 {
-        anyhow::bail!(
-            "{}: refused: it grew beyond the {MAX_REPLAY_FILE} bytes a replay file may have",
-            tpath.display()
-        );
-    }
+    not_grown(reader.get_ref(), &tpath, MAX_REPLAY_FILE)?;
     let file = reader.into_inner().into_inner();
     let epath = dir.join("events.csv");
     // A large colony's long run makes events.csv hundreds of megabytes: it is read as a
     // stream, a row at a time (none: no robot logged anything).
     let logs = match open_regular(dir, "events.csv", MAX_REPLAY_FILE)? {
-        Some((file, _)) => parse_events_from(file, &epath.display().to_string())?,
+        Some((mut file, _)) => {
+            let logs = parse_events_from(&mut file, &epath.display().to_string())?;
+            not_grown(&file, &epath, MAX_REPLAY_FILE)?;
+            logs
+        }
         None => Vec::new(),
     };
     let summary = match read_regular(dir, "summary.json", MAX_REPLAY_FILE)? {
@@ -940,6 +946,29 @@ mod tests {
         assert!(load_replay(&run).err().unwrap().to_string().contains("regular file"));
         std::fs::remove_file(run.join("manifest.json")).unwrap();
         assert!(load_replay(&run).err().unwrap().to_string().contains("manifest.json"));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_file_that_grows_past_its_limit_while_it_is_read_is_refused() {
+        use std::io::{Read as _, Write as _};
+        let d = std::env::temp_dir().join(format!("preyswarm-view-grown-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        // Ten bytes when opened with a limit of 12, then grown by `more` before it is read.
+        for (more, refused) in [(2, false), (3, true)] {
+            std::fs::write(d.join("f"), [b'x'; 10]).unwrap();
+            let (mut file, len) = open_regular(&d, "f", 12).unwrap().unwrap();
+            assert_eq!(len, 10);
+            std::fs::OpenOptions::new().append(true).open(d.join("f")).unwrap().write_all(&vec![b'y'; more]).unwrap();
+            let mut bytes = Vec::new();
+            file.read_to_end(&mut bytes).unwrap();
+            let checked = not_grown(&file, &d.join("f"), 12);
+            assert_eq!(checked.is_err(), refused, "grown by {more}");
+            if let Err(e) = checked {
+                assert!(e.to_string().contains("grew beyond the 12 bytes"), "{e}");
+            }
+        }
         let _ = std::fs::remove_dir_all(&d);
     }
 }

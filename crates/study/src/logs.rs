@@ -88,6 +88,13 @@ impl fmt::Display for LogError {
 
 impl std::error::Error for LogError {}
 
+impl LogError {
+    /// `file` could not be read, for the reason `e`.
+    pub(crate) fn unreadable(file: &str, e: &std::io::Error) -> LogError {
+        LogError { file: file.to_string(), line: None, message: format!("cannot read: {e}") }
+    }
+}
+
 /// The texts of a run directory's files, as [`RunLogs::from_texts`] reads them.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct RunTexts {
@@ -168,8 +175,7 @@ impl RunLogs {
         // events.csv and robot_summary.csv, which a large colony's long run makes hundreds
         // of megabytes, are read a row at a time.
         let file = dir.join("events.csv").display().to_string();
-        let cannot_read =
-            |e: std::io::Error| LogError { file: file.clone(), line: None, message: format!("cannot read: {e}") };
+        let cannot_read = |e: std::io::Error| LogError::unreadable(&file, &e);
         let events = std::fs::File::open(dir.join("events.csv")).map_err(cannot_read)?;
         if events.metadata().map_err(cannot_read)?.is_dir() {
             return Err(cannot_read(std::io::ErrorKind::IsADirectory.into()));
@@ -442,19 +448,16 @@ pub fn csv_rows(text: &str, file: &str) -> Result<(Vec<String>, Vec<CsvRow>), Lo
 /// row) to `header`, then each later row with cells that are not all empty, and its line,
 /// to `row`. The first error either returns, or a malformed row's, ends the reading.
 fn csv_each(
-    reader: impl std::io::Read,
+    mut reader: impl std::io::Read,
     file: &str,
     header: impl FnOnce(&csv::StringRecord) -> Result<(), LogError>,
     mut row: impl FnMut(usize, &csv::StringRecord) -> Result<(), LogError>,
 ) -> Result<(), LogError> {
     use std::io::Read as _;
-    let cannot_read =
-        |e: std::io::Error| LogError { file: file.to_string(), line: None, message: format!("cannot read: {e}") };
     // A spreadsheet's byte-order mark is not part of the first column's name: the first
     // three bytes are looked at (however few each read gives), and put back if not one.
-    let mut reader = reader;
     let mut first = Vec::with_capacity(3);
-    (&mut reader).take(3).read_to_end(&mut first).map_err(cannot_read)?;
+    (&mut reader).take(3).read_to_end(&mut first).map_err(|e| LogError::unreadable(file, &e))?;
     let kept = if first == "\u{feff}".as_bytes() { &[][..] } else { &first[..] };
     let mut r = csv::ReaderBuilder::new()
         .has_headers(false)

@@ -89,9 +89,7 @@ pub fn reproduce_and_measure(o: &ReproduceOptions) -> Result<(Report, Metrics), 
 /// fit, the KS test and the T_L they imply, as for simulated trials.
 pub fn analyse_e0(path: &std::path::Path) -> Result<Section, ReproduceError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        ReproduceError::Log(LogError { file: file.clone(), line: None, message: format!("cannot read: {e}") })
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|e| ReproduceError::Log(LogError::unreadable(&file, &e)))?;
     let trials = crate::logs::parse_trials(&text, &file)?;
     Ok(analysis::e0::e0_of(&trials, &analysis::e0::Trials::Measured { file }).0)
 }
