@@ -167,9 +167,25 @@ fn observed(sim: &preyswarm_sim::Sim) -> String {
 /// Steps `loaded`'s colony with its bodies re-sorted into space order every `resort` steps
 /// (0: never), and says what is observable after every `every` steps.
 fn stepped(loaded: &Loaded, resort: u64, steps: u32, every: u32, threads: usize) -> Vec<String> {
+    stepped_with(loaded, resort, None, steps, every, threads)
+}
+
+/// [`stepped`], the robot grid rebuilt every `grid_every` steps if given (by default every
+/// step below 4096 robots, every few from there).
+fn stepped_with(
+    loaded: &Loaded,
+    resort: u64,
+    grid_every: Option<u64>,
+    steps: u32,
+    every: u32,
+    threads: usize,
+) -> Vec<String> {
     let threads = preyswarm_world::Threads::new(threads).unwrap();
     let mut sim = preyswarm_sim::Sim::on_threads(&loaded.config, 6, threads).unwrap();
     sim.world.set_resort_every(resort);
+    if let Some(k) = grid_every {
+        sim.world.set_grid_every(k);
+    }
     (1..=steps)
         .filter_map(|k| {
             sim.step();
@@ -205,4 +221,8 @@ fn bodies_stored_in_space_order_move_sense_and_log_as_in_index_order() {
     let never = stepped(&big, 0, 100, 25, 1);
     same(&stepped(&big, preyswarm_world::world::RESORT_EVERY, 100, 25, 2), &never, "as a run, on two threads");
     same(&stepped(&big, 7, 100, 25, 1), &never, "every 7 steps");
+    // Its robot grid rebuilt every step instead of every few, its cells the smaller: the
+    // same moves, readings and logs.
+    let rebuilt = stepped_with(&big, preyswarm_world::world::RESORT_EVERY, Some(1), 100, 25, 2);
+    same(&rebuilt, &never, "the robot grid rebuilt every step");
 }

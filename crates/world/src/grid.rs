@@ -1,5 +1,6 @@
-//! A uniform-grid spatial index, rebuilt every step by counting sort, so that finding the
-//! neighbours of every robot costs O(N) and allocates nothing once warmed up.
+//! A uniform-grid spatial index, rebuilt by counting sort every step or every few (its
+//! cells then larger by the moves made in between), so that finding the neighbours of every
+//! robot costs O(N) and allocates nothing once warmed up.
 //!
 //! Each cell's items are stored contiguously together with their positions, so a query
 //! reads a few runs of memory instead of jumping around the arrays of bodies; positions

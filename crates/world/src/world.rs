@@ -150,6 +150,12 @@ pub struct World {
     speed_caps: (f64, f64),
     /// Steps between re-sorts of the bodies into space order (0: never).
     resort_every: u64,
+    /// Steps between rebuilds of the robot grid, whose cells are large enough for the
+    /// bodies to move that many steps in between ([`World::set_grid_every`]).
+    grid_every: u64,
+    /// How far a query must reach around a point, what a body's step may move it, and the
+    /// drift a grid rebuilt every step allows for: what the robot grid is made from.
+    grid_reach: (f64, f64, f64),
     /// Whether the moves read grid runs looked up in space order ([`World::look_up_runs`]).
     runs: bool,
     /// Where the bodies are stored, once they have been re-sorted (until then each robot's
@@ -195,6 +201,10 @@ struct Order {
     /// Whether this step's `runs` were looked up: not when a grid is sparse, the moves
     /// could reach beyond the 3×3 cells, or the runs are not used.
     runs_valid: bool,
+    /// Whether every slot's runs are to be looked up again before the next moves (the robot
+    /// grid was rebuilt or the bodies re-sorted), and whether its prey runs are (the prey
+    /// grid was rebuilt).
+    due: [bool; 2],
 }
 
 /// What a slot's move reads of the grids, looked up in slot order before the moves
@@ -215,6 +225,19 @@ pub const RESORT_FROM: usize = 4096;
 /// their storage stays mostly in space order in between (re-sorting every second measured
 /// no faster).
 pub const RESORT_EVERY: u64 = 50;
+/// Steps between rebuilds of the robot grid from [`RESORT_FROM`] robots (docs/model.md
+/// §7.19): its cells are then larger by three steps' moves, and the grid runs each move
+/// reads are looked up at each rebuild only (and again for the prey when their grid is
+/// rebuilt).
+pub const GRID_EVERY: u64 = 4;
+
+/// The robot grid of a world whose robot grid is rebuilt every `every` steps, `reach`
+/// being what a query must reach, what a body's step may move it, and the drift a grid
+/// rebuilt every step allows for ([`step_bounds`]): the cells grow by the moves made
+/// between two rebuilds, beyond the first.
+fn robot_grid(extent: f64, (reach, step, drift): (f64, f64, f64), every: u64) -> Grid {
+    Grid::new(extent, reach, drift + (every - 1) as f64 * step)
+}
 
 /// What sensing and contact detection read of the world, borrowed apart from the bodies so
 /// that each robot's phase can change its own body on any thread.
@@ -323,6 +346,8 @@ impl World {
         let (cap, drift) = step_bounds(&p, fastest);
         let speed_caps = (cap * p.body.top_speed, cap * p.body.turn_rate.to_radians());
         let extent = p.arena.radius + 0.01;
+        let grid_every = if n >= RESORT_FROM { GRID_EVERY } else { 1 };
+        let grid_reach = (reach, speed_caps.0 * DT, drift);
         let bodies = threads.map(n, |i| {
             let (traits, _, heading) = robot(i);
             Body {
@@ -354,7 +379,7 @@ impl World {
             vanished: 0,
             prey_arrived: true,
             prey_died: false,
-            robot_grid: Grid::new(extent, reach, drift),
+            robot_grid: robot_grid(extent, grid_reach, grid_every),
             // Every robot queries the prey's grid each step, however few the prey.
             prey_grid: Grid::new(extent, reach, drift).tracking_moves().queried_by(n),
             rng: stream(seed, Stream::World, 0),
@@ -365,6 +390,8 @@ impl World {
             threads,
             speed_caps,
             resort_every: if n >= RESORT_FROM { RESORT_EVERY } else { 0 },
+            grid_every,
+            grid_reach,
             runs: true,
             order: None,
             phase_times: None,
@@ -393,6 +420,22 @@ impl World {
     /// every [`RESORT_EVERY`] steps from [`RESORT_FROM`] robots. No output depends on it.
     pub fn set_resort_every(&mut self, steps: u64) {
         self.resort_every = steps;
+    }
+
+    /// Rebuilds the robot grid every `steps` steps (at least 1), its cells made larger by
+    /// the moves the bodies can make in between, and the grid runs the moves read looked up
+    /// at each rebuild; by default every [`GRID_EVERY`] steps from [`RESORT_FROM`] robots,
+    /// every step below. Every query meets every body within its reach whatever the period;
+    /// only the order in which one query meets the robots can differ, which can move a front
+    /// sensor's coverage (a product over the bodies it sees) in its last bits where it sees
+    /// three or more robots (docs/model.md §7.19).
+    pub fn set_grid_every(&mut self, steps: u64) {
+        self.grid_every = steps.max(1);
+        self.robot_grid = robot_grid(self.p.arena.radius + 0.01, self.grid_reach, self.grid_every);
+        self.rebuild_robot_grid();
+        if let Some(o) = &mut self.order {
+            o.due = [true; 2];
+        }
     }
 
     /// Whether, once the bodies are stored in space order, each step looks up in that order
@@ -679,10 +722,27 @@ impl World {
         let (r, pr) = (self.p.body.radius, self.p.prey.radius);
         let longest = self.speed_caps.0 * DT * (1.0 + 1e-9) + 1e-9;
         let (robot_grid, prey_grid, pos) = (&self.robot_grid, &self.prey_grid, &self.pos);
+        let [all_due, prey_due] = std::mem::take(&mut o.due);
+        if !all_due {
+            // The robot grid is the one the runs were looked up in, and each robot has moved
+            // fewer steps since than the grid's period; the prey's runs are looked up again
+            // where the prey's grid was rebuilt.
+            if prey_due && o.runs_valid {
+                o.runs_valid = prey_grid.is_dense();
+                if o.runs_valid {
+                    self.threads.for_each(&mut o.runs, |slot, MoveRuns { grids: [_, prey], .. }| {
+                        prey_grid.dense_runs_near_into(pos[slot], prey);
+                    });
+                }
+            }
+            return;
+        }
         // The 3×3 cells around a robot hold what its longest move can meet, with the grids'
-        // cells as large as the front sensor's reach; were a move to reach farther (bodies
+        // cells as large as the front sensor's reach, for as many steps as the robot grid's
+        // period from where the runs were looked up; were a move to reach farther (bodies
         // many times as fast as the robots), it queries the grids itself.
-        let near = r + r + longest <= robot_grid.near_reach() && pr + r + longest <= prey_grid.near_reach();
+        let moves = self.grid_every as f64 * longest;
+        let near = r + r + moves <= robot_grid.near_reach() && pr + r + moves <= prey_grid.near_reach();
         // Runs are looked up in dense grids only (a sparse grid's query reads each cell's
         // bounds, not each row's).
         o.runs_valid = self.runs && near && robot_grid.is_dense() && prey_grid.is_dense();
@@ -716,6 +776,7 @@ impl World {
             sensed: vec![Readings::default(); n],
             runs: vec![Default::default(); n],
             runs_valid: false,
+            due: [true; 2],
         });
         let (robots, pos, dir, index_of) = (&mut self.robots, &mut self.pos, &mut self.dir, &mut order.index_of);
         self.robot_grid.renumber_in_order(|a, b| {
@@ -727,6 +788,8 @@ impl World {
         for (slot, &id) in order.index_of.iter().enumerate() {
             order.slot_of[id as usize] = slot as u32;
         }
+        // Each slot holds another robot now.
+        order.due = [true; 2];
     }
 
     /// The world apart from its bodies, the bodies, and the threads to step them on.
@@ -813,11 +876,9 @@ impl World {
     }
 
     fn rebuild_grids(&mut self) {
-        let pos = &self.pos;
-        match &self.order {
-            None => self.robot_grid.rebuild(pos.len(), |i| pos[i], |_| true),
-            // A cell's robots in index order, as queries would meet them unsorted.
-            Some(o) => self.robot_grid.rebuild_keyed(pos.len(), |i| pos[i], |_| true, |i| o.index_of[i]),
+        // The robot grid's cells allow for `grid_every` steps' moves (docs/model.md §7.19).
+        if self.steps.saturating_sub(1).is_multiple_of(self.grid_every) {
+            self.rebuild_robot_grid();
         }
         // Prey seldom move: their grid is rebuilt only when one came, went (vanished, not yet
         // removed) or left its cell.
@@ -829,10 +890,26 @@ impl World {
         }
     }
 
+    fn rebuild_robot_grid(&mut self) {
+        let pos = &self.pos;
+        match &mut self.order {
+            None => self.robot_grid.rebuild(pos.len(), |i| pos[i], |_| true),
+            // A cell's robots in index order, as queries would meet them unsorted.
+            Some(o) => {
+                self.robot_grid.rebuild_keyed(pos.len(), |i| pos[i], |_| true, |i| o.index_of[i]);
+                // The robots' places in the grid have changed, and where their runs start.
+                o.due = [true; 2];
+            }
+        }
+    }
+
     fn rebuild_prey_grid(&mut self) {
         let prey = &self.prey;
         self.prey_grid.rebuild(prey.len(), |i| prey[i].pos, |i| prey[i].alive);
         self.prey_arrived = false;
+        if let Some(o) = &mut self.order {
+            o.due[1] = true;
+        }
     }
 
     fn actuate_gripper(&mut self, i: usize, motor: GripperMotor) {

@@ -718,6 +718,89 @@ fn moves_read_through_runs_looked_up_in_space_order_are_the_moves_through_the_gr
 }
 
 #[test]
+fn a_robot_grid_rebuilt_every_few_steps_gives_the_moves_and_readings_of_one_rebuilt_every_step() {
+    // The crowd of the test above, its fast half as fast as the robot grid's period allows
+    // for the runs to hold every move: the runs looked up at a rebuild must still hold what
+    // a move three steps later can meet. Prey arrive over the run, are carried and vanish,
+    // so that the prey's grid is rebuilt between the robots'.
+    let mut p = WorldParams::default();
+    (p.arena.radius, p.body.motion_noise, p.body.turn_rate) = (3.0, 0.0, 5.0);
+    p.prey.lifetime = 60.0;
+    let n = 300;
+    let poses = preyswarm_world::world::nest_poses(&p, n, 0.3, 2.7).unwrap();
+    let traits = |i| if i % 2 == 0 { Traits { speed: 3.0, ..p_traits(i) } } else { p_traits(i) };
+    let bodies: Vec<_> = poses.iter().enumerate().map(|(i, &(q, h))| (traits(i), q, h)).collect();
+    let prey: Vec<_> = (0..400)
+        .map(|k| PreyArrival {
+            second: (k / 40) as u32,
+            pos: Vec2::from_angle(k as f64 * 0.71) * (0.35 + 0.006 * k as f64),
+        })
+        .collect();
+    let schedule = || PreySchedule { arrivals: prey.clone() };
+    let world = |grid_every: u64, runs: bool| {
+        let mut w = World::new(p.clone(), &bodies, schedule(), 5);
+        w.set_resort_every(11);
+        w.set_grid_every(grid_every);
+        w.set_runs_looked_up(runs);
+        w
+    };
+    let every = preyswarm_world::world::GRID_EVERY;
+    // Rebuilt every step, the moves querying the grids; rebuilt every few steps, the moves
+    // reading runs looked up at the rebuilds, and querying the grids.
+    let mut worlds = [world(1, false), world(every, true), world(every, false)];
+    let mut rng = stream(6, Stream::World, 3);
+    let mut cmds = vec![Command::STOP; n];
+    let mut readings = vec![vec![Readings::default(); n]; 3];
+    let (mut stopped, mut held) = (0, 0);
+    for step in 0..1500 {
+        if step % 7 == 0 {
+            for c in cmds.iter_mut() {
+                *c = match rng.random_range(0..8) {
+                    0..=2 => Command::FORWARD,
+                    3 => Command::BACKWARD,
+                    4 => Command::TURN_RIGHT,
+                    5 => Command::gripper(GripperMotor::Close),
+                    6 => Command::gripper(GripperMotor::Open),
+                    _ => Command::STOP,
+                };
+            }
+        }
+        for (w, r) in worlds.iter_mut().zip(&mut readings) {
+            w.step_and_sense(&cmds, r);
+        }
+        assert!(worlds[1].moves_read_looked_up_runs() && !worlds[2].moves_read_looked_up_runs(), "step {step}");
+        let [a, b, c] = &worlds;
+        for (w, r, what) in [(b, &readings[1], "through runs"), (c, &readings[2], "through the grids")] {
+            assert_eq!(r, &readings[0], "readings at step {step}, {what}");
+            for i in 0..n {
+                assert_eq!(w.robot(i), a.robot(i), "robot {i} at step {step}, {what}");
+            }
+            assert!(w.prey().eq(a.prey()), "prey at step {step}, {what}");
+        }
+        for i in 0..n {
+            stopped += usize::from(a.robot(i).front_bumper || a.robot(i).back_bumper);
+            held += usize::from(a.robot(i).holding);
+        }
+    }
+    // Moves were stopped by bodies and prey; prey came, were carried about and vanished.
+    let a = &worlds[0];
+    assert!(stopped > 100_000 && held > 200, "{stopped} bumpers pressed, {held} robot-steps holding");
+    let (appeared, vanished) = (a.prey_appeared(), a.prey_vanished());
+    assert!(appeared > 300 && vanished > 100, "{appeared} appeared, {vanished} vanished");
+    // Bodies fast enough that their moves over the period could leave the 3×3 cells around
+    // where the runs were looked up query the grids themselves, where over one step they
+    // read runs.
+    let fast: Vec<_> = bodies.iter().map(|&(t, q, h)| (Traits { speed: 7.5, ..t }, q, h)).collect();
+    for (grid_every, reads_runs) in [(1, true), (every, false)] {
+        let mut w = World::new(p.clone(), &fast, schedule(), 5);
+        w.set_resort_every(1);
+        w.set_grid_every(grid_every);
+        w.step_and_sense(&vec![Command::FORWARD; n], &mut readings[0]);
+        assert_eq!(w.moves_read_looked_up_runs(), reads_runs, "every {grid_every} steps");
+    }
+}
+
+#[test]
 fn fast_robots_never_interpenetrate_either() {
     let p = WorldParams::default();
     let n = 60;
