@@ -644,6 +644,21 @@ fn a_fused_step_and_sense_gives_what_a_step_then_a_sense_give() {
     assert!(moved > 500 && idle > 10_000 && pressed > 10_000, "{moved} prey moved, {idle} idle, {pressed} pressed");
 }
 
+/// New commands for a crowd driving about: mostly forward, some backward or turning, some
+/// closing or opening the gripper, some stopped.
+fn crowd_commands(rng: &mut preyswarm_world::rng::StreamRng, cmds: &mut [Command]) {
+    for c in cmds {
+        *c = match rng.random_range(0..8) {
+            0..=2 => Command::FORWARD,
+            3 => Command::BACKWARD,
+            4 => Command::TURN_RIGHT,
+            5 => Command::gripper(GripperMotor::Close),
+            6 => Command::gripper(GripperMotor::Open),
+            _ => Command::STOP,
+        };
+    }
+}
+
 #[test]
 fn moves_read_through_runs_looked_up_in_space_order_are_the_moves_through_the_grids() {
     // A crowd of 300 in a small arena among many prey, stored in space order in both
@@ -670,16 +685,7 @@ fn moves_read_through_runs_looked_up_in_space_order_are_the_moves_through_the_gr
     let (mut stopped, mut held) = (0, 0);
     for step in 0..1500 {
         if step % 7 == 0 {
-            for c in cmds.iter_mut() {
-                *c = match rng.random_range(0..8) {
-                    0..=2 => Command::FORWARD,
-                    3 => Command::BACKWARD,
-                    4 => Command::TURN_RIGHT,
-                    5 => Command::gripper(GripperMotor::Close),
-                    6 => Command::gripper(GripperMotor::Open),
-                    _ => Command::STOP,
-                };
-            }
+            crowd_commands(&mut rng, &mut cmds);
         }
         a.step_and_sense(&cmds, &mut ra);
         b.step_and_sense(&cmds, &mut rb);
@@ -754,16 +760,7 @@ fn a_robot_grid_rebuilt_every_few_steps_gives_the_moves_and_readings_of_one_rebu
     let (mut stopped, mut held) = (0, 0);
     for step in 0..1500 {
         if step % 7 == 0 {
-            for c in cmds.iter_mut() {
-                *c = match rng.random_range(0..8) {
-                    0..=2 => Command::FORWARD,
-                    3 => Command::BACKWARD,
-                    4 => Command::TURN_RIGHT,
-                    5 => Command::gripper(GripperMotor::Close),
-                    6 => Command::gripper(GripperMotor::Open),
-                    _ => Command::STOP,
-                };
-            }
+            crowd_commands(&mut rng, &mut cmds);
         }
         for (w, r) in worlds.iter_mut().zip(&mut readings) {
             w.step_and_sense(&cmds, r);
