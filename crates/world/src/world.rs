@@ -153,9 +153,8 @@ pub struct World {
     /// Steps between rebuilds of the robot grid, whose cells are large enough for the
     /// bodies to move that many steps in between ([`World::set_grid_every`]).
     grid_every: u64,
-    /// How far a query must reach around a point, what a body's step may move it, and the
-    /// drift a grid rebuilt every step allows for: what the robot grid is made from.
-    grid_reach: (f64, f64, f64),
+    /// What the robot grid is made from, for any period.
+    grid_spec: RobotGridSpec,
     /// Whether the moves read grid runs looked up in space order ([`World::look_up_runs`]).
     runs: bool,
     /// Where the bodies are stored, once they have been re-sorted (until then each robot's
@@ -201,10 +200,11 @@ struct Order {
     /// Whether this step's `runs` were looked up: not when a grid is sparse, the moves
     /// could reach beyond the 3×3 cells, or the runs are not used.
     runs_valid: bool,
-    /// Whether every slot's runs are to be looked up again before the next moves (the robot
-    /// grid was rebuilt or the bodies re-sorted), and whether its prey runs are (the prey
-    /// grid was rebuilt).
-    due: [bool; 2],
+    /// Whether every slot's runs are to be looked up again before the next moves: the robot
+    /// grid was rebuilt or the bodies re-sorted.
+    runs_due: bool,
+    /// Whether the prey's runs are, as the prey's grid was rebuilt.
+    prey_runs_due: bool,
 }
 
 /// What a slot's move reads of the grids, looked up in slot order before the moves
@@ -231,12 +231,23 @@ pub const RESORT_EVERY: u64 = 50;
 /// rebuilt).
 pub const GRID_EVERY: u64 = 4;
 
-/// The robot grid of a world whose robot grid is rebuilt every `every` steps, `reach`
-/// being what a query must reach, what a body's step may move it, and the drift a grid
-/// rebuilt every step allows for ([`step_bounds`]): the cells grow by the moves made
-/// between two rebuilds, beyond the first.
-fn robot_grid(extent: f64, (reach, step, drift): (f64, f64, f64), every: u64) -> Grid {
-    Grid::new(extent, reach, drift + (every - 1) as f64 * step)
+/// What a world's robot grid is made from: the half side of the square it covers, how far
+/// a query must reach around a point, how far a body's step may move it, and the drift a
+/// grid rebuilt every step allows for ([`step_bounds`]).
+#[derive(Clone, Copy, Debug)]
+struct RobotGridSpec {
+    extent: f64,
+    reach: f64,
+    step: f64,
+    drift: f64,
+}
+
+impl RobotGridSpec {
+    /// The robot grid of a world that rebuilds it every `every` steps: its cells grow by
+    /// the moves made between two rebuilds, beyond the first.
+    fn grid(&self, every: u64) -> Grid {
+        Grid::new(self.extent, self.reach, self.drift + (every - 1) as f64 * self.step)
+    }
 }
 
 /// What sensing and contact detection read of the world, borrowed apart from the bodies so
@@ -347,7 +358,7 @@ impl World {
         let speed_caps = (cap * p.body.top_speed, cap * p.body.turn_rate.to_radians());
         let extent = p.arena.radius + 0.01;
         let grid_every = if n >= RESORT_FROM { GRID_EVERY } else { 1 };
-        let grid_reach = (reach, speed_caps.0 * DT, drift);
+        let grid_spec = RobotGridSpec { extent, reach, step: speed_caps.0 * DT, drift };
         let bodies = threads.map(n, |i| {
             let (traits, _, heading) = robot(i);
             Body {
@@ -379,7 +390,7 @@ impl World {
             vanished: 0,
             prey_arrived: true,
             prey_died: false,
-            robot_grid: robot_grid(extent, grid_reach, grid_every),
+            robot_grid: grid_spec.grid(grid_every),
             // Every robot queries the prey's grid each step, however few the prey.
             prey_grid: Grid::new(extent, reach, drift).tracking_moves().queried_by(n),
             rng: stream(seed, Stream::World, 0),
@@ -391,7 +402,7 @@ impl World {
             speed_caps,
             resort_every: if n >= RESORT_FROM { RESORT_EVERY } else { 0 },
             grid_every,
-            grid_reach,
+            grid_spec,
             runs: true,
             order: None,
             phase_times: None,
@@ -431,11 +442,8 @@ impl World {
     /// three or more robots (docs/model.md §7.19).
     pub fn set_grid_every(&mut self, steps: u64) {
         self.grid_every = steps.max(1);
-        self.robot_grid = robot_grid(self.p.arena.radius + 0.01, self.grid_reach, self.grid_every);
+        self.robot_grid = self.grid_spec.grid(self.grid_every);
         self.rebuild_robot_grid();
-        if let Some(o) = &mut self.order {
-            o.due = [true; 2];
-        }
     }
 
     /// Whether, once the bodies are stored in space order, each step looks up in that order
@@ -722,18 +730,18 @@ impl World {
         let (r, pr) = (self.p.body.radius, self.p.prey.radius);
         let longest = self.speed_caps.0 * DT * (1.0 + 1e-9) + 1e-9;
         let (robot_grid, prey_grid, pos) = (&self.robot_grid, &self.prey_grid, &self.pos);
-        let [all_due, prey_due] = std::mem::take(&mut o.due);
-        if !all_due {
+        let prey_due = std::mem::take(&mut o.prey_runs_due);
+        if !std::mem::take(&mut o.runs_due) {
             // The robot grid is the one the runs were looked up in, and each robot has moved
             // fewer steps since than the grid's period; the prey's runs are looked up again
             // where the prey's grid was rebuilt.
             if prey_due && o.runs_valid {
                 o.runs_valid = prey_grid.is_dense();
-                if o.runs_valid {
-                    self.threads.for_each(&mut o.runs, |slot, MoveRuns { grids: [_, prey], .. }| {
-                        prey_grid.dense_runs_near_into(pos[slot], prey);
-                    });
-                }
+            }
+            if prey_due && o.runs_valid {
+                self.threads.for_each(&mut o.runs, |slot, MoveRuns { grids: [_, prey], .. }| {
+                    prey_grid.dense_runs_near_into(pos[slot], prey);
+                });
             }
             return;
         }
@@ -776,7 +784,8 @@ impl World {
             sensed: vec![Readings::default(); n],
             runs: vec![Default::default(); n],
             runs_valid: false,
-            due: [true; 2],
+            runs_due: true,
+            prey_runs_due: true,
         });
         let (robots, pos, dir, index_of) = (&mut self.robots, &mut self.pos, &mut self.dir, &mut order.index_of);
         self.robot_grid.renumber_in_order(|a, b| {
@@ -789,7 +798,7 @@ impl World {
             order.slot_of[id as usize] = slot as u32;
         }
         // Each slot holds another robot now.
-        order.due = [true; 2];
+        order.runs_due = true;
     }
 
     /// The world apart from its bodies, the bodies, and the threads to step them on.
@@ -898,7 +907,7 @@ impl World {
             Some(o) => {
                 self.robot_grid.rebuild_keyed(pos.len(), |i| pos[i], |_| true, |i| o.index_of[i]);
                 // The robots' places in the grid have changed, and where their runs start.
-                o.due = [true; 2];
+                o.runs_due = true;
             }
         }
     }
@@ -908,7 +917,7 @@ impl World {
         self.prey_grid.rebuild(prey.len(), |i| prey[i].pos, |i| prey[i].alive);
         self.prey_arrived = false;
         if let Some(o) = &mut self.order {
-            o.due[1] = true;
+            o.prey_runs_due = true;
         }
     }
 
