@@ -155,6 +155,8 @@ pub struct World {
     grid_every: u64,
     /// What the robot grid is made from, for any period.
     grid_spec: RobotGridSpec,
+    /// Whether the robot grid's cells are sized for the moves' runs ([`RobotGridSpec::grid`]).
+    cells_for_moves: bool,
     /// Whether the moves read grid runs looked up in space order ([`World::look_up_runs`]).
     runs: bool,
     /// Where the bodies are stored, once they have been re-sorted (until then each robot's
@@ -232,21 +234,30 @@ pub const RESORT_EVERY: u64 = 50;
 pub const GRID_EVERY: u64 = 4;
 
 /// What a world's robot grid is made from: the half side of the square it covers, how far
-/// a query must reach around a point, how far a body's step may move it, and the drift a
-/// grid rebuilt every step allows for ([`step_bounds`]).
+/// a query must reach around a point, how far a body's step may move it, the drift a grid
+/// rebuilt every step allows for ([`step_bounds`]), and two bodies' radii (how near two
+/// robots' centres come in a move's contact).
 #[derive(Clone, Copy, Debug)]
 struct RobotGridSpec {
     extent: f64,
     reach: f64,
     step: f64,
     drift: f64,
+    bodies: f64,
 }
 
 impl RobotGridSpec {
     /// The robot grid of a world that rebuilds it every `every` steps: its cells grow by
-    /// the moves made between two rebuilds, beyond the first.
-    fn grid(&self, every: u64) -> Grid {
-        Grid::new(self.extent, self.reach, self.drift + (every - 1) as f64 * self.step)
+    /// the moves made between two rebuilds, beyond the first. With `for_moves` (from
+    /// [`RESORT_FROM`] robots), they are as small as the moves' grid runs allow, the 3×3
+    /// cells around a body holding every robot its moves until the next rebuild can meet,
+    /// rather than as large as the front sensor's reach: the sensor's box and every other
+    /// robot query read the cells their box covers, whatever their size, and smaller cells
+    /// hold fewer robots outside it (docs/model.md §7.19).
+    fn grid(&self, every: u64, for_moves: bool) -> Grid {
+        // A millimetre spares the moves' test (`World::look_up_runs`) any rounding.
+        let reach = if for_moves { self.bodies + every as f64 * self.step * (1.0 + 1e-6) + 1e-3 } else { self.reach };
+        Grid::new(self.extent, reach, self.drift + (every - 1) as f64 * self.step)
     }
 }
 
@@ -357,8 +368,11 @@ impl World {
         let (cap, drift) = step_bounds(&p, fastest);
         let speed_caps = (cap * p.body.top_speed, cap * p.body.turn_rate.to_radians());
         let extent = p.arena.radius + 0.01;
-        let grid_every = if n >= RESORT_FROM { GRID_EVERY } else { 1 };
-        let grid_spec = RobotGridSpec { extent, reach, step: speed_caps.0 * DT, drift };
+        // A colony this large is kept in space order, its robot grid rebuilt every few steps
+        // in cells sized for the moves.
+        let large = n >= RESORT_FROM;
+        let grid_every = if large { GRID_EVERY } else { 1 };
+        let grid_spec = RobotGridSpec { extent, reach, step: speed_caps.0 * DT, drift, bodies: 2.0 * r };
         let bodies = threads.map(n, |i| {
             let (traits, _, heading) = robot(i);
             Body {
@@ -390,7 +404,8 @@ impl World {
             vanished: 0,
             prey_arrived: true,
             prey_died: false,
-            robot_grid: grid_spec.grid(grid_every),
+            robot_grid: grid_spec.grid(grid_every, large),
+            cells_for_moves: large,
             // Every robot queries the prey's grid each step, however few the prey.
             prey_grid: Grid::new(extent, reach, drift).tracking_moves().queried_by(n),
             rng: stream(seed, Stream::World, 0),
@@ -400,7 +415,7 @@ impl World {
             first_grasp_s: None,
             threads,
             speed_caps,
-            resort_every: if n >= RESORT_FROM { RESORT_EVERY } else { 0 },
+            resort_every: if large { RESORT_EVERY } else { 0 },
             grid_every,
             grid_spec,
             runs: true,
@@ -442,7 +457,22 @@ impl World {
     /// three or more robots (docs/model.md §7.19).
     pub fn set_grid_every(&mut self, steps: u64) {
         self.grid_every = steps.max(1);
-        self.robot_grid = self.grid_spec.grid(self.grid_every);
+        self.remake_robot_grid();
+    }
+
+    /// Sizes the robot grid's cells for the moves' grid runs (`true`, the default from
+    /// [`RESORT_FROM`] robots: the 3×3 cells around a body hold what its moves until the
+    /// next rebuild can meet) or for the front sensor's reach (`false`, the default below).
+    /// As with [`World::set_grid_every`], only the order in which one query meets the
+    /// robots can differ (docs/model.md §7.19).
+    pub fn set_grid_cells_for_moves(&mut self, on: bool) {
+        self.cells_for_moves = on;
+        self.remake_robot_grid();
+    }
+
+    /// The robot grid made again for its period and cells, and rebuilt.
+    fn remake_robot_grid(&mut self) {
+        self.robot_grid = self.grid_spec.grid(self.grid_every, self.cells_for_moves);
         self.rebuild_robot_grid();
     }
 
@@ -1304,19 +1334,8 @@ impl Env<'_> {
         let (r, pr) = (self.p.body.radius, self.p.prey.radius);
         let (p, h) = (self.pos[i], self.dir[i]);
         let s = p + h * r;
-        let mut uncovered = 1.0;
         let reach = fs.range + r.max(pr);
-        let model = self.front_model;
-        let mut see = |c: Vec2, rad: f64, dark: f64| {
-            let v = c - s;
-            let along = h.dot(v);
-            let d2 = v.norm2();
-            if along <= 0.0 || d2 > reach * reach {
-                return; // beside or behind the sensor, or out of range
-            }
-            let dist = d2.sqrt();
-            uncovered *= 1.0 - model.coverage((dist - rad).max(0.0), along / dist, dark);
-        };
+        let mut view = View::new(self.front_model, reach);
         // The sensor sees robots only ahead of it, in the half disc of radius `reach`. A
         // query of a larger box meets the robots in that half disc in the same order.
         let (mut lo, mut hi) = half_disc_box(s, h, reach);
@@ -1326,29 +1345,28 @@ impl Env<'_> {
             let (a, b) = (p - near, p + near);
             (lo, hi) = (Vec2::new(lo.x.min(a.x), lo.y.min(a.y)), Vec2::new(hi.x.max(b.x), hi.y.max(b.y)));
         }
+        let robot_body = (r, fs.robot_darkness);
         self.robot_grid.for_each_in(lo, hi, |j, o| {
             if let Some(t) = touch.as_deref_mut() {
                 t.robot(j, o);
             }
-            if j != i {
-                see(o, r, fs.robot_darkness);
-            }
+            view.offer(s, h, o, j != i, robot_body);
         });
+        view.flush(robot_body);
         // After a step's removals every prey in the grid is alive. The 3×3 cells around the
         // sensor hold every prey the body touches.
         let mut in_jaws_now = false;
+        let prey_body = (pr, 1.0);
         self.prey_grid.for_each_near(s, |k, o| {
             if let Some(t) = touch.as_deref_mut() {
                 t.prey(k, o);
             }
-            if in_jaws(self.p, (o - p).unrotate_by(h)) {
-                // Between the jaws a prey fills the sensor's whole view.
-                in_jaws_now = true;
-            } else {
-                see(o, pr, 1.0);
-            }
+            // Between the jaws a prey fills the sensor's whole view.
+            let jaws = in_jaws(self.p, (o - p).unrotate_by(h));
+            in_jaws_now |= jaws;
+            view.offer(s, h, o, !jaws, prey_body);
         });
-        if in_jaws_now { 1.0 } else { 1.0 - uncovered }
+        if in_jaws_now { 1.0 } else { 1.0 - view.flush(prey_body) }
     }
 
     /// Robot `i`'s readings, its front sensor's view `covered` as [`Env::covered`] found;
@@ -1374,6 +1392,62 @@ impl Env<'_> {
         };
         let back = to_reading(raw_back, t.back_gain, 0.0, t.back_noise, zb);
         Readings { front, back, front_bumper: b.front_bumper }
+    }
+}
+
+/// How many bodies in view [`View`] keeps before it works out what they cover.
+const VIEW_BATCH: usize = 16;
+const _: () = assert!(VIEW_BATCH.is_power_of_two());
+
+/// What a front sensor sees, body by body, in the order the grids meet them: the share of
+/// its view left uncovered so far. Whether a body met is in view is not a branch but a
+/// count, and the coverage of those in view is worked out a batch at a time, in the same
+/// order (so the same product, to the last bit): in a crowd, half the bodies a query meets
+/// lie behind the sensor and others beyond its reach, in no order a processor can foresee.
+struct View {
+    model: FrontModel,
+    reach2: f64,
+    /// Each body in view not yet multiplied in: how far it lies along the sensor's axis,
+    /// and its squared distance from the sensor.
+    seen: [[f64; 2]; VIEW_BATCH],
+    n: usize,
+    uncovered: f64,
+}
+
+impl View {
+    fn new(model: FrontModel, reach: f64) -> View {
+        View { model, reach2: reach * reach, seen: [[0.0; 2]; VIEW_BATCH], n: 0, uncovered: 1.0 }
+    }
+
+    /// A body centred at `c`, of `(radius, darkness)`, met by the sensor at `s` looking
+    /// along `h`: counted if it is `eligible` and neither beside nor behind the sensor nor
+    /// out of its reach.
+    #[inline(always)]
+    fn offer(&mut self, s: Vec2, h: Vec2, c: Vec2, eligible: bool, body: (f64, f64)) {
+        let v = c - s;
+        let (along, d2) = (h.dot(v), v.norm2());
+        // Written as "not behind and not out of range", so that a NaN goes through as those
+        // two tests would let it.
+        let hidden = (along <= 0.0) | (d2 > self.reach2);
+        let in_view = eligible & !hidden;
+        // `n` stays below the batch (a power of two): the mask only spares a bounds check.
+        self.seen[self.n & (VIEW_BATCH - 1)] = [along, d2];
+        self.n += usize::from(in_view);
+        if self.n == VIEW_BATCH {
+            self.flush(body);
+        }
+    }
+
+    /// Multiplies in the coverage of the bodies in view not yet counted, all of `(radius,
+    /// darkness)`, and returns the share left uncovered.
+    #[inline(always)]
+    fn flush(&mut self, (rad, dark): (f64, f64)) -> f64 {
+        for &[along, d2] in &self.seen[..self.n] {
+            let dist = d2.sqrt();
+            self.uncovered *= 1.0 - self.model.coverage((dist - rad).max(0.0), along / dist, dark);
+        }
+        self.n = 0;
+        self.uncovered
     }
 }
 
@@ -1474,8 +1548,10 @@ pub fn calibration_samples_into(p: &WorldParams, traits: &Traits, seed: u64, ind
 
 /// Start poses for `n` robots, spread evenly over the annulus between `inner` and `outer`
 /// around the nest centre (a Vogel spiral: equal area per robot, whatever `n`), each robot
-/// facing outward with its back to the light. If the robots would touch, the annulus grows
-/// outward until they do not. Returns `None` if they do not fit in the arena.
+/// facing outward with its back to the light, its heading the spiral's angle (from
+/// [`START_HEADING_LIMIT`] on, that direction's angle in (−π, π]). If the robots would
+/// touch, the annulus grows outward until they do not. Returns `None` if they do not fit in
+/// the arena.
 pub fn nest_poses(p: &WorldParams, n: usize, inner: f64, outer: f64) -> Option<Vec<(Vec2, f64)>> {
     nest_poses_on(p, n, inner, outer, &Threads::default())
 }
@@ -1498,7 +1574,8 @@ pub fn nest_poses_on(p: &WorldParams, n: usize, inner: f64, outer: f64, threads:
             let f = (k as f64 + 0.5) / n as f64;
             let rho = (inner * inner + f * (outer * outer - inner * inner)).sqrt();
             let a = golden * k as f64;
-            (Vec2::from_angle(a) * rho, a)
+            let out = Vec2::from_angle(a);
+            (out * rho, start_heading(a, out))
         });
         if spaced(&poses, 2.0 * r + 0.01, limit + r + 0.01, threads) {
             return Some(poses);
@@ -1508,6 +1585,19 @@ pub fn nest_poses_on(p: &WorldParams, n: usize, inner: f64, outer: f64, threads:
         }
         outer = (outer * 1.05 + 0.01).min(limit);
     }
+}
+
+/// Start headings from this many radians on are reduced to (−π, π] (docs/model.md §5): a
+/// million-robot spiral's angles run to 2.4 million radians, where each turn of a step
+/// would round to 5·10⁻¹⁰ rad, and past about 1.6 million every sine and cosine of a
+/// heading, which each turn takes, goes the slow way.
+pub const START_HEADING_LIMIT: f64 = 1_048_576.0;
+
+/// The start heading of a robot facing `out`, the direction of the angle `a`: `a` itself
+/// below [`START_HEADING_LIMIT`] (every robot of a colony of up to 436,914, the thesis's
+/// included), beyond it the angle in (−π, π] of the same direction.
+fn start_heading(a: f64, out: Vec2) -> f64 {
+    if a.abs() < START_HEADING_LIMIT { a } else { libm::atan2(out.y, out.x) }
 }
 
 /// Whether no two poses are closer than `gap`, checked through a grid, pose after pose in
@@ -1528,6 +1618,7 @@ fn spaced(poses: &[(Vec2, f64)], gap: f64, extent: f64, threads: &Threads) -> bo
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::FrontSensorParams;
     use std::cell::Cell;
 
     thread_local! {
@@ -1578,6 +1669,30 @@ mod tests {
     }
 
     #[test]
+    fn a_start_heading_is_the_spiral_angle_itself_below_the_limit_and_the_same_direction_within_a_turn_beyond() {
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        // The spiral's angle of the k-th robot, as the poses make it.
+        let heading = |k: u64| start_heading(golden * k as f64, Vec2::from_angle(golden * k as f64));
+        let last_kept = (START_HEADING_LIMIT / golden) as u64;
+        for k in [0, 1, 3, 11, 1000, 436_000, last_kept] {
+            let a = golden * k as f64;
+            assert!(a < START_HEADING_LIMIT, "{k}");
+            assert_eq!(heading(k).to_bits(), a.to_bits(), "robot {k}: its heading is the spiral's angle");
+        }
+        for k in [last_kept + 1, 700_000, 999_999, 5_000_000] {
+            let (a, h) = (golden * k as f64, heading(k));
+            assert!(a >= START_HEADING_LIMIT && h.abs() <= std::f64::consts::PI, "robot {k}: {h}");
+            let (out, now) = (Vec2::from_angle(a), Vec2::from_angle(h));
+            assert!((out - now).norm() < 4e-16, "robot {k}: {out:?} against {now:?}");
+        }
+        // The poses carry those headings: a small colony's are its spiral's angles.
+        let poses = nest_poses(&WorldParams::default(), 4, 0.0, 0.3).expect("room");
+        for (k, &(_, h)) in poses.iter().enumerate() {
+            assert_eq!(h.to_bits(), (golden * k as f64).to_bits());
+        }
+    }
+
+    #[test]
     fn poses_are_spaced_exactly_when_no_pair_of_them_is_closer_than_the_gap() {
         // Clusters of poses at spacings around the gap, so that the closest pair is now just
         // under it and now just over, in one cell or across cells; checked against every pair.
@@ -1602,6 +1717,66 @@ mod tests {
             if brute { apart += 1 } else { close += 1 }
         }
         assert!(apart > 30 && close > 30, "{apart} spaced and {close} not");
+    }
+
+    #[test]
+    fn a_view_multiplies_up_the_coverage_of_the_bodies_in_view_in_the_order_met_to_the_last_bit() {
+        // The product as a branch on each body met forms it, body after body.
+        let fs = FrontSensorParams::default();
+        let model = FrontModel::new(&fs);
+        let reach = fs.range + 0.09;
+        let reference = |s: Vec2, h: Vec2, bodies: &[(Vec2, bool, (f64, f64))]| {
+            let mut uncovered = 1.0;
+            for &(c, eligible, (rad, dark)) in bodies {
+                let v = c - s;
+                let (along, d2) = (h.dot(v), v.norm2());
+                if !eligible || along <= 0.0 || d2 > reach * reach {
+                    continue;
+                }
+                let dist = d2.sqrt();
+                uncovered *= 1.0 - model.coverage((dist - rad).max(0.0), along / dist, dark);
+            }
+            uncovered
+        };
+        let mut rng = stream(8, Stream::World, 2);
+        let (mut batches, mut seen) = (0, 0);
+        for trial in 0..3000 {
+            let s = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let h = Vec2::from_angle(rng.random_range(0.0..std::f64::consts::TAU));
+            // Up to three batches of bodies in view, robots then prey, as a sensor meets them.
+            let n = trial % (3 * VIEW_BATCH * 2 + 3);
+            let mut bodies: Vec<_> = (0..n)
+                .map(|k| {
+                    let c =
+                        s + Vec2::from_angle(rng.random_range(0.0..std::f64::consts::TAU)) * rng.random_range(0.0..0.6);
+                    let body = if k < n / 2 { (0.09, 0.7) } else { (0.04, 1.0) };
+                    (c, rng.random_range(0..9) != 0, body)
+                })
+                .collect();
+            if trial % 50 == 0 && n > 0 {
+                // A body at the sensor itself, and one nowhere, count as the branches did.
+                bodies[0].0 = s;
+                bodies[n - 1].0 = Vec2::new(f64::NAN, 0.0);
+            }
+            let mut view = View::new(model, reach);
+            let (robots, prey) = bodies.split_at(n / 2);
+            for &(c, eligible, body) in robots {
+                view.offer(s, h, c, eligible, body);
+            }
+            view.flush((0.09, 0.7));
+            for &(c, eligible, body) in prey {
+                view.offer(s, h, c, eligible, body);
+            }
+            let got = view.flush((0.04, 1.0));
+            let want = reference(s, h, &bodies);
+            assert_eq!(got.to_bits(), want.to_bits(), "trial {trial}: {got} against {want}");
+            let in_view =
+                bodies.iter().filter(|&&(c, e, _)| e && h.dot(c - s) > 0.0 && (c - s).norm2() <= reach * reach).count();
+            batches += usize::from(in_view > VIEW_BATCH);
+            seen += in_view;
+        }
+        // Some views held more bodies than one batch.
+        assert!(batches > 100 && seen > 10_000, "{batches} views over a batch, {seen} bodies in view");
     }
 
     #[test]

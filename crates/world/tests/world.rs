@@ -743,20 +743,30 @@ fn a_robot_grid_rebuilt_every_few_steps_gives_the_moves_and_readings_of_one_rebu
         })
         .collect();
     let schedule = || PreySchedule { arrivals: prey.clone() };
-    let world = |grid_every: u64, runs: bool| {
+    let world = |grid_every: u64, runs: bool, cells_for_moves: bool| {
         let mut w = World::new(p.clone(), &bodies, schedule(), 5);
         w.set_resort_every(11);
         w.set_grid_every(grid_every);
+        w.set_grid_cells_for_moves(cells_for_moves);
         w.set_runs_looked_up(runs);
         w
     };
     let every = preyswarm_world::world::GRID_EVERY;
-    // Rebuilt every step, the moves querying the grids; rebuilt every few steps, the moves
-    // reading runs looked up at the rebuilds, and querying the grids.
-    let mut worlds = [world(1, false), world(every, true), world(every, false)];
+    // Rebuilt every step, the moves querying the grids, its cells as large as the sensor's
+    // reach (the thesis colonies' grid); rebuilt every few steps, the moves reading runs
+    // looked up at the rebuilds, and querying the grids; and its cells as small as the
+    // moves' runs allow, rebuilt every few steps and every step.
+    let mut worlds = [
+        world(1, false, false),
+        world(every, true, false),
+        world(every, false, false),
+        world(every, true, true),
+        world(1, true, true),
+    ];
+    let what = ["", "through runs", "through the grids", "in cells for the moves", "in cells for one step's moves"];
     let mut rng = stream(6, Stream::World, 3);
     let mut cmds = vec![Command::STOP; n];
-    let mut readings = vec![vec![Readings::default(); n]; 3];
+    let mut readings = vec![vec![Readings::default(); n]; worlds.len()];
     let (mut stopped, mut held) = (0, 0);
     for step in 0..1500 {
         if step % 7 == 0 {
@@ -765,9 +775,10 @@ fn a_robot_grid_rebuilt_every_few_steps_gives_the_moves_and_readings_of_one_rebu
         for (w, r) in worlds.iter_mut().zip(&mut readings) {
             w.step_and_sense(&cmds, r);
         }
-        assert!(worlds[1].moves_read_looked_up_runs() && !worlds[2].moves_read_looked_up_runs(), "step {step}");
-        let [a, b, c] = &worlds;
-        for (w, r, what) in [(b, &readings[1], "through runs"), (c, &readings[2], "through the grids")] {
+        let runs: Vec<_> = worlds.iter().map(World::moves_read_looked_up_runs).collect();
+        assert_eq!(runs, [false, true, false, true, true], "step {step}");
+        let a = &worlds[0];
+        for ((w, r), what) in worlds.iter().zip(&readings).zip(what).skip(1) {
             assert_eq!(r, &readings[0], "readings at step {step}, {what}");
             for i in 0..n {
                 assert_eq!(w.robot(i), a.robot(i), "robot {i} at step {step}, {what}");
@@ -784,16 +795,23 @@ fn a_robot_grid_rebuilt_every_few_steps_gives_the_moves_and_readings_of_one_rebu
     assert!(stopped > 100_000 && held > 200, "{stopped} bumpers pressed, {held} robot-steps holding");
     let (appeared, vanished) = (a.prey_appeared(), a.prey_vanished());
     assert!(appeared > 300 && vanished > 100, "{appeared} appeared, {vanished} vanished");
-    // Bodies fast enough that their moves over the period could leave the 3×3 cells around
-    // where the runs were looked up query the grids themselves, where over one step they
-    // read runs.
-    let fast: Vec<_> = bodies.iter().map(|&(t, q, h)| (Traits { speed: 7.5, ..t }, q, h)).collect();
-    for (grid_every, reads_runs) in [(1, true), (every, false)] {
+    // Bodies fast enough that their moves over the period could leave the 3×3 robot cells
+    // as large as the sensor's reach around where the runs were looked up (but not the prey
+    // cells) query the grids themselves, where over one step they read runs.
+    let fast: Vec<_> = bodies.iter().map(|&(t, q, h)| (Traits { speed: 6.0, ..t }, q, h)).collect();
+    // Cells sized for the moves are as large as the fastest body's moves over the period
+    // need, so their runs hold however fast the bodies.
+    for (grid_every, cells_for_moves, reads_runs) in [(1, false, true), (every, false, false), (every, true, true)] {
         let mut w = World::new(p.clone(), &fast, schedule(), 5);
         w.set_resort_every(1);
         w.set_grid_every(grid_every);
+        w.set_grid_cells_for_moves(cells_for_moves);
         w.step_and_sense(&vec![Command::FORWARD; n], &mut readings[0]);
-        assert_eq!(w.moves_read_looked_up_runs(), reads_runs, "every {grid_every} steps");
+        assert_eq!(
+            w.moves_read_looked_up_runs(),
+            reads_runs,
+            "every {grid_every} steps, cells for moves {cells_for_moves}"
+        );
     }
 }
 
