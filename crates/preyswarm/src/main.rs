@@ -304,10 +304,10 @@ struct ViewArgs {
     /// Port on 127.0.0.1 (0 picks a free one).
     #[arg(long, default_value_t = 7878)]
     port: u16,
-    /// Threads the live run's step is spread over (as `run --threads`; pays from about
-    /// 10,000 robots).
-    #[arg(long, value_parser = threads, default_value_t = 1)]
-    threads: usize,
+    /// Threads the live run's step is spread over (as `run --threads`: by default every
+    /// core from 10000 robots, 1 below).
+    #[arg(long, value_parser = threads)]
+    threads: Option<usize>,
 }
 
 #[derive(Args)]
@@ -608,10 +608,10 @@ struct RunArgs {
     /// Also write trajectory.bin, a compact recording for `preyswarm view --replay`.
     #[arg(long)]
     record: bool,
-    /// Threads for this one run's step (default 1); the outputs are the same bytes on any
-    /// number. Worth it from about 10000 robots.
-    #[arg(long, value_parser = threads, default_value_t = 1)]
-    threads: usize,
+    /// Threads for this one run's step (default: every core from 10000 robots, 1 below);
+    /// the outputs are the same bytes on any number.
+    #[arg(long, value_parser = threads)]
+    threads: Option<usize>,
     /// Write the per-robot time series (the pl_ columns of timeseries.csv, the rows of
     /// robot_timeseries.csv) above 10000 robots too, where they are off by default: at a
     /// million robots they are 10⁶ rows a second.
@@ -621,6 +621,18 @@ struct RunArgs {
 
 /// Robots above which a run writes no per-robot time series unless asked.
 const ROBOT_SERIES_LIMIT: u32 = 10_000;
+/// Robots from which one run's step is spread over every core unless `--threads` says
+/// otherwise: below, a pool costs about what it saves.
+const ALL_CORES_FROM: u32 = 10_000;
+
+/// One run's threads: `asked`, or by default every core (at most 1024) from
+/// [`ALL_CORES_FROM`] robots and one below. The outputs do not depend on it.
+fn run_threads(asked: Option<usize>, robots: u32) -> usize {
+    asked.unwrap_or_else(|| {
+        if robots >= ALL_CORES_FROM { std::thread::available_parallelism().map_or(1, |n| n.get().min(1024)) } else { 1 }
+    })
+}
+
 /// Robots above which `run` prints no line per robot.
 const PRINT_ROBOTS_LIMIT: usize = 20;
 
@@ -682,7 +694,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
     let robot_series = a.robot_series || loaded.config.colony.robots <= ROBOT_SERIES_LIMIT;
     let options = preyswarm_sim::RunOptions {
         trajectory_every: if a.record { 5 } else { 0 },
-        threads: a.threads,
+        threads: run_threads(a.threads, loaded.config.colony.robots),
         robot_series,
         ..Default::default()
     };
@@ -1595,7 +1607,8 @@ fn view_cmd(a: &ViewArgs) -> Result<()> {
         None => {
             let loaded = a.source.load()?;
             let seed = a.seed.unwrap_or(loaded.config.run.seed);
-            view::Watch::Live(Box::new(loaded), seed, a.threads)
+            let threads = run_threads(a.threads, loaded.config.colony.robots);
+            view::Watch::Live(Box::new(loaded), seed, threads)
         }
     };
     view::serve(what, a.port)
@@ -1676,6 +1689,17 @@ mod tests {
             let long = sub.get_after_long_help().map(|h| h.to_string()).unwrap_or_default();
             assert!(!long.contains("README"), "{}: {long}", sub.get_name());
         }
+    }
+
+    #[test]
+    fn a_run_uses_every_core_from_ten_thousand_robots_unless_told() {
+        let cores = std::thread::available_parallelism().unwrap().get().min(1024);
+        assert_eq!(run_threads(None, ALL_CORES_FROM - 1), 1);
+        assert_eq!(run_threads(None, ALL_CORES_FROM), cores);
+        assert_eq!(run_threads(None, 1_000_000), cores);
+        // What the user says holds either way.
+        assert_eq!(run_threads(Some(3), 4), 3);
+        assert_eq!(run_threads(Some(1), 1_000_000), 1);
     }
 
     #[test]
