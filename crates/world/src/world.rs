@@ -1335,7 +1335,7 @@ impl Env<'_> {
         let (p, h) = (self.pos[i], self.dir[i]);
         let s = p + h * r;
         let reach = fs.range + r.max(pr);
-        let mut view = View::new(self.front_model, reach);
+        let mut view = View::new(self.front_model, s, h, reach);
         // The sensor sees robots only ahead of it, in the half disc of radius `reach`. A
         // query of a larger box meets the robots in that half disc in the same order.
         let (mut lo, mut hi) = half_disc_box(s, h, reach);
@@ -1350,7 +1350,7 @@ impl Env<'_> {
             if let Some(t) = touch.as_deref_mut() {
                 t.robot(j, o);
             }
-            view.offer(s, h, o, j != i, robot_body);
+            view.offer(o, j != i, robot_body);
         });
         view.flush(robot_body);
         // After a step's removals every prey in the grid is alive. The 3×3 cells around the
@@ -1364,7 +1364,7 @@ impl Env<'_> {
             // Between the jaws a prey fills the sensor's whole view.
             let jaws = in_jaws(self.p, (o - p).unrotate_by(h));
             in_jaws_now |= jaws;
-            view.offer(s, h, o, !jaws, prey_body);
+            view.offer(o, !jaws, prey_body);
         });
         if in_jaws_now { 1.0 } else { 1.0 - view.flush(prey_body) }
     }
@@ -1406,6 +1406,9 @@ const _: () = assert!(VIEW_BATCH.is_power_of_two());
 /// lie behind the sensor and others beyond its reach, in no order a processor can foresee.
 struct View {
     model: FrontModel,
+    /// The sensor's position and the unit vector it looks along.
+    s: Vec2,
+    h: Vec2,
     reach2: f64,
     /// Each body in view not yet multiplied in: how far it lies along the sensor's axis,
     /// and its squared distance from the sensor.
@@ -1415,17 +1418,17 @@ struct View {
 }
 
 impl View {
-    fn new(model: FrontModel, reach: f64) -> View {
-        View { model, reach2: reach * reach, seen: [[0.0; 2]; VIEW_BATCH], n: 0, uncovered: 1.0 }
+    /// The view of a sensor at `s` looking along `h`, seeing as far as `reach`.
+    fn new(model: FrontModel, s: Vec2, h: Vec2, reach: f64) -> View {
+        View { model, s, h, reach2: reach * reach, seen: [[0.0; 2]; VIEW_BATCH], n: 0, uncovered: 1.0 }
     }
 
-    /// A body centred at `c`, of `(radius, darkness)`, met by the sensor at `s` looking
-    /// along `h`: counted if it is `eligible` and neither beside nor behind the sensor nor
-    /// out of its reach.
+    /// A body centred at `c`, of `(radius, darkness)`, met by the sensor: counted if it is
+    /// `eligible` and neither beside nor behind the sensor nor out of its reach.
     #[inline(always)]
-    fn offer(&mut self, s: Vec2, h: Vec2, c: Vec2, eligible: bool, body: (f64, f64)) {
-        let v = c - s;
-        let (along, d2) = (h.dot(v), v.norm2());
+    fn offer(&mut self, c: Vec2, eligible: bool, body: (f64, f64)) {
+        let v = c - self.s;
+        let (along, d2) = (self.h.dot(v), v.norm2());
         // Written as "not behind and not out of range", so that a NaN goes through as those
         // two tests would let it.
         let hidden = (along <= 0.0) | (d2 > self.reach2);
@@ -1758,14 +1761,14 @@ mod tests {
                 bodies[0].0 = s;
                 bodies[n - 1].0 = Vec2::new(f64::NAN, 0.0);
             }
-            let mut view = View::new(model, reach);
+            let mut view = View::new(model, s, h, reach);
             let (robots, prey) = bodies.split_at(n / 2);
             for &(c, eligible, body) in robots {
-                view.offer(s, h, c, eligible, body);
+                view.offer(c, eligible, body);
             }
             view.flush((0.09, 0.7));
             for &(c, eligible, body) in prey {
-                view.offer(s, h, c, eligible, body);
+                view.offer(c, eligible, body);
             }
             let got = view.flush((0.04, 1.0));
             let want = reference(s, h, &bodies);

@@ -752,34 +752,37 @@ fn a_robot_grid_rebuilt_every_few_steps_gives_the_moves_and_readings_of_one_rebu
         w
     };
     let every = preyswarm_world::world::GRID_EVERY;
-    // Rebuilt every step, the moves querying the grids, its cells as large as the sensor's
-    // reach (the thesis colonies' grid); rebuilt every few steps, the moves reading runs
-    // looked up at the rebuilds, and querying the grids; and its cells as small as the
+    // Each world with what it is called and whether its moves read runs looked up at the
+    // rebuilds. The first is rebuilt every step, the moves querying the grids, its cells as
+    // large as the sensor's reach (the thesis colonies' grid); the others are rebuilt every
+    // few steps, the moves reading runs or querying the grids, and in cells as small as the
     // moves' runs allow, rebuilt every few steps and every step.
     let mut worlds = [
-        world(1, false, false),
-        world(every, true, false),
-        world(every, false, false),
-        world(every, true, true),
-        world(1, true, true),
-    ];
-    let what = ["", "through runs", "through the grids", "in cells for the moves", "in cells for one step's moves"];
+        ("rebuilt every step", 1, false, false),
+        ("through runs", every, true, false),
+        ("through the grids", every, false, false),
+        ("in cells for the moves", every, true, true),
+        ("in cells for one step's moves", 1, true, true),
+    ]
+    .map(|(what, grid_every, runs, cells_for_moves)| {
+        (what, runs, world(grid_every, runs, cells_for_moves), vec![Readings::default(); n])
+    });
     let mut rng = stream(6, Stream::World, 3);
     let mut cmds = vec![Command::STOP; n];
-    let mut readings = vec![vec![Readings::default(); n]; worlds.len()];
     let (mut stopped, mut held) = (0, 0);
     for step in 0..1500 {
         if step % 7 == 0 {
             crowd_commands(&mut rng, &mut cmds);
         }
-        for (w, r) in worlds.iter_mut().zip(&mut readings) {
+        for (_, _, w, r) in &mut worlds {
             w.step_and_sense(&cmds, r);
         }
-        let runs: Vec<_> = worlds.iter().map(World::moves_read_looked_up_runs).collect();
-        assert_eq!(runs, [false, true, false, true, true], "step {step}");
-        let a = &worlds[0];
-        for ((w, r), what) in worlds.iter().zip(&readings).zip(what).skip(1) {
-            assert_eq!(r, &readings[0], "readings at step {step}, {what}");
+        let [(_, _, a, first), rest @ ..] = &worlds;
+        for (what, runs, w, _) in &worlds {
+            assert_eq!(w.moves_read_looked_up_runs(), *runs, "step {step}, {what}");
+        }
+        for (what, _, w, r) in rest {
+            assert_eq!(r, first, "readings at step {step}, {what}");
             for i in 0..n {
                 assert_eq!(w.robot(i), a.robot(i), "robot {i} at step {step}, {what}");
             }
@@ -791,7 +794,7 @@ fn a_robot_grid_rebuilt_every_few_steps_gives_the_moves_and_readings_of_one_rebu
         }
     }
     // Moves were stopped by bodies and prey; prey came, were carried about and vanished.
-    let a = &worlds[0];
+    let a = &worlds[0].2;
     assert!(stopped > 100_000 && held > 200, "{stopped} bumpers pressed, {held} robot-steps holding");
     let (appeared, vanished) = (a.prey_appeared(), a.prey_vanished());
     assert!(appeared > 300 && vanished > 100, "{appeared} appeared, {vanished} vanished");
@@ -806,7 +809,7 @@ fn a_robot_grid_rebuilt_every_few_steps_gives_the_moves_and_readings_of_one_rebu
         w.set_resort_every(1);
         w.set_grid_every(grid_every);
         w.set_grid_cells_for_moves(cells_for_moves);
-        w.step_and_sense(&vec![Command::FORWARD; n], &mut readings[0]);
+        w.step_and_sense(&vec![Command::FORWARD; n], &mut worlds[0].3);
         assert_eq!(
             w.moves_read_looked_up_runs(),
             reads_runs,
