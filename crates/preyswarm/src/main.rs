@@ -625,12 +625,15 @@ const ROBOT_SERIES_LIMIT: u32 = 10_000;
 /// otherwise: below, a pool costs about what it saves.
 const ALL_CORES_FROM: u32 = 10_000;
 
-/// One run's threads: `asked`, or by default every core (at most 1024) from
-/// [`ALL_CORES_FROM`] robots and one below. The outputs do not depend on it.
-fn run_threads(asked: Option<usize>, robots: u32) -> usize {
-    asked.unwrap_or_else(|| {
-        if robots >= ALL_CORES_FROM { std::thread::available_parallelism().map_or(1, |n| n.get().min(1024)) } else { 1 }
-    })
+/// One run's threads: `asked`, or by default all `cores` from [`ALL_CORES_FROM`] robots
+/// and one below. The outputs do not depend on it.
+fn run_threads(asked: Option<usize>, robots: u32, cores: usize) -> usize {
+    asked.unwrap_or(if robots >= ALL_CORES_FROM { cores } else { 1 })
+}
+
+/// This machine's cores, at most 1024 (what `--threads` takes).
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(1024))
 }
 
 /// Robots above which `run` prints no line per robot.
@@ -694,7 +697,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
     let robot_series = a.robot_series || loaded.config.colony.robots <= ROBOT_SERIES_LIMIT;
     let options = preyswarm_sim::RunOptions {
         trajectory_every: if a.record { 5 } else { 0 },
-        threads: run_threads(a.threads, loaded.config.colony.robots),
+        threads: run_threads(a.threads, loaded.config.colony.robots, cores()),
         robot_series,
         ..Default::default()
     };
@@ -1607,7 +1610,7 @@ fn view_cmd(a: &ViewArgs) -> Result<()> {
         None => {
             let loaded = a.source.load()?;
             let seed = a.seed.unwrap_or(loaded.config.run.seed);
-            let threads = run_threads(a.threads, loaded.config.colony.robots);
+            let threads = run_threads(a.threads, loaded.config.colony.robots, cores());
             view::Watch::Live(Box::new(loaded), seed, threads)
         }
     };
@@ -1693,13 +1696,13 @@ mod tests {
 
     #[test]
     fn a_run_uses_every_core_from_ten_thousand_robots_unless_told() {
-        let cores = std::thread::available_parallelism().unwrap().get().min(1024);
-        assert_eq!(run_threads(None, ALL_CORES_FROM - 1), 1);
-        assert_eq!(run_threads(None, ALL_CORES_FROM), cores);
-        assert_eq!(run_threads(None, 1_000_000), cores);
+        // Eight cores, so that "every core" and "one" differ on any machine running the test.
+        assert_eq!(run_threads(None, ALL_CORES_FROM - 1, 8), 1);
+        assert_eq!(run_threads(None, ALL_CORES_FROM, 8), 8);
+        assert_eq!(run_threads(None, 1_000_000, 8), 8);
         // What the user says holds either way.
-        assert_eq!(run_threads(Some(3), 4), 3);
-        assert_eq!(run_threads(Some(1), 1_000_000), 1);
+        assert_eq!(run_threads(Some(3), 4, 8), 3);
+        assert_eq!(run_threads(Some(1), 1_000_000, 8), 1);
     }
 
     #[test]
